@@ -1,0 +1,1 @@
+"""HNE Lab backend (FastAPI + SQLAlchemy). Built in its own issue; nothing here yet imports the engine."""

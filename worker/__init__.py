@@ -1,0 +1,1 @@
+"""HNE Lab worker side: the pure evolution engine (``worker.evolution``) and its adapters."""

@@ -1,0 +1,205 @@
+"""The run configuration: the single source of truth for every hyperparameter.
+
+The engine, the API's validation, its OpenAPI schema and the web form all use these models.
+Every field has a description, bounds and a default; unknown fields are refused, so a typo never
+silently falls back to a default.
+"""
+
+from __future__ import annotations
+
+from typing import Literal, Self
+
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+
+from .environments import ENVIRONMENTS, get_spec
+from .exceptions import UnknownEnvironmentError
+
+DEFAULT_ENV_ID = "CartPole-v1"
+DEFAULT_HIDDEN_SIZES = (64, 64)
+MAX_POPULATION = 100_000
+MAX_GENERATIONS = 1_000_000
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True, validate_default=True)
+
+
+class EnvConfig(_Strict):
+    """Which environment the population is evaluated on, and how."""
+
+    id: str = Field(
+        DEFAULT_ENV_ID,
+        description="Environment id; one of the engine's allowlist (GET /api/v1/environments).",
+    )
+    sticky_actions: bool = Field(
+        False,
+        description="Atari only: repeat the previous action with probability 0.25 (Machado et "
+        "al.) instead of the deterministic emulator.",
+    )
+    noop_max: int = Field(
+        30, ge=0, le=100,
+        description="Atari only: at most this many no-op actions at the start of each episode.",
+    )
+    max_episode_frames: int | None = Field(
+        None, ge=1, le=10_000_000,
+        description="Cut episodes after this many environment frames (Such et al. used 20,000 "
+        "on Atari). None keeps the environment's own limit.",
+    )
+    options: dict[str, bool | int | float] = Field(
+        default_factory=dict,
+        description="Extra keyword arguments of the environment that the allowlist permits "
+        "(e.g. enable_wind for LunarLander).",
+    )
+
+    @field_validator("id")
+    @classmethod
+    def _known_id(cls, value: str) -> str:
+        if value not in ENVIRONMENTS:
+            raise ValueError(str(UnknownEnvironmentError(value, list(ENVIRONMENTS))))
+        return value
+
+    @model_validator(mode="after")
+    def _check_options(self) -> Self:
+        spec = get_spec(self.id)
+        for key, value in self.options.items():
+            expected = spec.options.get(key)
+            if expected is None:
+                allowed = ", ".join(sorted(spec.options)) or "none"
+                raise ValueError(f"options.{key}: not an option of {self.id} (allowed: {allowed})")
+            if expected is float and isinstance(value, int) and not isinstance(value, bool):
+                continue
+            if not isinstance(value, expected) or (expected is not bool and isinstance(value, bool)):
+                raise ValueError(f"options.{key}: must be a {expected.__name__}")
+        if not spec.is_atari and self.sticky_actions:
+            raise ValueError("sticky_actions: only Atari environments have sticky actions")
+        return self
+
+
+class PolicyConfig(_Strict):
+    """The policy network whose weights are evolved."""
+
+    kind: Literal["auto", "mlp", "nature_cnn"] = Field(
+        "auto",
+        description="'mlp' for vector observations, 'nature_cnn' (the Nature-DQN net) for Atari "
+        "frames; 'auto' picks by environment.",
+    )
+    hidden_sizes: tuple[int, ...] = Field(
+        DEFAULT_HIDDEN_SIZES, min_length=0, max_length=8,
+        description="MLP only: width of each hidden layer.",
+    )
+    activation: Literal["tanh", "relu"] = Field(
+        "tanh", description="MLP only: hidden-layer nonlinearity (the Nature-DQN uses relu)."
+    )
+
+    @field_validator("hidden_sizes")
+    @classmethod
+    def _widths(cls, value: tuple[int, ...]) -> tuple[int, ...]:
+        for width in value:
+            if not 1 <= width <= 4096:
+                raise ValueError("every hidden size must be between 1 and 4096")
+        return value
+
+
+class RunConfig(_Strict):
+    """Everything that determines a run: same config and seed, same results, bit for bit."""
+
+    algorithm: Literal["ga", "rs"] = Field(
+        "ga",
+        description="'ga': the Deep GA of Such et al. (truncation selection, one elite); 'rs': "
+        "random search, N fresh genomes every generation (the paper's baseline).",
+    )
+    encoding: Literal["direct"] = Field(
+        "direct", description="'direct': the genome's parameters are the policy's weights (DNE)."
+    )
+    env: EnvConfig = Field(default_factory=EnvConfig, description="The environment.")
+    policy: PolicyConfig = Field(default_factory=PolicyConfig, description="The policy network.")
+    population_size: int = Field(
+        64, ge=2, le=MAX_POPULATION, description="N: individuals per generation."
+    )
+    truncation: int = Field(
+        10, ge=1, le=MAX_POPULATION,
+        description="T: children pick their parent uniformly among the top T of the previous "
+        "generation.",
+    )
+    sigma: float = Field(
+        0.05, gt=0.0, le=10.0,
+        description="Mutation power: std of the Gaussian noise added to every parameter.",
+    )
+    elite_candidates: int = Field(
+        10, ge=1, le=MAX_POPULATION,
+        description="C: the top C of each generation (plus the previous elite) are re-evaluated "
+        "to choose the elite.",
+    )
+    validation_episodes: int = Field(
+        30, ge=1, le=10_000,
+        description="E: episodes each elite candidate is re-evaluated on; their frames count in "
+        "the budget.",
+    )
+    episodes_per_individual: int = Field(
+        1, ge=1, le=1_000, description="Episodes that make up one individual's training fitness."
+    )
+    test_episodes: int = Field(
+        0, ge=0, le=100_000,
+        description="Episodes the final elite is tested on after the run (0: no test); "
+        "reported apart from the training curve and not counted in the budget.",
+    )
+    max_generations: int = Field(
+        100, ge=1, le=MAX_GENERATIONS, description="Stop after this many generations."
+    )
+    max_frames: int | None = Field(
+        None, ge=1,
+        description="Stop after the generation in which the run's training frames (validation "
+        "included) reach this many; None for no frame budget.",
+    )
+    seed: int = Field(
+        0, ge=0, le=2**63 - 1, description="The run's seed: every random draw derives from it."
+    )
+    chunk_size: int = Field(
+        64, ge=1, le=MAX_POPULATION,
+        description="Individuals per evaluation job; a generation fans out into chunks.",
+    )
+    eval_slots: int = Field(
+        64, ge=1, le=4096,
+        description="Episodes simulated side by side by one evaluator (batched forward). Changes "
+        "speed only, never results.",
+    )
+    device: Literal["cpu", "cuda"] = Field(
+        "cpu",
+        description="Where the batched forward runs. Decoding is always on the CPU; 'cuda' "
+        "needs a GPU and gives device-specific returns.",
+    )
+
+    @model_validator(mode="after")
+    def _consistent(self) -> Self:
+        if self.truncation > self.population_size:
+            raise ValueError("truncation: must not exceed population_size")
+        if self.elite_candidates > self.population_size:
+            raise ValueError("elite_candidates: must not exceed population_size")
+        spec = get_spec(self.env.id)
+        kind = self.policy.kind
+        if kind == "nature_cnn" and not spec.is_atari:
+            raise ValueError("policy.kind: nature_cnn needs an Atari environment")
+        if kind == "mlp" and spec.is_atari:
+            raise ValueError("policy.kind: an mlp cannot read Atari frames; use nature_cnn")
+        return self
+
+    @property
+    def policy_kind(self) -> Literal["mlp", "nature_cnn"]:
+        """The concrete policy architecture once 'auto' is resolved."""
+        if self.policy.kind != "auto":
+            return self.policy.kind
+        return "nature_cnn" if get_spec(self.env.id).is_atari else "mlp"
+
+    def with_overrides(self, overrides: dict) -> RunConfig:
+        """A new validated config: this one with nested ``overrides`` merged in."""
+        return RunConfig.model_validate(_deep_merge(self.model_dump(), overrides))
+
+
+def _deep_merge(base: dict, overrides: dict) -> dict:
+    merged = dict(base)
+    for key, value in overrides.items():
+        if isinstance(value, dict) and isinstance(merged.get(key), dict) and key != "options":
+            merged[key] = _deep_merge(merged[key], value)
+        else:
+            merged[key] = value
+    return merged

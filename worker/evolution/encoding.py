@@ -1,0 +1,70 @@
+"""Encodings: how a genome's parameter vector becomes the policy's weights.
+
+The direct encoding (DNE) is the identity: the genome's vector *is* the policy's flat weight
+vector and every mutation targets all of it (target ``theta``). The hypernetwork encoding builds
+on the same interface: its genome vector holds H and z, and ``policy_params`` generates weights.
+"""
+
+from __future__ import annotations
+
+from typing import Protocol
+
+import torch
+
+from .config import RunConfig
+from .policies import PolicyArchitecture, build_architecture
+
+TARGET_ALL = "theta"
+
+
+class Encoding(Protocol):
+    name: str
+    architecture: PolicyArchitecture
+
+    @property
+    def genome_size(self) -> int: ...
+
+    @property
+    def targets(self) -> dict[str, slice]:
+        """The mutable parts of the genome vector, by the names stored in mutations."""
+        ...
+
+    def init_vector(self, generator: torch.Generator) -> torch.Tensor:
+        """A fresh genome vector drawn from ``generator`` (seeded with the init seed)."""
+        ...
+
+    def policy_params(self, genome_vectors: torch.Tensor) -> torch.Tensor:
+        """(k, genome_size) genome vectors → (k, num_params) flat policy weights."""
+        ...
+
+
+class DirectEncoding:
+    """DNE: the policy's weights are evolved as they are."""
+
+    name = "direct"
+
+    def __init__(self, architecture: PolicyArchitecture) -> None:
+        self.architecture = architecture
+        self._std = architecture.init_std_vector()
+
+    @property
+    def genome_size(self) -> int:
+        return self.architecture.num_params
+
+    @property
+    def targets(self) -> dict[str, slice]:
+        return {TARGET_ALL: slice(0, self.genome_size)}
+
+    def init_vector(self, generator: torch.Generator) -> torch.Tensor:
+        vector = torch.randn(self.genome_size, generator=generator, dtype=torch.float32)
+        return vector.mul_(self._std)
+
+    def policy_params(self, genome_vectors: torch.Tensor) -> torch.Tensor:
+        return genome_vectors
+
+
+def build_encoding(config: RunConfig) -> Encoding:
+    architecture = build_architecture(config)
+    if config.encoding == "direct":
+        return DirectEncoding(architecture)
+    raise ValueError(f"encoding: {config.encoding!r} is not implemented")

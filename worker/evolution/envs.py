@@ -1,0 +1,146 @@
+"""Real gymnasium / ALE environments for the allowlisted ids, and pools of them for batching.
+
+An ``EnvPool`` is a fixed number of slots; the evaluator starts an episode in a slot with its own
+seed and steps any subset of slots together. Every episode depends only on its seed and the
+actions it receives, never on what runs in the other slots. ``GymPool`` holds one gymnasium env
+per slot; ``CartPolePool`` drives gymnasium's numpy-vectorised ``CartPoleVectorEnv`` and starts
+each slot in exactly the state that ``CartPole-v1``'s ``reset(seed)`` would (a test checks it).
+"""
+
+from __future__ import annotations
+
+from typing import Any, Protocol
+
+import gymnasium as gym
+import numpy as np
+from gymnasium.utils import seeding
+
+from .config import EnvConfig
+from .environments import ATARI_FRAME_STACK, ATARI_SCREEN_SIZE, ATARI_STICKY_PROBABILITY, get_spec
+
+_ale_registered = False
+
+
+def _register_ale() -> None:
+    global _ale_registered
+    if not _ale_registered:
+        import ale_py
+
+        gym.register_envs(ale_py)
+        _ale_registered = True
+
+
+def episode_step_limit(config: EnvConfig) -> int:
+    """Agent steps after which an episode is truncated."""
+    spec = get_spec(config.id)
+    limit = spec.max_episode_steps
+    if config.max_episode_frames is not None:
+        limit = min(limit, max(1, config.max_episode_frames // spec.frame_skip))
+    return limit
+
+
+def make_env(config: EnvConfig, render_mode: str | None = None) -> gym.Env:
+    """One environment exactly as evaluation sees it (Atari: DQN preprocessing, 4-frame stack)."""
+    spec = get_spec(config.id)
+    kwargs: dict[str, Any] = dict(config.options)
+    if render_mode is not None:
+        kwargs["render_mode"] = render_mode
+    if not spec.is_atari:
+        return gym.make(spec.id, max_episode_steps=episode_step_limit(config),
+                        disable_env_checker=True, **kwargs)
+    _register_ale()
+    from gymnasium.wrappers import AtariPreprocessing, FrameStackObservation
+
+    max_frames = episode_step_limit(config) * spec.frame_skip
+    env = gym.make(
+        spec.id,
+        frameskip=1,  # AtariPreprocessing skips 4 frames and max-pools the last two
+        repeat_action_probability=ATARI_STICKY_PROBABILITY if config.sticky_actions else 0.0,
+        full_action_space=False,
+        max_num_frames_per_episode=max_frames,
+        disable_env_checker=True,
+        **kwargs,
+    )
+    env = AtariPreprocessing(env, noop_max=config.noop_max, frame_skip=spec.frame_skip,
+                             screen_size=ATARI_SCREEN_SIZE, grayscale_obs=True,
+                             terminal_on_life_loss=False)
+    return FrameStackObservation(env, ATARI_FRAME_STACK)
+
+
+class EnvPool(Protocol):
+    size: int
+
+    def start(self, slot: int, seed: int) -> np.ndarray:
+        """Begin a new episode in ``slot``; its first observation."""
+        ...
+
+    def step(self, slots: np.ndarray, actions: np.ndarray
+             ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Step the given slots; their observations, rewards and done flags."""
+        ...
+
+    def close(self) -> None: ...
+
+
+class GymPool:
+    """One gymnasium environment per slot."""
+
+    def __init__(self, config: EnvConfig, size: int) -> None:
+        self.size = size
+        self.envs = [make_env(config) for _ in range(size)]
+
+    def start(self, slot: int, seed: int) -> np.ndarray:
+        obs, _ = self.envs[slot].reset(seed=seed)
+        return np.asarray(obs)
+
+    def step(self, slots: np.ndarray, actions: np.ndarray
+             ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        observations, rewards, dones = [], np.empty(len(slots)), np.empty(len(slots), bool)
+        for i, (slot, action) in enumerate(zip(slots, actions, strict=True)):
+            obs, reward, terminated, truncated, _ = self.envs[slot].step(action)
+            observations.append(np.asarray(obs))
+            rewards[i] = reward
+            dones[i] = terminated or truncated
+        return np.stack(observations), rewards, dones
+
+    def close(self) -> None:
+        for env in self.envs:
+            env.close()
+
+
+class CartPolePool:
+    """``CartPoleVectorEnv`` with per-slot seeded starts; same episodes as ``CartPole-v1``."""
+
+    def __init__(self, config: EnvConfig, size: int) -> None:
+        from gymnasium.envs.classic_control.cartpole import CartPoleVectorEnv
+
+        self.size = size
+        self.env = CartPoleVectorEnv(num_envs=size, max_episode_steps=episode_step_limit(config))
+        self.env.reset(seed=0)
+        self._actions = np.zeros(size, dtype=np.int64)
+        self._low, self._high = -0.05, 0.05  # CartPoleEnv.reset's default bounds
+
+    def start(self, slot: int, seed: int) -> np.ndarray:
+        rng, _ = seeding.np_random(seed)
+        state = rng.uniform(low=self._low, high=self._high, size=(4,))
+        env = self.env
+        env.state[:, slot] = state
+        env.steps[slot] = 0
+        env.prev_done[slot] = False  # or the vector env would auto-reset over our start state
+        return state.astype(np.float32)
+
+    def step(self, slots: np.ndarray, actions: np.ndarray
+             ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        self._actions[slots] = actions
+        obs, rewards, terminated, truncated, _ = self.env.step(self._actions)
+        return obs[slots], rewards[slots].astype(np.float64), (terminated | truncated)[slots]
+
+    def close(self) -> None:
+        self.env.close()
+
+
+def make_pool(config: EnvConfig, size: int, vectorised: bool = True) -> EnvPool:
+    """The fastest pool for the env; ``vectorised=False`` forces one gymnasium env per slot."""
+    if vectorised and config.id == "CartPole-v1" and not config.options:
+        return CartPolePool(config, size)
+    return GymPool(config, size)

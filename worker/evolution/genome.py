@@ -1,0 +1,110 @@
+"""Genomes as seed lists (Such et al. 2017): a few hundred bytes rebuild a million weights.
+
+A genome is ``[init_seed, (seed, sigma, target), ...]``: the seed that initialised its first
+ancestor and one entry per mutation. Each entry keeps its own sigma and target, so a genome stays
+decodable after the run's hyperparameters change, and an HNE genome says which part (H or z) each
+mutation touched. Genomes are immutable and hashable; the hash is the decode cache's key.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from typing import Any
+
+from .exceptions import GenomeFormatError
+
+GENOME_FORMAT = "hne-genome"
+GENOME_FORMAT_VERSION = 1
+# Which noise generator the seeds feed; part of the format so that a change can never go unseen.
+NOISE_GENERATOR = "torch-cpu-randn-float32"
+
+
+@dataclass(frozen=True, slots=True)
+class Mutation:
+    """One mutation: add ``sigma * N(0, I)`` drawn from ``seed`` to the ``target`` parameters."""
+
+    seed: int
+    sigma: float
+    target: str
+
+    def to_list(self) -> list[Any]:
+        return [self.seed, self.sigma, self.target]
+
+
+@dataclass(frozen=True, slots=True)
+class Genome:
+    init_seed: int
+    mutations: tuple[Mutation, ...] = ()
+
+    def mutate(self, seed: int, sigma: float, target: str) -> Genome:
+        """The child: this genome with one more mutation appended."""
+        return Genome(self.init_seed, (*self.mutations, Mutation(seed, float(sigma), target)))
+
+    @property
+    def parent(self) -> Genome | None:
+        """The genome without its last mutation (None for a fresh one)."""
+        if not self.mutations:
+            return None
+        return Genome(self.init_seed, self.mutations[:-1])
+
+    def __len__(self) -> int:
+        return len(self.mutations)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "format": GENOME_FORMAT,
+            "version": GENOME_FORMAT_VERSION,
+            "noise": NOISE_GENERATOR,
+            "init_seed": self.init_seed,
+            "mutations": [m.to_list() for m in self.mutations],
+        }
+
+    def to_json(self) -> str:
+        return json.dumps(self.to_dict(), separators=(",", ":"))
+
+    @classmethod
+    def from_dict(cls, data: Any) -> Genome:
+        """Read a genome document, refusing anything that is not exactly this format."""
+        if not isinstance(data, dict):
+            raise GenomeFormatError("genome: expected a JSON object")
+        if data.get("format") != GENOME_FORMAT:
+            raise GenomeFormatError(f"genome.format: expected {GENOME_FORMAT!r}")
+        if data.get("version") != GENOME_FORMAT_VERSION:
+            raise GenomeFormatError(
+                f"genome.version: {data.get('version')!r} is not supported "
+                f"(this engine reads version {GENOME_FORMAT_VERSION})"
+            )
+        if data.get("noise", NOISE_GENERATOR) != NOISE_GENERATOR:
+            raise GenomeFormatError(f"genome.noise: only {NOISE_GENERATOR!r} is supported")
+        init_seed = data.get("init_seed")
+        if not _is_seed(init_seed):
+            raise GenomeFormatError("genome.init_seed: must be an integer in [0, 2**63)")
+        raw = data.get("mutations")
+        if not isinstance(raw, list):
+            raise GenomeFormatError("genome.mutations: must be a list")
+        mutations = []
+        for i, entry in enumerate(raw):
+            if not (isinstance(entry, list | tuple) and len(entry) == 3):
+                raise GenomeFormatError(f"genome.mutations[{i}]: must be [seed, sigma, target]")
+            seed, sigma, target = entry
+            if not _is_seed(seed):
+                raise GenomeFormatError(f"genome.mutations[{i}].seed: must be an integer >= 0")
+            if isinstance(sigma, bool) or not isinstance(sigma, int | float) or not sigma > 0:
+                raise GenomeFormatError(f"genome.mutations[{i}].sigma: must be a number > 0")
+            if not isinstance(target, str) or not target:
+                raise GenomeFormatError(f"genome.mutations[{i}].target: must be a non-empty str")
+            mutations.append(Mutation(seed, float(sigma), target))
+        return cls(init_seed, tuple(mutations))
+
+    @classmethod
+    def from_json(cls, text: str | bytes) -> Genome:
+        try:
+            data = json.loads(text)
+        except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+            raise GenomeFormatError(f"genome: not valid JSON ({exc})") from None
+        return cls.from_dict(data)
+
+
+def _is_seed(value: Any) -> bool:
+    return isinstance(value, int) and not isinstance(value, bool) and 0 <= value < 2**63

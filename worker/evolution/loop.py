@@ -1,0 +1,34 @@
+"""The in-process loop: ask, evaluate chunk by chunk, tell; the caller stores the reports."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterator
+
+from .config import RunConfig
+from .evaluation import EvaluationResult, Evaluator
+from .ga import DeepGA, EvaluationTask, GAState
+from .reports import GenerationReport, TestReport
+
+
+def evaluate_task(evaluator: Evaluator, task: EvaluationTask, chunk_size: int
+                  ) -> EvaluationResult:
+    """A task evaluated chunk by chunk, as the queue would fan it out."""
+    return EvaluationResult.concat([evaluator.evaluate(part.genomes, part.seeds)
+                                    for part in task.chunks(chunk_size)])
+
+
+def run(config: RunConfig, evaluator: Evaluator | None = None, state: GAState | None = None,
+        on_state: Callable[[GAState], None] | None = None
+        ) -> Iterator[GenerationReport | TestReport]:
+    """Evolve to the end (or from a saved ``state``), yielding each report as it is made."""
+    algorithm = DeepGA(config)
+    evaluator = evaluator or Evaluator(config)
+    state = state or algorithm.init()
+    while not state.done:
+        task = algorithm.ask(state)
+        result = evaluate_task(evaluator, task, config.chunk_size)
+        state, report = algorithm.tell(state, task, result)
+        if on_state is not None:
+            on_state(state)
+        if report is not None:
+            yield report
