@@ -1,1 +1,1 @@
-"""HNE Lab backend (FastAPI + SQLAlchemy). Built in its own issue; nothing here yet imports the engine."""
+"""HNE Lab backend (FastAPI + SQLAlchemy), built in its own issue."""

@@ -68,7 +68,8 @@ class EnvConfig(_Strict):
                 raise ValueError(f"options.{key}: not an option of {self.id} (allowed: {allowed})")
             if expected is float and isinstance(value, int) and not isinstance(value, bool):
                 continue
-            if not isinstance(value, expected) or (expected is not bool and isinstance(value, bool)):
+            wrong_bool = expected is not bool and isinstance(value, bool)
+            if not isinstance(value, expected) or wrong_bool:
                 raise ValueError(f"options.{key}: must be a {expected.__name__}")
         if not spec.is_atari and self.sticky_actions:
             raise ValueError("sticky_actions: only Atari environments have sticky actions")

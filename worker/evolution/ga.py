@@ -227,8 +227,9 @@ class DeepGA:
             genome_size=self.encoding.genome_size,
             policy_params=self.encoding.architecture.num_params, done=last,
         )
-        common = {"elite": elite, "frames_total": frames_total, "elite_validation_mean": means[best],
-                  "frames_evaluation": 0, "evaluation_wall_s": 0.0, "decode_wall_s": 0.0}
+        common = {"elite": elite, "frames_total": frames_total,
+                  "elite_validation_mean": means[best], "frames_evaluation": 0,
+                  "evaluation_wall_s": 0.0, "decode_wall_s": 0.0}
         if last:
             phase = Phase.TEST if c.test_episodes > 0 else Phase.DONE
             return state.model_copy(update={"phase": phase, **common}), report

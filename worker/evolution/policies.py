@@ -8,6 +8,7 @@ grouped convolution per conv layer, never a Python loop over individuals.
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass
 from typing import Literal
@@ -19,7 +20,7 @@ import torch.nn.functional as F
 from .config import RunConfig
 from .environments import EnvSpec, get_spec
 
-# Nature-DQN (Mnih et al. 2015): conv 32 8x8/4, 64 4x4/2, 64 3x3/1, dense 512, one output per action.
+# Nature-DQN (Mnih et al. 2015): conv 32 8x8/4, 64 4x4/2, 64 3x3/1, dense 512, one output/action.
 NATURE_CONVS = ((32, 8, 4), (64, 4, 2), (64, 3, 1))
 NATURE_DENSE = 512
 
@@ -101,7 +102,7 @@ def _mlp(spec: EnvSpec, hidden: tuple[int, ...], activation: Literal["tanh", "re
          ) -> PolicyArchitecture:
     widths = [spec.observation_shape[0], *hidden, spec.action_size]
     layers = []
-    for i, (n_in, n_out) in enumerate(zip(widths[:-1], widths[1:], strict=True)):
+    for i, (n_in, n_out) in enumerate(itertools.pairwise(widths)):
         last = i == len(widths) - 2
         name = "out" if last else f"fc{i + 1}"
         std = _init_std(n_in, "tanh" if last else activation)

@@ -68,3 +68,24 @@ def get_preset(name: str) -> Preset:
         return PRESETS[name]
     except KeyError:
         raise KeyError(f"unknown preset {name!r}: known presets are {', '.join(PRESETS)}") from None
+
+
+# Starting points for `hne evolve --env ID` without a preset: what works for that family.
+_FAMILY_DEFAULTS: dict[str, dict] = {
+    "classic_control": {"population_size": 64, "truncation": 10, "sigma": 0.05,
+                        "max_generations": 50},
+    "box2d": {"population_size": 256, "truncation": 20, "sigma": 0.02,
+              "episodes_per_individual": 2, "max_generations": 200, "chunk_size": 128},
+    "atari": {"population_size": 100, "truncation": 10, "sigma": PAPER_SIGMA,
+              "validation_episodes": 10, "max_generations": 100, "chunk_size": 25,
+              "eval_slots": 16, "env": {"max_episode_frames": SUCH_MAX_EPISODE_FRAMES}},
+}
+
+
+def defaults_for_env(env_id: str) -> dict:
+    """Config overrides that suit an environment's family (population, sigma, budget)."""
+    from .environments import get_spec
+
+    defaults = dict(_FAMILY_DEFAULTS[get_spec(env_id).family])
+    defaults["env"] = {"id": env_id, **defaults.get("env", {})}
+    return defaults

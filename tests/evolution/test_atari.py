@@ -1,0 +1,25 @@
+"""Atari smoke test: Frostbite with the Nature-DQN net, a few individuals, a few thousand frames."""
+
+from tests.factories import make_atari_config
+from worker.evolution import loop
+from worker.evolution.evaluation import Evaluator
+from worker.evolution.genome import Genome
+
+
+def test_frostbite_ga_generation_runs_with_the_nature_dqn_and_counts_skipped_frames():
+    config = make_atari_config(max_generations=2)
+    reports = list(loop.run(config))
+    assert len(reports) == 2
+    first = reports[0]
+    assert first.policy_params == 1_693_362
+    assert first.frames_evaluation % 4 == 0  # agent steps x frame-skip 4
+    assert all(f >= 0 for f in first.fitness)
+    assert reports[1].frames_total <= 2 * (3 + 3) * 1200
+
+
+def test_frostbite_episode_is_reproducible_from_genome_and_seed():
+    config = make_atari_config()
+    genome = Genome(5).mutate(6, 0.005, "theta")
+    first = Evaluator(config).evaluate([genome], [[21, 22]])
+    again = Evaluator(config, cache_bytes=0).evaluate([genome], [[21, 22]])
+    assert first.returns == again.returns and first.lengths == again.lengths

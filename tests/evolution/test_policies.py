@@ -1,0 +1,84 @@
+import numpy as np
+import torch
+
+from tests.factories import make_atari_config, make_config
+from worker.evolution.encoding import build_encoding
+from worker.evolution.policies import PolicyBatch, build_architecture
+
+
+def test_mlp_parameter_count_follows_the_layer_sizes():
+    arch = build_architecture(make_config())
+    assert arch.num_params == (4 * 64 + 64) + (64 * 64 + 64) + (64 * 2 + 2) == 4610
+    assert arch.layer_sizes() == {"fc1": 320, "fc2": 4160, "out": 130}
+
+
+def test_nature_dqn_has_the_1_69m_parameters_of_mnih_et_al():
+    arch = build_architecture(make_atari_config())
+    assert [layer.name for layer in arch.layers] == ["conv1", "conv2", "conv3", "dense", "out"]
+    assert arch.num_params == 8224 + 32832 + 36928 + (3136 * 512 + 512) + (512 * 18 + 18)
+    assert arch.num_params == 1_693_362
+
+
+def _reference_mlp(params: torch.Tensor, arch, x: torch.Tensor) -> torch.Tensor:
+    start = 0
+    for i, layer in enumerate(arch.layers):
+        n_in, n_out = layer.weight_shape
+        w = params[start:start + n_in * n_out].view(n_in, n_out)
+        b = params[start + n_in * n_out:start + layer.size]
+        x = x @ w + b
+        start += layer.size
+        if i < len(arch.layers) - 1:
+            x = torch.tanh(x)
+    return x
+
+
+def test_batched_mlp_forward_gives_each_row_its_own_policy():
+    config = make_config()
+    arch = build_architecture(config)
+    gen = torch.Generator().manual_seed(0)
+    params = torch.randn(5, arch.num_params, generator=gen)
+    obs = torch.randn(5, 4, generator=gen)
+    batch = PolicyBatch(arch, 5, torch.device("cpu"))
+    for row in range(5):
+        batch.set_row(row, params[row])
+    actions = batch.act(obs.numpy())
+    expected = [int(_reference_mlp(params[r], arch, obs[r]).argmax()) for r in range(5)]
+    assert actions.tolist() == expected
+
+
+def test_batched_cnn_forward_matches_separate_convolutions():
+    arch = build_architecture(make_atari_config())
+    encoding = build_encoding(make_atari_config())
+    params = torch.stack([encoding.init_vector(torch.Generator().manual_seed(s))
+                          for s in range(3)])
+    obs = np.random.default_rng(0).integers(0, 255, (3, 4, 84, 84), dtype=np.uint8)
+    batch = PolicyBatch(arch, 3, torch.device("cpu"))
+    for row in range(3):
+        batch.set_row(row, params[row])
+    batched = batch.act(obs)
+    for row in range(3):
+        single = PolicyBatch(arch, 1, torch.device("cpu"))
+        single.set_row(0, params[row])
+        assert single.act(obs[row:row + 1])[0] == batched[row]
+
+
+def test_continuous_head_maps_into_the_action_bounds():
+    config = make_config(env={"id": "Pendulum-v1"})
+    arch = build_architecture(config)
+    batch = PolicyBatch(arch, 4, torch.device("cpu"))
+    for row in range(4):
+        batch.set_row(row, torch.randn(arch.num_params) * 10)
+    actions = batch.act(np.random.default_rng(1).normal(size=(4, 3)).astype(np.float32))
+    assert actions.shape == (4, 1) and np.all(actions >= -2.0) and np.all(actions <= 2.0)
+
+
+def test_compacting_rows_keeps_each_remaining_policy():
+    arch = build_architecture(make_config())
+    params = torch.randn(6, arch.num_params, generator=torch.Generator().manual_seed(3))
+    obs = np.random.default_rng(2).normal(size=(6, 4)).astype(np.float32)
+    batch = PolicyBatch(arch, 6, torch.device("cpu"))
+    for row in range(6):
+        batch.set_row(row, params[row])
+    full = batch.act(obs)
+    batch.keep_rows(np.array([1, 4]))
+    assert batch.act(obs[[1, 4]]).tolist() == full[[1, 4]].tolist()

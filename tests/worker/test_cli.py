@@ -1,0 +1,83 @@
+"""`hne evolve` and `hne replay` as a user runs them: in a subprocess."""
+
+import json
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+HNE = [sys.executable, "-m", "worker.cli"]
+
+
+def _hne(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([*HNE, *args], capture_output=True, text=True, timeout=300)
+
+
+def test_evolve_writes_reports_and_an_elite_that_replays_to_its_recorded_returns(tmp_path: Path):
+    out = tmp_path / "run"
+    done = _hne("evolve", "--env", "CartPole-v1", "--algorithm", "ga", "--seed", "1",
+                "--generations", "3", "--population", "16", "--truncation", "4",
+                "--validation-episodes", "6", "--out", str(out))
+    assert done.returncode == 0, done.stderr
+    lines = (out / "generations.jsonl").read_text().splitlines()
+    assert [json.loads(line)["generation"] for line in lines] == [0, 1, 2]
+    elite = json.loads((out / "elite.json").read_text())
+    assert elite["format"] == "hne-elite" and elite["genome"]["format"] == "hne-genome"
+    assert elite["genome"] == json.loads(lines[-1])["elite"]
+    replay = _hne("replay", str(out / "elite.json"))
+    assert replay.returncode == 0, replay.stdout + replay.stderr
+    assert "matches the recorded validation returns" in replay.stdout
+    explicit = _hne("replay", str(out / "elite.json"), "--seeds",
+                    ",".join(str(s) for s in elite["validation"]["seeds"][:2]))
+    returns = [float(line.rsplit(" ", 1)[1]) for line in explicit.stdout.splitlines()[:2]]
+    assert returns == elite["validation"]["returns"][:2]
+
+
+def test_run_killed_mid_way_resumes_to_results_identical_to_an_uninterrupted_one(
+        tmp_path: Path):
+    args = ["--seed", "3", "--population", "24", "--truncation", "5", "--validation-episodes",
+            "10", "--generations", "8", "--quiet"]
+    reference = tmp_path / "reference"
+    assert _hne("evolve", *args, "--out", str(reference)).returncode == 0
+    killed = tmp_path / "killed"
+    process = subprocess.Popen([*HNE, "evolve", *args, "--out", str(killed)],
+                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    reports = killed / "generations.jsonl"
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and process.poll() is None:
+        if reports.exists() and len(reports.read_text().splitlines()) >= 2:
+            break
+        time.sleep(0.01)
+    process.send_signal(signal.SIGKILL)
+    process.wait()
+    assert 2 <= len(reports.read_text().splitlines()) < 8, "the kill came too late to test"
+    resumed = _hne("evolve", "--resume", "--quiet", "--out", str(killed))
+    assert resumed.returncode == 0, resumed.stderr
+
+    def fields(path):
+        return [{k: v for k, v in json.loads(line).items() if not k.endswith("wall_s")}
+                for line in (path / "generations.jsonl").read_text().splitlines()]
+
+    assert fields(killed) == fields(reference)
+    assert json.loads((killed / "elite.json").read_text()) == json.loads(
+        (reference / "elite.json").read_text())
+
+
+def test_bad_flag_value_is_a_clear_error_naming_the_field(tmp_path: Path):
+    done = _hne("evolve", "--sigma", "-1", "--out", str(tmp_path / "x"))
+    assert done.returncode == 2 and "sigma" in done.stderr and "Traceback" not in done.stderr
+    unknown = _hne("evolve", "--env", "Nope-v0", "--out", str(tmp_path / "y"))
+    assert unknown.returncode == 2 and "unknown environment 'Nope-v0'" in unknown.stderr
+
+
+def test_replay_of_a_malformed_file_is_a_clear_error(tmp_path: Path):
+    bad = tmp_path / "elite.json"
+    bad.write_text('{"format": "hne-elite", "version": 1, "config": {}, "genome": {}}')
+    done = _hne("replay", str(bad))
+    assert done.returncode == 2 and "elite." in done.stderr and "Traceback" not in done.stderr
+
+
+def test_presets_and_envs_are_listed():
+    assert "frostbite-paper-dne" in _hne("presets").stdout
+    assert "ALE/Frostbite-v5" in _hne("envs").stdout

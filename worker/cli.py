@@ -1,0 +1,226 @@
+"""The ``hne`` command line. Each verb imports what it needs when it runs, so ``hne --help``
+stays instant and no verb pays for another's dependencies."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+from pathlib import Path
+from typing import Any
+
+# Flag name → config field (nested with dots) for `hne evolve`.
+_EVOLVE_FLAGS: dict[str, tuple[str, type, str]] = {
+    "algorithm": ("algorithm", str, "ga (Deep GA) or rs (random search)"),
+    "seed": ("seed", int, "the run's seed"),
+    "population": ("population_size", int, "N, individuals per generation"),
+    "truncation": ("truncation", int, "T, parents are drawn from the top T"),
+    "sigma": ("sigma", float, "mutation power"),
+    "elite_candidates": ("elite_candidates", int, "C, candidates re-evaluated for the elite"),
+    "validation_episodes": ("validation_episodes", int, "E, episodes per elite candidate"),
+    "episodes": ("episodes_per_individual", int, "episodes per individual's fitness"),
+    "test_episodes": ("test_episodes", int, "episodes to test the final elite on"),
+    "generations": ("max_generations", int, "stop after this many generations"),
+    "max_frames": ("max_frames", int, "stop once this many training frames are used"),
+    "chunk_size": ("chunk_size", int, "individuals per evaluation chunk"),
+    "eval_slots": ("eval_slots", int, "episodes simulated side by side"),
+    "device": ("device", str, "cpu or cuda for the batched forward"),
+    "max_episode_frames": ("env.max_episode_frames", int, "cut episodes after this many frames"),
+}
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="hne", description="HNE Lab: deep neuroevolution.")
+    verbs = parser.add_subparsers(dest="verb", required=True)
+
+    evolve = verbs.add_parser("evolve", help="run a whole evolution in this process")
+    evolve.add_argument("--env", help="environment id (see `hne envs`)")
+    evolve.add_argument("--preset", help="start from a named preset (see `hne presets`)")
+    evolve.add_argument("--config", type=Path, help="a JSON or YAML file of config fields")
+    evolve.add_argument("--sticky", action="store_true", help="Atari: sticky actions")
+    for flag, (_field, kind, text) in _EVOLVE_FLAGS.items():
+        evolve.add_argument(f"--{flag.replace('_', '-')}", dest=flag, type=kind, help=text)
+    evolve.add_argument("--out", type=Path, required=True, help="directory for the results")
+    evolve.add_argument("--resume", action="store_true", help="continue the run saved in --out")
+    evolve.add_argument("--threads", type=int, default=1, help="torch threads (default 1)")
+    evolve.add_argument("--quiet", action="store_true", help="no progress table")
+
+    replay = verbs.add_parser("replay", help="decode an elite and run it")
+    replay.add_argument("file", type=Path, help="an elite.json written by evolve or the API")
+    replay.add_argument("--episodes", type=int, help="episodes to run (default: all recorded)")
+    replay.add_argument("--seeds", help="comma-separated episode seeds to use")
+    replay.add_argument("--base-seed", type=int, help="derive fresh episode seeds from this")
+
+    verbs.add_parser("presets", help="list the presets")
+    verbs.add_parser("envs", help="list the supported environments")
+
+    args = parser.parse_args(argv)
+    try:
+        return {"evolve": _evolve, "replay": _replay, "presets": _presets,
+                "envs": _envs}[args.verb](args)
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return 130
+
+
+def _fail(message: str) -> int:
+    print(f"hne: error: {message}", file=sys.stderr)
+    return 2
+
+
+def _config_from_args(args: argparse.Namespace):
+    from pydantic import ValidationError
+
+    from worker.evolution.config import RunConfig, _deep_merge
+    from worker.evolution.presets import defaults_for_env, get_preset
+
+    data: dict[str, Any] = {}
+    if args.preset:
+        data = get_preset(args.preset).config.model_dump()
+    elif args.env:
+        data = defaults_for_env(args.env)
+    else:
+        data = get_preset("cartpole-quick").config.model_dump()
+    if args.config:
+        data = _deep_merge(data, _read_mapping(args.config))
+    overrides: dict[str, Any] = {}
+    if args.env and args.preset:
+        overrides["env"] = {"id": args.env}
+    if args.sticky:
+        overrides.setdefault("env", {})["sticky_actions"] = True
+    for flag, (field, _kind, _text) in _EVOLVE_FLAGS.items():
+        value = getattr(args, flag)
+        if value is not None:
+            node = overrides
+            *parents, leaf = field.split(".")
+            for p in parents:
+                node = node.setdefault(p, {})
+            node[leaf] = value
+    try:
+        return RunConfig.model_validate(_deep_merge(data, overrides))
+    except ValidationError as exc:
+        raise ValueError(_format_validation(exc)) from None
+
+
+def _format_validation(exc) -> str:
+    lines = []
+    for err in exc.errors():
+        where = ".".join(str(p) for p in err["loc"]) or "config"
+        lines.append(f"{where}: {err['msg']}")
+    return "invalid config:\n  " + "\n  ".join(lines)
+
+
+def _read_mapping(path: Path) -> dict[str, Any]:
+    text = path.read_text()
+    if path.suffix in (".yaml", ".yml"):
+        import yaml
+
+        data = yaml.safe_load(text)
+    else:
+        data = json.loads(text)
+    if not isinstance(data, dict):
+        raise ValueError(f"{path}: expected a mapping of config fields")
+    return data
+
+
+def _evolve(args: argparse.Namespace) -> int:
+    import torch
+
+    torch.set_num_threads(args.threads)
+    from worker.evolution.config import RunConfig
+    from worker.evolution.exceptions import EvolutionError
+    from worker.evolution.ga import GAState
+    from worker.run_files import RunDirectory
+
+    out = RunDirectory(args.out)
+    try:
+        if args.resume:
+            config = RunConfig.model_validate_json(out.config_path.read_text())
+            state = GAState.model_validate_json(out.state_path.read_text())
+            out.drop_reports_from(state.generation)
+        else:
+            config = _config_from_args(args)
+            state = None
+            out.start(config)
+    except (ValueError, KeyError, OSError, EvolutionError) as exc:
+        return _fail(str(exc).strip("'\""))
+    from worker.evolution import loop
+    from worker.progress import Progress
+
+    progress = Progress(config, quiet=args.quiet)
+    try:
+        with progress:
+            for report in loop.run(config, state=state, on_state=out.save_state):
+                out.append(report, config)
+                progress.add(report)
+    except EvolutionError as exc:
+        return _fail(str(exc))
+    progress.summary(out.root)
+    return 0
+
+
+def _replay(args: argparse.Namespace) -> int:
+    import torch
+
+    torch.set_num_threads(1)
+    from worker.evolution import seeding
+    from worker.evolution.elite_file import load_elite
+    from worker.evolution.evaluation import Evaluator
+    from worker.evolution.exceptions import EvolutionError
+
+    try:
+        document = load_elite(args.file.read_bytes())
+        genome = document.genome_object()
+    except (OSError, EvolutionError) as exc:
+        return _fail(str(exc))
+    recorded: list[float] | None = None
+    if args.seeds:
+        seeds = [int(s) for s in args.seeds.split(",") if s.strip()]
+    elif args.base_seed is not None:
+        seeds = [seeding.env_seed(args.base_seed, "replay", e) for e in range(args.episodes or 10)]
+    else:
+        seeds = document.validation.seeds[: args.episodes or None]
+        recorded = document.validation.returns[: len(seeds)]
+    if args.episodes and len(seeds) > args.episodes:
+        seeds = seeds[: args.episodes]
+    evaluator = Evaluator(document.config, cache_bytes=0)
+    try:
+        result = evaluator.evaluate([genome], [seeds])
+    except EvolutionError as exc:
+        return _fail(str(exc))
+    returns = result.returns[0]
+    for seed, value in zip(seeds, returns, strict=True):
+        print(f"episode seed {seed}: return {value:g}")
+    mean = sum(returns) / len(returns)
+    print(f"mean return {mean:g} over {len(returns)} episodes ({result.frames} frames)")
+    if recorded is not None:
+        same = recorded == returns
+        print("matches the recorded validation returns" if same
+              else "DIFFERS from the recorded validation returns")
+        return 0 if same else 1
+    return 0
+
+
+def _presets(args: argparse.Namespace) -> int:
+    from worker.evolution.presets import PRESETS
+
+    for preset in PRESETS.values():
+        print(f"{preset.name:22s} {preset.description}")
+    return 0
+
+
+def _envs(args: argparse.Namespace) -> int:
+    from worker.evolution.environments import ENVIRONMENTS
+
+    for spec in ENVIRONMENTS.values():
+        action = f"{spec.action_size} actions" if spec.discrete else f"{spec.action_size}-d box"
+        print(f"{spec.id:26s} {spec.family:16s} obs {spec.observation_shape!s:14s} {action}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
+
+
+__all__ = ["main", "os"]

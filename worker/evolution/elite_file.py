@@ -1,0 +1,58 @@
+"""The elite document: a genome with the config that gives it meaning, and its recorded scores.
+
+A few hundred bytes that rebuild and replay the policy anywhere: ``hne replay elite.json``.
+"""
+
+from __future__ import annotations
+
+import json
+from typing import Any
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
+
+from .config import RunConfig
+from .exceptions import GenomeFormatError
+from .genome import Genome
+
+ELITE_FORMAT = "hne-elite"
+ELITE_FORMAT_VERSION = 1
+
+
+class RecordedEpisodes(BaseModel):
+    seeds: list[int]
+    returns: list[float]
+
+
+class EliteDocument(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+    format: str = ELITE_FORMAT
+    version: int = ELITE_FORMAT_VERSION
+    config: RunConfig
+    genome: dict[str, Any] = Field(description="The seed-list genome document.")
+    generation: int
+    validation: RecordedEpisodes
+    test: RecordedEpisodes | None = None
+
+    def genome_object(self) -> Genome:
+        return Genome.from_dict(self.genome)
+
+
+def load_elite(text: str | bytes) -> EliteDocument:
+    """Parse and check an elite document, with errors that name the bad field."""
+    try:
+        data = json.loads(text)
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise GenomeFormatError(f"elite: not valid JSON ({exc})") from None
+    if not isinstance(data, dict) or data.get("format") != ELITE_FORMAT:
+        raise GenomeFormatError(f"elite.format: expected {ELITE_FORMAT!r}")
+    if data.get("version") != ELITE_FORMAT_VERSION:
+        raise GenomeFormatError(f"elite.version: {data.get('version')!r} is not supported")
+    try:
+        document = EliteDocument.model_validate(data)
+    except ValidationError as exc:
+        first = exc.errors()[0]
+        where = ".".join(str(p) for p in first["loc"])
+        raise GenomeFormatError(f"elite.{where}: {first['msg']}") from None
+    document.genome_object()  # raises GenomeFormatError naming the field
+    return document
