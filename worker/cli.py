@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import sys
 from pathlib import Path
 from typing import Any
@@ -222,5 +221,3 @@ def _envs(args: argparse.Namespace) -> int:
 if __name__ == "__main__":
     sys.exit(main())
 
-
-__all__ = ["main", "os"]

@@ -96,7 +96,7 @@ class Decoder:
                             dtype=torch.float32)
         noise.mul_(mutation.sigma)
         if n == vector.numel():
-            return vector + noise
+            return noise.add_(vector)  # the child is built in the noise's memory: no copy
         child = vector.clone()
         child[part].add_(noise)
         return child

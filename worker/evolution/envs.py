@@ -109,16 +109,26 @@ class GymPool:
 
 
 class CartPolePool:
-    """``CartPoleVectorEnv`` with per-slot seeded starts; same episodes as ``CartPole-v1``."""
+    """``CartPoleVectorEnv`` with per-slot seeded starts; same episodes as ``CartPole-v1``.
+
+    Stepping a subset of slots gathers their state into a vector env of that size, steps it and
+    scatters the state back, so the cost follows the live episodes, not the pool's size.
+    """
 
     def __init__(self, config: EnvConfig, size: int) -> None:
-        from gymnasium.envs.classic_control.cartpole import CartPoleVectorEnv
-
         self.size = size
-        self.env = CartPoleVectorEnv(num_envs=size, max_episode_steps=episode_step_limit(config))
-        self.env.reset(seed=0)
+        self._max_steps = episode_step_limit(config)
+        self.env = self._vector_env(size)
+        self._subsets: dict[int, Any] = {}
         self._actions = np.zeros(size, dtype=np.int64)
         self._low, self._high = -0.05, 0.05  # CartPoleEnv.reset's default bounds
+
+    def _vector_env(self, n: int):
+        from gymnasium.envs.classic_control.cartpole import CartPoleVectorEnv
+
+        env = CartPoleVectorEnv(num_envs=n, max_episode_steps=self._max_steps)
+        env.reset(seed=0)
+        return env
 
     def start(self, slot: int, seed: int) -> np.ndarray:
         rng, _ = seeding.np_random(seed)
@@ -131,9 +141,23 @@ class CartPolePool:
 
     def step(self, slots: np.ndarray, actions: np.ndarray
              ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        self._actions[slots] = actions
-        obs, rewards, terminated, truncated, _ = self.env.step(self._actions)
-        return obs[slots], rewards[slots].astype(np.float64), (terminated | truncated)[slots]
+        k = len(slots)
+        if k == self.size:
+            self._actions[slots] = actions
+            obs, rewards, terminated, truncated, _ = self.env.step(self._actions)
+            return obs[slots], rewards[slots].astype(np.float64), (terminated | truncated)[slots]
+        sub = self._subsets.get(k)
+        if sub is None:
+            sub = self._subsets[k] = self._vector_env(k)
+        env = self.env
+        sub.state = env.state[:, slots]
+        sub.steps = env.steps[slots]
+        sub.prev_done = env.prev_done[slots]
+        obs, rewards, terminated, truncated, _ = sub.step(np.asarray(actions, dtype=np.int64))
+        env.state[:, slots] = sub.state
+        env.steps[slots] = sub.steps
+        env.prev_done[slots] = sub.prev_done
+        return obs, rewards.astype(np.float64), terminated | truncated
 
     def close(self) -> None:
         self.env.close()

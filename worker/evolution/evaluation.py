@@ -87,60 +87,73 @@ class Evaluator:
         start = time.perf_counter()
         params = self.decoder.policy_params(genomes)
         decode_s = time.perf_counter() - start
-        queue = [(g, e, seed) for g, row in enumerate(seeds) for e, seed in enumerate(row)]
-        returns = [[0.0] * len(row) for row in seeds]
-        lengths = [[0] * len(row) for row in seeds]
-        if not queue:
-            return EvaluationResult(returns, 0, 0, time.perf_counter() - start, decode_s, lengths)
+        # The episode queue, flattened genome by genome: episode q belongs to genome q_genome[q].
+        q_genome = np.repeat(np.arange(len(seeds)), [len(row) for row in seeds])
+        q_seed = [seed for row in seeds for seed in row]
+        n_queue = len(q_seed)
+        ep_return = np.zeros(n_queue, dtype=np.float64)
+        ep_length = np.zeros(n_queue, dtype=np.int64)
+        if n_queue:
+            self._run_queue(params, q_genome, q_seed, ep_return, ep_length)
+        returns = [[] for _ in seeds]
+        lengths = [[] for _ in seeds]
+        for q in range(n_queue):
+            returns[q_genome[q]].append(float(ep_return[q]))
+            lengths[q_genome[q]].append(int(ep_length[q]))
+        steps = int(ep_length.sum())
+        return EvaluationResult(returns, steps * self.spec.frame_skip, steps,
+                                time.perf_counter() - start, decode_s, lengths)
 
-        n_slots = min(self.config.eval_slots, len(queue))
+    def _run_queue(self, params: torch.Tensor, q_genome: np.ndarray, q_seed: list[int],
+                   ep_return: np.ndarray, ep_length: np.ndarray) -> None:
+        """Run every queued episode to its end; accumulate returns and lengths in place."""
+        n_queue = len(q_seed)
+        n_slots = min(self.config.eval_slots, n_queue)
         pool = self._pool(n_slots)
         policy = PolicyBatch(self.architecture, n_slots, self.device)
-        # Row r of the policy batch runs episode row_episode[r] in env slot row_slot[r].
+        # Row r of the policy batch runs queued episode row_episode[r] in env slot row_slot[r].
         row_slot = np.arange(n_slots)
-        row_episode = np.empty(n_slots, dtype=np.int64)
+        row_episode = np.arange(n_slots)
         obs = np.zeros((n_slots, *self.spec.observation_shape),
                        dtype=np.uint8 if self.spec.is_atari else np.float32)
-        next_episode = 0
-
-        def begin(row: int) -> None:
-            nonlocal next_episode
-            g, _e, seed = queue[next_episode]
-            row_episode[row] = next_episode
-            next_episode += 1
-            obs[row] = pool.start(int(row_slot[row]), seed)
-            policy.set_row(row, params[g])
-
         for row in range(n_slots):
-            begin(row)
+            obs[row] = pool.start(row, q_seed[row])
+            policy.set_row(row, params[q_genome[row]])
+        next_episode = n_slots
         alive = np.ones(n_slots, dtype=bool)
-        steps = 0
+        live = np.arange(n_slots)  # rows whose episode still runs; dead rows wait to be compacted
         while True:
             actions = policy.act(obs)
+            all_live = len(live) == len(alive)
+            new_obs, rewards, dones = pool.step(row_slot if all_live else row_slot[live],
+                                                actions if all_live else actions[live])
+            episodes = row_episode if all_live else row_episode[live]
+            if all_live:
+                obs[:] = new_obs
+            else:
+                obs[live] = new_obs
+            ep_return[episodes] += rewards
+            ep_length[episodes] += 1
+            if not dones.any():
+                continue
+            finished = live[dones]
+            refill = finished[: max(0, n_queue - next_episode)]
+            for row in refill:
+                row_episode[row] = next_episode
+                obs[row] = pool.start(int(row_slot[row]), q_seed[next_episode])
+                policy.set_row(int(row), params[q_genome[next_episode]])
+                next_episode += 1
+            if len(refill) == len(finished):
+                continue
+            alive[finished[len(refill):]] = False  # the queue is empty: these rows are done
             live = np.flatnonzero(alive)
-            new_obs, rewards, dones = pool.step(row_slot[live], actions[live])
-            obs[live] = new_obs
-            steps += len(live)
-            for i, row in enumerate(live):
-                g, e, _seed = queue[row_episode[row]]
-                returns[g][e] += float(rewards[i])
-                lengths[g][e] += 1
-                if dones[i]:
-                    if next_episode < len(queue):
-                        begin(row)
-                    else:
-                        alive[row] = False
-            n_alive = int(alive.sum())
-            if n_alive == 0:
-                break
-            if next_episode == len(queue) and n_alive <= len(alive) // 2:
-                keep = np.flatnonzero(alive)
-                policy.keep_rows(keep)
-                row_slot, row_episode, obs = row_slot[keep], row_episode[keep], obs[keep]
-                alive = np.ones(len(keep), dtype=bool)
-        frames = steps * self.spec.frame_skip
-        return EvaluationResult(returns, frames, steps, time.perf_counter() - start, decode_s,
-                                lengths)
+            if len(live) == 0:
+                return
+            if len(live) <= len(alive) // 2:  # compact, so the forward shrinks with the work
+                policy.keep_rows(live)
+                row_slot, row_episode, obs = row_slot[live], row_episode[live], obs[live]
+                alive = np.ones(len(live), dtype=bool)
+                live = np.arange(len(live))
 
     def close(self) -> None:
         for pool in self._pools.values():
