@@ -29,7 +29,7 @@ _EVOLVE_FLAGS: dict[str, tuple[str, type, str]] = {
 }
 
 
-def main(argv: list[str] | None = None) -> int:
+def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="hne", description="HNE Lab: deep neuroevolution.")
     verbs = parser.add_subparsers(dest="verb", required=True)
 
@@ -53,8 +53,11 @@ def main(argv: list[str] | None = None) -> int:
 
     verbs.add_parser("presets", help="list the presets")
     verbs.add_parser("envs", help="list the supported environments")
+    return parser
 
-    args = parser.parse_args(argv)
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
     try:
         return {"evolve": _evolve, "replay": _replay, "presets": _presets,
                 "envs": _envs}[args.verb](args)

@@ -1,0 +1,39 @@
+# HNE Lab. `make up` runs the system on its embedded defaults; `make test` runs the whole suite.
+# Both create .venv and install the project first when needed.
+
+PYTHON ?= python3
+VENV   := .venv
+PY     := $(VENV)/bin/python
+STAMP  := $(VENV)/.installed-stamp
+# Pinned exactly: a CPU build of this release lies on the development machines' disk; a range
+# pulls a multi-GB CUDA build. Installed first so that nothing else can choose another torch.
+TORCH  := torch==2.13.0
+OUT    ?= data/runs/cartpole-quick
+
+.PHONY: venv up test lint bench clean
+
+venv: $(STAMP)
+
+$(STAMP): pyproject.toml
+	test -x $(PY) || $(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --quiet --disable-pip-version-check "$(TORCH)"
+	$(PY) -m pip install --quiet --disable-pip-version-check -e ".[dev]"
+	touch $(STAMP)
+
+up: venv
+	$(VENV)/bin/hne evolve --preset cartpole-quick --out $(OUT)
+
+test: venv
+	$(VENV)/bin/ruff check .
+	$(PY) -m pytest
+
+lint: venv
+	$(VENV)/bin/ruff check .
+
+bench: venv
+	PYTHONPATH=.:bench $(PY) bench/bench_decode.py
+	PYTHONPATH=.:bench $(PY) bench/bench_cartpole_eval.py
+	PYTHONPATH=.:bench $(PY) bench/bench_atari_eval.py
+
+clean:
+	rm -rf $(VENV) .pytest_cache .ruff_cache
