@@ -23,3 +23,14 @@ def test_frostbite_episode_is_reproducible_from_genome_and_seed():
     first = Evaluator(config).evaluate([genome], [[21, 22]])
     again = Evaluator(config, cache_bytes=0).evaluate([genome], [[21, 22]])
     assert first.returns == again.returns and first.lengths == again.lengths
+
+
+def test_frostbite_net_scores_alone_as_it_does_among_other_nets():
+    config = make_atari_config(env={"max_episode_frames": 800})
+    genomes = [Genome(i).mutate(50 + i, 0.005, "theta") for i in range(3)]
+    seeds = [[31], [32], [33]]
+    evaluator = Evaluator(config)
+    together = evaluator.evaluate(genomes, seeds)
+    alone = [evaluator.evaluate([g], [s]) for g, s in zip(genomes, seeds, strict=True)]
+    assert [a.returns[0] for a in alone] == together.returns
+    assert [a.lengths[0] for a in alone] == together.lengths
