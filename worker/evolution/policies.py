@@ -172,7 +172,7 @@ class PolicyBatch:
                              b.reshape(-1), stride=layer.stride, groups=k)
                 x = y.view(k, layer.n_out, *y.shape[2:])
             else:
-                x = torch.baddbmm(b.unsqueeze(1), x.reshape(k, 1, -1), w).squeeze(1)
+                x = _dense(x.reshape(k, -1), w, b)
             if i < n_layers - 1:
                 x = torch.tanh(x) if self.arch.activation == "tanh" else torch.relu(x)
         return self._head(x)
@@ -182,3 +182,24 @@ class PolicyBatch:
             return out.argmax(dim=1).cpu().numpy()
         low, high = self.arch.action_low, self.arch.action_high
         return (low + (torch.tanh(out) + 1.0) * (0.5 * (high - low))).cpu().numpy()
+
+
+NARROW = 8  # layers with at most this many inputs skip the batched matmul
+
+
+def _dense(x: torch.Tensor, w: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
+    """Row r: ``x[r] @ w[r] + b[r]``, for k rows of different weights at once.
+
+    ``baddbmm`` runs k matrix-vector products; for layers with very few inputs (CartPole's 4)
+    its per-matrix overhead dominates, so those are a few whole-batch multiply-adds instead, in
+    input order. Neither path's summation order depends on k, so a row's result is the same
+    whichever other rows share the batch (tests pin this).
+    """
+    n_in = w.shape[1]
+    if n_in <= NARROW:
+        y = torch.addcmul(b, x[:, 0:1], w[:, 0])
+        for i in range(1, n_in):
+            y.addcmul_(x[:, i:i + 1], w[:, i])
+        return y
+    return torch.baddbmm(b.unsqueeze(1), x.unsqueeze(1), w).squeeze(1)
+
