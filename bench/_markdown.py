@@ -30,7 +30,8 @@ def machine() -> str:
     import torch
 
     return (f"{cpu}, {os.cpu_count()} cores, Python {platform.python_version()}, "
-            f"torch {torch.__version__}, {torch.get_num_threads()} torch thread(s)")
+            f"torch {torch.__version__} ({torch.backends.cpu.get_cpu_capability()} kernels), "
+            f"{torch.get_num_threads()} torch thread(s)")
 
 
 def table(headers: list[str], rows: list[list[object]]) -> str:

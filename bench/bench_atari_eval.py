@@ -8,6 +8,10 @@ engine runs one grouped convolution per conv layer and one ``baddbmm`` per dense
 
 from __future__ import annotations
 
+import worker  # noqa: F401  (first: pins torch's CPU kernels, worker/numerics.py)
+
+# isort: split
+
 import sys
 import time
 

@@ -7,6 +7,10 @@ is measured against it in the same process. Usage: python bench/bench_cartpole_e
 
 from __future__ import annotations
 
+import worker  # noqa: F401  (first: pins torch's CPU kernels, worker/numerics.py)
+
+# isort: split
+
 import sys
 import time
 

@@ -5,6 +5,10 @@ Usage: python bench/bench_decode.py
 
 from __future__ import annotations
 
+import worker  # noqa: F401  (first: pins torch's CPU kernels, worker/numerics.py)
+
+# isort: split
+
 import time
 
 import torch

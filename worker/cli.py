@@ -197,6 +197,11 @@ def _replay(args: argparse.Namespace) -> int:
     mean = sum(returns) / len(returns)
     print(f"mean return {mean:g} over {len(returns)} episodes ({result.frames} frames)")
     if recorded is not None:
+        from worker.numerics import numerics_profile
+
+        here = numerics_profile()
+        if document.numerics and document.numerics != here:
+            print(f"note: recorded under {document.numerics}, replayed under {here}")
         same = recorded == returns
         print("matches the recorded validation returns" if same
               else "DIFFERS from the recorded validation returns")

@@ -14,6 +14,7 @@ from worker.evolution.config import RunConfig
 from worker.evolution.elite_file import EliteDocument, RecordedEpisodes
 from worker.evolution.ga import GAState
 from worker.evolution.reports import GenerationReport, TestReport
+from worker.numerics import numerics_profile
 
 
 class RunDirectory:
@@ -56,7 +57,8 @@ class RunDirectory:
                                      generation=report.generation,
                                      validation=RecordedEpisodes(
                                          seeds=report.validation_seeds,
-                                         returns=report.elite_validation_returns))
+                                         returns=report.elite_validation_returns),
+                                     numerics=numerics_profile())
         else:
             document = EliteDocument.model_validate_json(self.elite_path.read_text())
             document.test = RecordedEpisodes(seeds=report.test_seeds, returns=report.test_returns)

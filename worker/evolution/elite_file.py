@@ -33,6 +33,10 @@ class EliteDocument(BaseModel):
     generation: int
     validation: RecordedEpisodes
     test: RecordedEpisodes | None = None
+    numerics: dict[str, str] = Field(
+        default_factory=dict,
+        description="The numeric profile the returns were recorded under (torch version, CPU "
+        "kernels); a replay under another profile may differ.")
 
     def genome_object(self) -> Genome:
         return Genome.from_dict(self.genome)

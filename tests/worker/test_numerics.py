@@ -1,0 +1,30 @@
+import subprocess
+import sys
+
+
+def _capability(code: str, env_extra: dict[str, str] | None = None) -> str:
+    import os
+
+    env = {k: v for k, v in os.environ.items()
+           if k not in ("ATEN_CPU_CAPABILITY", "MKL_CBWR", "ONEDNN_MAX_CPU_ISA")}
+    env.update(env_extra or {})
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env,
+                          check=True, timeout=120)
+    return done.stdout.strip()
+
+
+def test_importing_worker_pins_torch_cpu_kernels_to_avx2():
+    code = ("import worker, torch; from worker.numerics import numerics_profile; "
+            "p = numerics_profile(); print(p['cpu_capability'], p['mkl_cbwr'])")
+    assert _capability(code) == "AVX2 AVX2"
+
+
+def test_this_test_process_runs_with_the_pinned_profile():
+    import torch
+
+    assert torch.backends.cpu.get_cpu_capability() == "AVX2"
+
+
+def test_native_numerics_can_be_chosen_explicitly():
+    code = "import worker, os; print(os.environ.get('MKL_CBWR', 'unset'))"
+    assert _capability(code, {"HNE_NUMERICS": "native"}) == "unset"
