@@ -113,7 +113,7 @@ def test_state_round_trips_through_json_and_resumes_identically():
         task = algorithm.ask(state)
         state, report = algorithm.tell(state, task, evaluator.evaluate(task.genomes, task.seeds))
         if report is not None:
-            resumed_reports.append(report)
+            resumed_reports.append(loop.with_diagnostics(evaluator, report))
         saved.append(state.model_dump_json())
         state = GAState.model_validate_json(saved[-1])  # as if the process restarted here
     assert [r.model_dump(exclude=_TIMINGS) for r in resumed_reports] == [

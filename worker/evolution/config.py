@@ -101,6 +101,55 @@ class PolicyConfig(_Strict):
         return value
 
 
+class HyperConfig(_Strict):
+    """HNE: a static hypernetwork H generates the policy's weights, chunk by chunk, from one
+    embedding z per chunk (Ha, Dai & Le 2016); the genome holds H and the z vectors."""
+
+    z_dim: int = Field(32, ge=1, le=1024, description="Length of each chunk's embedding z.")
+    hidden_sizes: tuple[int, ...] = Field(
+        (128, 128), min_length=1, max_length=4,
+        description="Widths of H's hidden layers (the paper's Table 2: 128, 128).",
+    )
+    chunk_size: int = Field(
+        256, ge=1, le=65_536,
+        description="Weights generated per z: each policy layer is cut into chunks of this size "
+        "(the last one truncated).",
+    )
+    generate_biases: bool = Field(
+        False,
+        description="Generate the policy's biases too; by default they are evolved directly "
+        "(mutated with H).",
+    )
+    z_mutation_prob: float = Field(
+        0.5, ge=0.0, le=1.0,
+        description="Probability that a mutation touches the z vectors rather than H (the "
+        "paper's 'z_v evolution P').",
+    )
+    sigma_h: float | None = Field(
+        None, gt=0.0, le=10.0, description="Mutation power on H (and direct biases); None: sigma."
+    )
+    sigma_z: float | None = Field(
+        None, gt=0.0, le=10.0, description="Mutation power on the z vectors; None: sigma."
+    )
+    scale_mode: Literal["auto", "constant"] = Field(
+        "auto",
+        description="'auto': a per-layer factor, derived at initialisation, makes each generated "
+        "layer's std equal the direct encoding's init std; 'constant': one factor for all.",
+    )
+    scale_constant: float = Field(
+        0.1, gt=0.0, le=1000.0,
+        description="The single multiplication constant of scale_mode='constant' (the paper's).",
+    )
+
+    @field_validator("hidden_sizes")
+    @classmethod
+    def _widths(cls, value: tuple[int, ...]) -> tuple[int, ...]:
+        for width in value:
+            if not 1 <= width <= 4096:
+                raise ValueError("every hidden size must be between 1 and 4096")
+        return value
+
+
 class RunConfig(_Strict):
     """Everything that determines a run: same config and seed, same results, bit for bit."""
 
@@ -109,8 +158,13 @@ class RunConfig(_Strict):
         description="'ga': the Deep GA of Such et al. (truncation selection, one elite); 'rs': "
         "random search, N fresh genomes every generation (the paper's baseline).",
     )
-    encoding: Literal["direct"] = Field(
-        "direct", description="'direct': the genome's parameters are the policy's weights (DNE)."
+    encoding: Literal["direct", "hyper"] = Field(
+        "direct",
+        description="'direct': the genome's parameters are the policy's weights (DNE); 'hyper': "
+        "they are a hypernetwork and embeddings that generate them (HNE).",
+    )
+    hyper: HyperConfig = Field(
+        default_factory=HyperConfig, description="The hypernetwork, when encoding is 'hyper'."
     )
     env: EnvConfig = Field(default_factory=EnvConfig, description="The environment.")
     policy: PolicyConfig = Field(default_factory=PolicyConfig, description="The policy network.")

@@ -17,6 +17,7 @@ from .exceptions import IncompatibleGenomeError
 from .genome import Genome
 
 DEFAULT_CACHE_BYTES = 512 * 1024 * 1024
+SCALE_CACHE_ENTRIES = 4096
 
 
 class ParameterCache:
@@ -63,6 +64,7 @@ class Decoder:
         self.cache = cache
         self._generator = torch.Generator(device="cpu")
         self._targets = encoding.targets
+        self._scales: OrderedDict[int, torch.Tensor] = OrderedDict()
 
     def decode(self, genome: Genome) -> torch.Tensor:
         """The genome's parameter vector (float32, CPU). Treat it as read-only: it may be cached."""
@@ -101,7 +103,20 @@ class Decoder:
         child[part].add_(noise)
         return child
 
+    def scales(self, genome: Genome) -> torch.Tensor:
+        """The derived factors of the genome's lineage (from its init seed, never evolved)."""
+        scales = self._scales.get(genome.init_seed)
+        if scales is None:
+            root = self.encoding.init_vector(self._generator.manual_seed(genome.init_seed))
+            scales = self._scales[genome.init_seed] = self.encoding.init_scales(root)
+            if len(self._scales) > SCALE_CACHE_ENTRIES:
+                self._scales.popitem(last=False)
+        else:
+            self._scales.move_to_end(genome.init_seed)
+        return scales
+
     def policy_params(self, genomes: list[Genome]) -> torch.Tensor:
-        """(k, num_params) policy weights of several genomes."""
+        """(k, num_params) policy weights of several genomes, generated in batches."""
         vectors = torch.stack([self.decode(g) for g in genomes])
-        return self.encoding.policy_params(vectors)
+        scales = torch.stack([self.scales(g) for g in genomes])
+        return self.encoding.policy_params(vectors, scales)

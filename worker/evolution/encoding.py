@@ -1,8 +1,9 @@
 """Encodings: how a genome's parameter vector becomes the policy's weights.
 
 The direct encoding (DNE) is the identity: the genome's vector *is* the policy's flat weight
-vector and every mutation targets all of it (target ``theta``). The hypernetwork encoding builds
-on the same interface: its genome vector holds H and z, and ``policy_params`` generates weights.
+vector and every mutation targets all of it (target ``theta``). The hypernetwork encoding
+(``hyper.py``, HNE) has the same interface: its genome vector holds H and z, and
+``policy_params`` generates the weights.
 """
 
 from __future__ import annotations
@@ -29,12 +30,25 @@ class Encoding(Protocol):
         """The mutable parts of the genome vector, by the names stored in mutations."""
         ...
 
+    @property
+    def scale_names(self) -> list[str]:
+        """Names of the derived per-layer factors (none for the direct encoding)."""
+        ...
+
     def init_vector(self, generator: torch.Generator) -> torch.Tensor:
         """A fresh genome vector drawn from ``generator`` (seeded with the init seed)."""
         ...
 
-    def policy_params(self, genome_vectors: torch.Tensor) -> torch.Tensor:
-        """(k, genome_size) genome vectors → (k, num_params) flat policy weights."""
+    def init_scales(self, init_vector: torch.Tensor) -> torch.Tensor:
+        """The lineage's derived factors, from its initial genome vector."""
+        ...
+
+    def parts(self, vector: torch.Tensor) -> dict[str, torch.Tensor]:
+        """Named parts of a genome vector worth their own weight statistics."""
+        ...
+
+    def policy_params(self, genome_vectors: torch.Tensor, scales: torch.Tensor) -> torch.Tensor:
+        """(k, genome_size) genome vectors and their lineages' scales → (k, num_params)."""
         ...
 
 
@@ -55,16 +69,28 @@ class DirectEncoding:
     def targets(self) -> dict[str, slice]:
         return {TARGET_ALL: slice(0, self.genome_size)}
 
+    @property
+    def scale_names(self) -> list[str]:
+        return []
+
     def init_vector(self, generator: torch.Generator) -> torch.Tensor:
         vector = torch.randn(self.genome_size, generator=generator, dtype=torch.float32)
         return vector.mul_(self._std)
 
-    def policy_params(self, genome_vectors: torch.Tensor) -> torch.Tensor:
+    def init_scales(self, init_vector: torch.Tensor) -> torch.Tensor:
+        return torch.zeros(0)
+
+    def parts(self, vector: torch.Tensor) -> dict[str, torch.Tensor]:
+        return {}
+
+    def policy_params(self, genome_vectors: torch.Tensor, scales: torch.Tensor) -> torch.Tensor:
         return genome_vectors
 
 
 def build_encoding(config: RunConfig) -> Encoding:
     architecture = build_architecture(config)
-    if config.encoding == "direct":
-        return DirectEncoding(architecture)
-    raise ValueError(f"encoding: {config.encoding!r} is not implemented")
+    if config.encoding == "hyper":
+        from .hyper import HyperEncoding
+
+        return HyperEncoding(architecture, config.hyper)
+    return DirectEncoding(architecture)

@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import torch
 
+from . import weight_stats
 from .config import RunConfig
 from .decoding import DEFAULT_CACHE_BYTES, Decoder, ParameterCache
 from .encoding import build_encoding
@@ -154,6 +155,21 @@ class Evaluator:
                 row_slot, row_episode, obs = row_slot[live], row_episode[live], obs[live]
                 alive = np.ones(len(live), dtype=bool)
                 live = np.arange(len(live))
+
+    def diagnostics(self, genome: Genome, with_direct_init: bool = False) -> dict:
+        """Weight statistics and layer scales of one genome, for its generation report."""
+        vector = self.decoder.decode(genome)
+        scales = self.decoder.scales(genome)
+        params = self.encoding.policy_params(vector.unsqueeze(0), scales.unsqueeze(0))[0]
+        arch = self.architecture
+        out = {
+            "layer_scales": dict(zip(self.encoding.scale_names, scales.tolist(), strict=True)),
+            "weight_stats": weight_stats.policy_stats(params, arch),
+            "genome_stats": weight_stats.genome_stats(vector, self.encoding),
+        }
+        if with_direct_init:
+            out["direct_init_stats"] = weight_stats.direct_init_stats(arch, genome.init_seed)
+        return out
 
     def close(self) -> None:
         for pool in self._pools.values():

@@ -107,9 +107,20 @@ class DeepGA:
                                           generation, index))
 
     def _mutation_target(self, generation: int, index: int) -> str:
-        return self.mutation_target
+        if self.config.encoding != "hyper":
+            return self.mutation_target
+        from .hyper import TARGET_H, TARGET_Z
+
+        touches_z = seeding.bernoulli(self.config.seed, seeding.PURPOSE_HYPER_TARGET,
+                                      self.config.hyper.z_mutation_prob, generation, index)
+        return TARGET_Z if touches_z else TARGET_H
 
     def _mutation_sigma(self, target: str) -> float:
+        hyper = self.config.hyper
+        if self.config.encoding == "hyper":
+            specific = hyper.sigma_z if target == "z" else hyper.sigma_h
+            if specific is not None:
+                return specific
         return self.config.sigma
 
     def _child(self, parents: list[Genome], generation: int, index: int) -> Genome:

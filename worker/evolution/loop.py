@@ -7,6 +7,7 @@ from collections.abc import Callable, Iterator
 from .config import RunConfig
 from .evaluation import EvaluationResult, Evaluator
 from .ga import DeepGA, EvaluationTask, GAState
+from .genome import Genome
 from .reports import GenerationReport, TestReport
 
 
@@ -30,5 +31,14 @@ def run(config: RunConfig, evaluator: Evaluator | None = None, state: GAState | 
         state, report = algorithm.tell(state, task, result)
         if on_state is not None:
             on_state(state)
+        if isinstance(report, GenerationReport):
+            report = with_diagnostics(evaluator, report)
         if report is not None:
             yield report
+
+
+def with_diagnostics(evaluator: Evaluator, report: GenerationReport) -> GenerationReport:
+    """The report with the elite's weight statistics and layer scales filled in."""
+    extra = evaluator.diagnostics(Genome.from_dict(report.elite),
+                                  with_direct_init=report.generation == 0)
+    return report.model_copy(update=extra)

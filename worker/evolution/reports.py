@@ -5,6 +5,8 @@ from __future__ import annotations
 import numpy as np
 from pydantic import BaseModel, Field
 
+from .weight_stats import TensorStats
+
 QUANTILES = (0.05, 0.25, 0.75, 0.95)
 
 
@@ -64,6 +66,15 @@ class GenerationReport(BaseModel):
     genome_size: int
     policy_params: int
     done: bool = Field(description="True for the run's last generation.")
+    layer_scales: dict[str, float] = Field(
+        default_factory=dict, description="HNE: the elite lineage's derived per-layer factors.")
+    weight_stats: list[TensorStats] = Field(
+        default_factory=list, description="The elite's policy weights, layer by layer.")
+    genome_stats: list[TensorStats] = Field(
+        default_factory=list, description="HNE: the elite's H parameters and z vectors.")
+    direct_init_stats: list[TensorStats] = Field(
+        default_factory=list,
+        description="Generation 0 only: the direct encoding's init distribution of each layer.")
 
 
 class TestReport(BaseModel):
