@@ -34,6 +34,7 @@ bench: venv
 	PYTHONPATH=.:bench $(PY) bench/bench_decode.py
 	PYTHONPATH=.:bench $(PY) bench/bench_cartpole_eval.py
 	PYTHONPATH=.:bench $(PY) bench/bench_atari_eval.py
+	PYTHONPATH=.:bench $(PY) bench/bench_lunarlander.py
 
 clean:
 	rm -rf $(VENV) .pytest_cache .ruff_cache

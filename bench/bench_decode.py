@@ -1,4 +1,5 @@
-"""Decoding a child from a cached parent vs one ``randn`` of the genome's size (Nature-DQN).
+"""Decoding a child from a cached parent vs one ``randn`` of the policy's size (Nature-DQN),
+for the direct encoding and for HNE (where the policy is generated through the hypernetwork).
 
 Usage: python bench/bench_decode.py
 """
@@ -32,6 +33,24 @@ def median_ms(fn, repeats: int = REPEATS) -> float:
         fn()
         times.append(time.perf_counter() - start)
     return sorted(times)[len(times) // 2] * 1e3
+
+
+def hne_child(config: RunConfig, children) -> tuple[float, float, int]:
+    """Median time to decode an HNE child and generate its 1.69M policy weights."""
+    hyper = config.with_overrides({"encoding": "hyper"})
+    encoding = build_encoding(hyper)
+    decoder = Decoder(encoding, ParameterCache(1 << 30))
+    parent = Genome(3)
+    for i in range(99):
+        parent = parent.mutate(20_000 + i, 0.005, "z" if i % 2 else "H")
+    decoder.policy_params([parent])
+
+    def one() -> None:
+        n = next(children)
+        decoder.policy_params([parent.mutate(n, 0.005, "z" if n % 2 else "H")])
+
+    ratio = encoding.architecture.num_params / encoding.genome_size
+    return median_ms(one), ratio, encoding.genome_size
 
 
 def main() -> None:
@@ -68,12 +87,19 @@ def main() -> None:
     replay_ms = median_ms(lambda: naive.decode(parent.mutate(1, 0.005, "theta")), repeats=3)
 
     rows = [
-        ["one `torch.randn` of the genome's size", f"{randn:.2f}", "1.00×", ""],
+        ["one `torch.randn` of the policy's size", f"{randn:.2f}", "1.00×", ""],
         ["child of a cached parent (one randn, one multiply, one add)", f"{child_ms:.2f}",
          f"**{child_ms / randn:.2f}×**", f"≤ {GOAL}× " + ("met" if child_ms / randn <= GOAL
                                                           else "not met")],
         ["naive replay of a 100-mutation genome (no cache)", f"{replay_ms:.1f}",
          f"{replay_ms / randn:.0f}×", ""],
+    ]
+    hne_child_ms, hne_ratio, hne_genome = hne_child(config, children)
+    rows += [
+        ["HNE: child of a cached parent, policy generated through H (z or H mutated)",
+         f"{hne_child_ms:.2f}", f"**{hne_child_ms / randn:.2f}×**", "measured, no goal"],
+        [f"HNE genome: {hne_genome:,} parameters for the {size:,} of the policy",
+         "", f"**{hne_ratio:.1f}× smaller**", "≥ 5× " + ("met" if hne_ratio >= 5 else "not met")],
     ]
     body = table(["operation", "median ms", "÷ randn", "goal"], rows)
     body += (f"\n\nNature-DQN, {size:,} parameters, float32, 1 torch thread, median of {REPEATS}.")

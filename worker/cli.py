@@ -12,6 +12,10 @@ from typing import Any
 # Flag name → config field (nested with dots) for `hne evolve`.
 _EVOLVE_FLAGS: dict[str, tuple[str, type, str]] = {
     "algorithm": ("algorithm", str, "ga (Deep GA) or rs (random search)"),
+    "encoding": ("encoding", str, "direct (DNE) or hyper (HNE, a hypernetwork)"),
+    "z_dim": ("hyper.z_dim", int, "HNE: length of each chunk's embedding"),
+    "hyper_chunk": ("hyper.chunk_size", int, "HNE: weights generated per embedding"),
+    "z_mutation_prob": ("hyper.z_mutation_prob", float, "HNE: chance a mutation touches z"),
     "seed": ("seed", int, "the run's seed"),
     "population": ("population_size", int, "N, individuals per generation"),
     "truncation": ("truncation", int, "T, parents are drawn from the top T"),

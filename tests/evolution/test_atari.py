@@ -34,3 +34,13 @@ def test_frostbite_net_scores_alone_as_it_does_among_other_nets():
     alone = [evaluator.evaluate([g], [s]) for g, s in zip(genomes, seeds, strict=True)]
     assert [a.returns[0] for a in alone] == together.returns
     assert [a.lengths[0] for a in alone] == together.lengths
+
+
+def test_frostbite_hne_generation_runs_with_a_generated_nature_dqn():
+    config = make_atari_config(encoding="hyper", max_generations=1,
+                               env={"max_episode_frames": 400})
+    (report,) = list(loop.run(config))
+    assert report.policy_params == 1_693_362 and report.genome_size < report.policy_params / 5
+    assert [s.name for s in report.weight_stats] == ["conv1", "conv2", "conv3", "dense", "out"]
+    assert set(report.layer_scales) == {f"{n}.weight" for n in
+                                        ("conv1", "conv2", "conv3", "dense", "out")}

@@ -85,6 +85,22 @@ def test_paper_preset_has_table_1_values():
     assert not config.env.sticky_actions
 
 
+def test_paper_hne_preset_is_the_dne_preset_with_the_hypernetwork():
+    dne = get_preset("frostbite-paper-dne").config
+    hne = get_preset("frostbite-paper-hne").config
+    assert hne.encoding == "hyper" and hne.hyper.z_mutation_prob == 0.5
+    assert hne.model_dump(exclude={"encoding"}) == dne.model_dump(exclude={"encoding"})
+
+
+def test_hyper_config_bounds_name_the_field():
+    with pytest.raises(ValidationError) as info:
+        RunConfig.model_validate({"encoding": "hyper", "hyper": {"z_mutation_prob": 1.5}})
+    assert _error_locations(info.value) == ["hyper.z_mutation_prob"]
+    with pytest.raises(ValidationError) as info:
+        RunConfig.model_validate({"encoding": "indirect"})
+    assert _error_locations(info.value) == ["encoding"]
+
+
 def test_all_presets_and_env_defaults_validate():
     assert "cartpole-quick" in PRESETS
     for env_id in ENVIRONMENTS:

@@ -38,3 +38,10 @@ def test_random_search_runs_end_to_end_with_the_same_reports():
     assert [r.generation for r in reports] == [0, 1, 2]
     assert all(r.algorithm == "rs" and len(r.fitness) == 64 for r in reports)
     assert reports[-1].done and reports[-1].frames_total > 0
+
+
+@pytest.mark.slow
+def test_hne_ga_solves_cartpole_within_50_generations_for_3_of_5_seeds():
+    base = get_preset("cartpole-quick").config.with_overrides({"encoding": "hyper"})
+    solved = [_generations_to_solve(base.with_overrides({"seed": s}), 50) for s in range(1, 6)]
+    assert sum(g is not None for g in solved) >= 3, solved

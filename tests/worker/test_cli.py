@@ -64,6 +64,18 @@ def test_run_killed_mid_way_resumes_to_results_identical_to_an_uninterrupted_one
         (reference / "elite.json").read_text())
 
 
+def test_hne_run_writes_an_elite_that_replays_to_its_recorded_returns(tmp_path: Path):
+    out = tmp_path / "hne"
+    done = _hne("evolve", "--encoding", "hyper", "--seed", "2", "--generations", "2",
+                "--population", "12", "--truncation", "3", "--validation-episodes", "4",
+                "--quiet", "--out", str(out))
+    assert done.returncode == 0, done.stderr
+    elite = json.loads((out / "elite.json").read_text())
+    assert elite["config"]["encoding"] == "hyper"
+    replay = _hne("replay", str(out / "elite.json"))
+    assert replay.returncode == 0 and "matches the recorded" in replay.stdout, replay.stdout
+
+
 def test_bad_flag_value_is_a_clear_error_naming_the_field(tmp_path: Path):
     done = _hne("evolve", "--sigma", "-1", "--out", str(tmp_path / "x"))
     assert done.returncode == 2 and "sigma" in done.stderr and "Traceback" not in done.stderr
