@@ -118,3 +118,9 @@ def test_overrides_merge_nested_fields_and_revalidate():
 def test_config_json_round_trips():
     config = get_preset("frostbite-paper-rs").config
     assert RunConfig.model_validate_json(config.model_dump_json()) == config
+
+
+def test_a_bad_layer_width_names_its_position():
+    with pytest.raises(ValidationError) as info:
+        RunConfig.model_validate({"policy": {"hidden_sizes": [64, 0]}})
+    assert _error_locations(info.value) == ["policy.hidden_sizes.1"]

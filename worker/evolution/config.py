@@ -7,7 +7,7 @@ silently falls back to a default.
 
 from __future__ import annotations
 
-from typing import Literal, Self
+from typing import Annotated, Literal, Self
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
@@ -18,6 +18,9 @@ DEFAULT_ENV_ID = "CartPole-v1"
 DEFAULT_HIDDEN_SIZES = (64, 64)
 MAX_POPULATION = 100_000
 MAX_GENERATIONS = 1_000_000
+MAX_LAYER_WIDTH = 4096
+
+LayerWidth = Annotated[int, Field(ge=1, le=MAX_LAYER_WIDTH)]
 
 
 class _Strict(BaseModel):
@@ -84,7 +87,7 @@ class PolicyConfig(_Strict):
         description="'mlp' for vector observations, 'nature_cnn' (the Nature-DQN net) for Atari "
         "frames; 'auto' picks by environment.",
     )
-    hidden_sizes: tuple[int, ...] = Field(
+    hidden_sizes: tuple[LayerWidth, ...] = Field(
         DEFAULT_HIDDEN_SIZES, min_length=0, max_length=8,
         description="MLP only: width of each hidden layer.",
     )
@@ -92,21 +95,13 @@ class PolicyConfig(_Strict):
         "tanh", description="MLP only: hidden-layer nonlinearity (the Nature-DQN uses relu)."
     )
 
-    @field_validator("hidden_sizes")
-    @classmethod
-    def _widths(cls, value: tuple[int, ...]) -> tuple[int, ...]:
-        for width in value:
-            if not 1 <= width <= 4096:
-                raise ValueError("every hidden size must be between 1 and 4096")
-        return value
-
 
 class HyperConfig(_Strict):
     """HNE: a static hypernetwork H generates the policy's weights, chunk by chunk, from one
     embedding z per chunk (Ha, Dai & Le 2016); the genome holds H and the z vectors."""
 
     z_dim: int = Field(32, ge=1, le=1024, description="Length of each chunk's embedding z.")
-    hidden_sizes: tuple[int, ...] = Field(
+    hidden_sizes: tuple[LayerWidth, ...] = Field(
         (128, 128), min_length=1, max_length=4,
         description="Widths of H's hidden layers (the paper's Table 2: 128, 128).",
     )
@@ -140,14 +135,6 @@ class HyperConfig(_Strict):
         0.1, gt=0.0, le=1000.0,
         description="The single multiplication constant of scale_mode='constant' (the paper's).",
     )
-
-    @field_validator("hidden_sizes")
-    @classmethod
-    def _widths(cls, value: tuple[int, ...]) -> tuple[int, ...]:
-        for width in value:
-            if not 1 <= width <= 4096:
-                raise ValueError("every hidden size must be between 1 and 4096")
-        return value
 
 
 class RunConfig(_Strict):
