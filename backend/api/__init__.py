@@ -1,0 +1,11 @@
+"""The REST API under /api/v1: one thin route module per resource."""
+
+from fastapi import APIRouter
+
+from .routes import compare, elites, events, generations, meta, runs
+
+API_PREFIX = "/api/v1"
+
+api_router = APIRouter(prefix=API_PREFIX)
+for module in (meta, runs, generations, elites, compare, events):
+    api_router.include_router(module.router)

@@ -1,0 +1,69 @@
+"""Compare runs or groups: curves on a common frames grid with 95% bootstrap bands, and the
+final scores with a significance test and effect size between every pair of groups."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from fastapi import APIRouter
+from sqlalchemy import select
+
+from ... import compare as stats
+from ...deps import ReadAccess, SessionDep
+from ...exceptions import InvalidRequestError
+from ...models import Generation, Run
+from ...schemas import CompareRequest
+
+router = APIRouter(tags=["compare"])
+MAX_RUNS = 500
+
+
+def _curve(session, run_id: int) -> tuple[np.ndarray, np.ndarray]:
+    rows = session.execute(select(Generation.frames_total, Generation.elite_validation_mean)
+                           .where(Generation.run_id == run_id)
+                           .order_by(Generation.index)).all()
+    return (np.array([r[0] for r in rows], dtype=np.int64),
+            np.array([r[1] for r in rows], dtype=np.float64))
+
+
+@router.post("/compare", dependencies=[ReadAccess])
+def compare(body: CompareRequest, session: SessionDep) -> dict[str, Any]:
+    if not body.runs and not body.groups:
+        raise InvalidRequestError("runs: give run ids or groups to compare", field="runs")
+    members: dict[str, list[Run]] = {}
+    if body.groups:
+        for group in body.groups:
+            runs = session.scalars(select(Run).where(Run.group_name == group)
+                                   .order_by(Run.id)).all()
+            if not runs:
+                raise InvalidRequestError(f"groups: no runs in group {group!r}", field="groups")
+            members[group] = list(runs)
+    for run_id in body.runs:
+        run = session.get(Run, run_id)
+        if run is None:
+            raise InvalidRequestError(f"runs: run {run_id} does not exist", field="runs")
+        members.setdefault(run.group_name or f"run {run.id}", []).append(run)
+    if sum(len(v) for v in members.values()) > MAX_RUNS:
+        raise InvalidRequestError(f"runs: at most {MAX_RUNS} runs at once", field="runs")
+    curves: dict[str, list[tuple[np.ndarray, np.ndarray]]] = {}
+    finals: dict[str, list[float]] = {}
+    for name, runs in members.items():
+        for run in runs:
+            frames, scores = _curve(session, run.id)
+            if len(frames) == 0:
+                raise InvalidRequestError(f"runs: run {run.id} has no generations yet",
+                                          field="runs")
+            curves.setdefault(name, []).append((frames, scores))
+            final = run.test_score if run.test_score is not None else float(scores[-1])
+            finals.setdefault(name, []).append(final)
+    try:
+        result: dict[str, Any] = {"curves": stats.group_curves(curves, points=body.points)}
+        if len(finals) >= 2 and all(len(v) >= 2 for v in finals.values()):
+            result["final_scores"] = stats.final_score_table(finals, test=body.test)
+        else:
+            result["final_scores"] = None
+    except stats.ComparisonError as exc:
+        raise InvalidRequestError(str(exc), field="runs") from None
+    result["groups"] = {name: [r.id for r in runs] for name, runs in members.items()}
+    return result

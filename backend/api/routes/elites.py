@@ -1,0 +1,67 @@
+"""Elites: list, download one as an elite document (``hne replay`` reads it), or its weights."""
+
+from __future__ import annotations
+
+from fastapi import APIRouter
+from fastapi.responses import Response
+
+from worker.evolution.config import RunConfig
+from worker.evolution.elite_file import EliteDocument, RecordedEpisodes
+
+from ... import crud
+from ...deps import ReadAccess, SessionDep
+from ...schemas import ElitePublic
+
+router = APIRouter(prefix="/runs/{run_id}/elites", tags=["elites"])
+
+
+def _document(session, run_id: int, generation: int | None) -> EliteDocument:
+    run = crud.get_run(session, run_id)
+    elite = crud.get_elite(session, run_id, generation)
+    return EliteDocument(config=RunConfig.model_validate(run.config), genome=elite.genome,
+                         generation=elite.generation,
+                         validation=RecordedEpisodes(seeds=elite.validation_seeds,
+                                                     returns=elite.validation_returns),
+                         numerics=elite.numerics)
+
+
+@router.get("", response_model=list[ElitePublic], dependencies=[ReadAccess])
+def list_elites(run_id: int, session: SessionDep) -> list[ElitePublic]:
+    return [ElitePublic(generation=e.generation, validation_mean=e.validation_mean,
+                        validation_std=e.validation_std,
+                        genome_length=len(e.genome.get("mutations", [])))
+            for e in crud.list_elites(session, run_id)]
+
+
+@router.get("/latest", response_model=EliteDocument, dependencies=[ReadAccess])
+def latest_elite(run_id: int, session: SessionDep) -> EliteDocument:
+    return _document(session, run_id, None)
+
+
+@router.get("/{generation}", response_model=EliteDocument, dependencies=[ReadAccess])
+def get_elite(run_id: int, generation: int, session: SessionDep) -> EliteDocument:
+    return _document(session, run_id, generation)
+
+
+@router.get("/{generation}/weights.safetensors", dependencies=[ReadAccess],
+            responses={200: {"content": {"application/octet-stream": {}}}})
+def elite_weights(run_id: int, generation: int, session: SessionDep) -> Response:
+    """The decoded policy weights, one tensor per layer (the API decodes on demand)."""
+    from safetensors.torch import save
+
+    from worker.evolution.decoding import Decoder
+    from worker.evolution.encoding import build_encoding
+
+    document = _document(session, run_id, generation)
+    encoding = build_encoding(document.config)
+    params = Decoder(encoding).policy_params([document.genome_object()])[0]
+    arch = encoding.architecture
+    tensors = {}
+    for layer, (w0, b0, end) in zip(arch.layers, arch.offsets(), strict=True):
+        tensors[f"{layer.name}.weight"] = params[w0:b0].reshape(layer.weight_shape).clone()
+        tensors[f"{layer.name}.bias"] = params[b0:end].clone()
+    body = save(tensors, metadata={"run_id": str(run_id), "generation": str(generation),
+                                   "policy": arch.kind})
+    return Response(body, media_type="application/octet-stream", headers={
+        "Content-Disposition":
+            f'attachment; filename="run-{run_id}-gen-{generation}.safetensors"'})

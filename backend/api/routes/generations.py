@@ -1,0 +1,57 @@
+"""A run's generations (incremental, field selection, downsampling, CSV) and weight statistics."""
+
+from __future__ import annotations
+
+import csv
+import io
+
+from fastapi import APIRouter, Query
+from fastapi.responses import Response
+
+from ... import crud
+from ...deps import ReadAccess, SessionDep
+from ...schemas import GenerationList, WeightStatPublic
+
+router = APIRouter(prefix="/runs/{run_id}", tags=["generations"])
+MAX_POINTS = 100_000
+
+
+def _fields(fields: str | None) -> list[str] | None:
+    return [f.strip() for f in fields.split(",") if f.strip()] if fields else None
+
+
+@router.get("/generations", response_model=GenerationList, dependencies=[ReadAccess])
+def generations(
+    run_id: int, session: SessionDep,
+    since: int | None = Query(None, ge=-1, description="Only generations after this index."),
+    fields: str | None = Query(None, max_length=1000,
+                               description="Comma-separated fields; 'fitness' adds the array."),
+    max_points: int | None = Query(None, ge=2, le=MAX_POINTS,
+                                   description="Thin evenly to at most this many rows."),
+) -> GenerationList:
+    items, total, downsampled = crud.list_generations(
+        session, run_id, since=since, fields=_fields(fields), max_points=max_points)
+    return GenerationList(items=items, total=total, downsampled=downsampled)
+
+
+@router.get("/generations.csv", dependencies=[ReadAccess],
+            responses={200: {"content": {"text/csv": {}}}})
+def generations_csv(run_id: int, session: SessionDep,
+                    fields: str | None = Query(None, max_length=1000)) -> Response:
+    items, _total, _ = crud.list_generations(session, run_id, fields=_fields(fields))
+    out = io.StringIO()
+    columns = list(items[0]) if items else (_fields(fields) or ["index"])
+    writer = csv.DictWriter(out, fieldnames=columns, extrasaction="ignore")
+    writer.writeheader()
+    for row in items:
+        writer.writerow({k: (";".join(map(str, v)) if isinstance(v, list) else v)
+                         for k, v in row.items()})
+    return Response(out.getvalue(), media_type="text/csv", headers={
+        "Content-Disposition": f'attachment; filename="run-{run_id}-generations.csv"'})
+
+
+@router.get("/weight-stats", response_model=list[WeightStatPublic], dependencies=[ReadAccess])
+def weight_stats(run_id: int, session: SessionDep,
+                 generation: int | None = Query(None, ge=0)) -> list[WeightStatPublic]:
+    return [WeightStatPublic.model_validate(w)
+            for w in crud.list_weight_stats(session, run_id, generation)]

@@ -1,0 +1,57 @@
+"""Health, presets, the supported environments and the config's JSON schema."""
+
+from __future__ import annotations
+
+from importlib.metadata import PackageNotFoundError, version
+from typing import Any
+
+from fastapi import APIRouter
+from sqlalchemy import text
+
+from worker.evolution.config import RunConfig
+from worker.evolution.environments import ENVIRONMENTS
+from worker.evolution.presets import PRESETS
+
+from ...deps import ReadAccess, SessionDep
+from ...schemas import EnvironmentPublic, HealthPublic, PresetPublic
+
+router = APIRouter(tags=["meta"])
+
+
+def _version() -> str:
+    try:
+        return version("hne-lab")
+    except PackageNotFoundError:
+        return "unknown"
+
+
+@router.get("/health", response_model=HealthPublic)
+def health(session: SessionDep) -> HealthPublic:
+    try:
+        session.execute(text("SELECT 1"))
+        database = "ok"
+    except Exception as exc:  # the health check reports the failure instead of raising it
+        database = f"error: {type(exc).__name__}"
+    return HealthPublic(status="ok" if database == "ok" else "degraded", database=database,
+                        version=_version())
+
+
+@router.get("/presets", response_model=list[PresetPublic], dependencies=[ReadAccess])
+def presets() -> list[PresetPublic]:
+    return [PresetPublic(name=p.name, description=p.description, config=p.config)
+            for p in PRESETS.values()]
+
+
+@router.get("/environments", response_model=list[EnvironmentPublic], dependencies=[ReadAccess])
+def environments() -> list[EnvironmentPublic]:
+    return [EnvironmentPublic(id=s.id, family=s.family, observation_shape=list(
+        s.observation_shape), discrete=s.discrete, action_size=s.action_size,
+        action_low=s.action_low, action_high=s.action_high,
+        max_episode_steps=s.max_episode_steps, frame_skip=s.frame_skip,
+        options={k: t.__name__ for k, t in s.options.items()}, description=s.description)
+        for s in ENVIRONMENTS.values()]
+
+
+@router.get("/schema/config", dependencies=[ReadAccess])
+def config_schema() -> dict[str, Any]:
+    return RunConfig.model_json_schema()

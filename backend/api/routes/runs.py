@@ -1,0 +1,82 @@
+"""Runs: create (from a config or a preset, k seeds at once), list, get, edit, delete, control."""
+
+from __future__ import annotations
+
+from typing import Literal
+
+from fastapi import APIRouter, Query, Response, status
+
+from ... import crud
+from ...deps import ReadAccess, SessionDep, SettingsDep, WriteAccess
+from ...schemas import RunCreate, RunCreated, RunList, RunPublic, RunUpdate
+from ...status import RunStatus
+
+router = APIRouter(prefix="/runs", tags=["runs"])
+MAX_PAGE = 500
+
+
+@router.post("", response_model=RunCreated, status_code=status.HTTP_201_CREATED,
+             dependencies=[WriteAccess])
+def create_run(body: RunCreate, session: SessionDep, settings: SettingsDep) -> RunCreated:
+    runs = crud.create_runs(session, body, settings)
+    first = RunPublic.model_validate(runs[0])
+    return RunCreated(**first.model_dump(), siblings=[r.id for r in runs])
+
+
+@router.get("", response_model=RunList, dependencies=[ReadAccess])
+def list_runs(
+    session: SessionDep,
+    status: RunStatus | None = None,
+    env: str | None = Query(None, max_length=64),
+    algorithm: Literal["ga", "rs"] | None = None,
+    encoding: Literal["direct", "hyper"] | None = None,
+    group: str | None = Query(None, max_length=200),
+    tag: str | None = Query(None, max_length=64),
+    sort: Literal["id", "created_at", "name", "best_score", "frames_total", "status",
+                  "env"] = "id",
+    order: Literal["asc", "desc"] = "desc",
+    limit: int = Query(50, ge=1, le=MAX_PAGE),
+    offset: int = Query(0, ge=0),
+) -> RunList:
+    items, total = crud.list_runs(session, status=status, env=env, algorithm=algorithm,
+                                  encoding=encoding, group=group, tag=tag, sort=sort,
+                                  order=order, limit=limit, offset=offset)
+    return RunList(items=[RunPublic.model_validate(r) for r in items], total=total,
+                   limit=limit, offset=offset)
+
+
+@router.get("/{run_id}", response_model=RunPublic, dependencies=[ReadAccess])
+def get_run(run_id: int, session: SessionDep) -> RunPublic:
+    return RunPublic.model_validate(crud.get_run(session, run_id))
+
+
+@router.patch("/{run_id}", response_model=RunPublic, dependencies=[WriteAccess])
+def update_run(run_id: int, body: RunUpdate, session: SessionDep) -> RunPublic:
+    return RunPublic.model_validate(crud.update_run(session, run_id, body))
+
+
+@router.delete("/{run_id}", status_code=status.HTTP_204_NO_CONTENT, dependencies=[WriteAccess])
+def delete_run(run_id: int, session: SessionDep) -> Response:
+    crud.delete_run(session, run_id)
+    return Response(status_code=status.HTTP_204_NO_CONTENT)
+
+
+@router.post("/{run_id}/cancel", response_model=RunPublic, dependencies=[WriteAccess])
+def cancel_run(run_id: int, session: SessionDep) -> RunPublic:
+    return RunPublic.model_validate(crud.set_status(session, run_id, RunStatus.CANCELLED))
+
+
+@router.post("/{run_id}/pause", response_model=RunPublic, dependencies=[WriteAccess])
+def pause_run(run_id: int, session: SessionDep) -> RunPublic:
+    return RunPublic.model_validate(crud.set_status(session, run_id, RunStatus.PAUSED))
+
+
+@router.post("/{run_id}/resume", response_model=RunPublic, dependencies=[WriteAccess])
+def resume_run(run_id: int, session: SessionDep) -> RunPublic:
+    return RunPublic.model_validate(crud.set_status(session, run_id, RunStatus.QUEUED))
+
+
+@router.post("/{run_id}/clone", response_model=RunPublic, status_code=status.HTTP_201_CREATED,
+             dependencies=[WriteAccess])
+def clone_run(run_id: int, session: SessionDep) -> RunPublic:
+    return RunPublic.model_validate(crud.clone_run(session, run_id))

@@ -1,0 +1,280 @@
+"""All reads and writes of the database. The crud layer owns the commits."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from datetime import UTC, datetime
+from typing import Any
+
+import numpy as np
+from sqlalchemy import func, or_, select
+from sqlalchemy.orm import Session, load_only
+
+from worker.evolution.config import RunConfig, _deep_merge
+from worker.evolution.presets import PRESETS
+from worker.evolution.reports import GenerationReport, TestReport
+
+from .exceptions import InvalidRequestError, LimitExceededError, NotFoundError
+from .models import Elite, Generation, Run, WeightStat
+from .schemas import GENERATION_FIELDS, RunCreate, RunUpdate
+from .settings import Settings
+from .status import FINISHED, RunStatus, check_transition
+
+SORTABLE = {"id": Run.id, "created_at": Run.created_at, "name": Run.name,
+            "best_score": Run.best_score, "frames_total": Run.frames_total,
+            "status": Run.status, "env": Run.env_id}
+DEFAULT_MAX_POINTS = 2000
+
+
+# -- runs ---------------------------------------------------------------------------------
+
+def resolve_config(preset: str | None, overrides: dict[str, Any] | None) -> RunConfig:
+    """A preset (or the defaults) with overrides merged in; pydantic errors name the field."""
+    if preset is not None and preset not in PRESETS:
+        raise InvalidRequestError(f"preset: unknown preset {preset!r} (known: "
+                                  f"{', '.join(PRESETS)})", field="preset")
+    base = PRESETS[preset].config.model_dump() if preset else RunConfig().model_dump()
+    return RunConfig.model_validate(_deep_merge(base, overrides or {}))
+
+
+def _check_limits(config: RunConfig, settings: Settings, repeats: int) -> None:
+    if config.population_size > settings.max_population:
+        raise LimitExceededError(f"config.population_size: at most {settings.max_population} "
+                                 "on this server", field="config.population_size")
+    if config.max_generations > settings.max_generations:
+        raise LimitExceededError(f"config.max_generations: at most {settings.max_generations} "
+                                 "on this server", field="config.max_generations")
+    if repeats > settings.max_repeats:
+        raise LimitExceededError(f"repeats: at most {settings.max_repeats} on this server",
+                                 field="repeats")
+
+
+def _new_run(config: RunConfig, name: str, group: str | None, tags: list[str],
+             notes: str) -> Run:
+    from worker.evolution.encoding import build_encoding
+
+    encoding = build_encoding(config)
+    return Run(name=name, status=RunStatus.QUEUED, algorithm=config.algorithm,
+               encoding=config.encoding, env_id=config.env.id,
+               config=config.model_dump(mode="json"), seed=config.seed, group_name=group,
+               tags=tags, notes=notes, generations_done=0, frames_total=0,
+               genome_size=encoding.genome_size,
+               policy_params=encoding.architecture.num_params)
+
+
+def create_runs(session: Session, body: RunCreate, settings: Settings) -> list[Run]:
+    config = resolve_config(body.preset, body.config)
+    _check_limits(config, settings, body.repeats)
+    name = body.name or f"{config.algorithm}-{config.encoding}-{config.env.id}"
+    group = body.group
+    if body.repeats > 1 and group is None:
+        group = f"{name}-x{body.repeats}"
+    runs = []
+    for k in range(body.repeats):
+        seeded = config if k == 0 else config.with_overrides({"seed": config.seed + k})
+        label = name if body.repeats == 1 else f"{name} (seed {seeded.seed})"
+        runs.append(_new_run(seeded, label, group, list(body.tags), body.notes))
+    session.add_all(runs)
+    session.commit()
+    return runs
+
+
+def get_run(session: Session, run_id: int) -> Run:
+    run = session.get(Run, run_id)
+    if run is None:
+        raise NotFoundError(f"run {run_id} does not exist", field="run_id")
+    return run
+
+
+def list_runs(session: Session, *, status: str | None = None, env: str | None = None,
+              algorithm: str | None = None, encoding: str | None = None,
+              group: str | None = None, tag: str | None = None, sort: str = "id",
+              order: str = "desc", limit: int = 50, offset: int = 0
+              ) -> tuple[Sequence[Run], int]:
+    query = select(Run)
+    for column, value in ((Run.status, status), (Run.env_id, env),
+                          (Run.algorithm, algorithm), (Run.encoding, encoding),
+                          (Run.group_name, group)):
+        if value is not None:
+            query = query.where(column == value)
+    if tag is not None:
+        # JSON containment differs between SQLite and Postgres: match the tags in Python.
+        ids = [r.id for r in session.scalars(select(Run).options(load_only(Run.id, Run.tags)))
+               if tag in (r.tags or [])]
+        query = query.where(Run.id.in_(ids))
+    column = SORTABLE[sort]
+    query = query.order_by(column.desc() if order == "desc" else column.asc(), Run.id.desc())
+    total = session.scalar(select(func.count()).select_from(query.order_by(None).subquery()))
+    items = session.scalars(query.limit(limit).offset(offset)).all()
+    return items, int(total or 0)
+
+
+def update_run(session: Session, run_id: int, body: RunUpdate) -> Run:
+    run = get_run(session, run_id)
+    changes = body.model_dump(exclude_unset=True)
+    if "group" in changes:
+        run.group_name = changes.pop("group")
+    for key, value in changes.items():
+        if value is not None:
+            setattr(run, key, value)
+    session.commit()
+    return run
+
+
+def delete_run(session: Session, run_id: int) -> None:
+    session.delete(get_run(session, run_id))
+    session.commit()
+
+
+def set_status(session: Session, run_id: int, target: RunStatus,
+               error: str | None = None) -> Run:
+    run = get_run(session, run_id)
+    run.status = check_transition(run.status, target)
+    now = datetime.now(UTC)
+    if target == RunStatus.RUNNING and run.started_at is None:
+        run.started_at = now
+    if target in FINISHED:
+        run.finished_at = now
+    if error is not None:
+        run.error = error
+    session.commit()
+    return run
+
+
+def clone_run(session: Session, run_id: int) -> Run:
+    source = get_run(session, run_id)
+    config = RunConfig.model_validate(source.config)
+    clone = _new_run(config, f"{source.name} (clone)", source.group_name, list(source.tags),
+                     source.notes)
+    session.add(clone)
+    session.commit()
+    return clone
+
+
+# -- results ------------------------------------------------------------------------------
+
+def record_generation(session: Session, run_id: int, report: GenerationReport,
+                      numerics: dict[str, str] | None = None) -> Generation:
+    """Store one generation's report; idempotent, so a retried job never counts it twice."""
+    run = get_run(session, run_id)
+    existing = session.scalar(select(Generation).where(Generation.run_id == run_id,
+                                                       Generation.index == report.generation))
+    if existing is not None:
+        return existing
+    s = report.summary
+    generation = Generation(
+        run_id=run_id, index=report.generation, frames_total=report.frames_total,
+        frames_generation=report.frames_generation, frames_evaluation=report.frames_evaluation,
+        frames_validation=report.frames_validation, fitness_max=s.max, fitness_mean=s.mean,
+        fitness_median=s.median, fitness_std=s.std, summary=s.model_dump(),
+        fitness=np.asarray(report.fitness, dtype="<f8").tobytes(),
+        elite_validation_mean=report.elite_validation_mean,
+        elite_validation_std=report.elite_validation_std, layer_scales=report.layer_scales,
+        evaluation_wall_s=report.evaluation_wall_s, validation_wall_s=report.validation_wall_s,
+        decode_wall_s=report.decode_wall_s)
+    session.add(generation)
+    session.add(Elite(run_id=run_id, generation=report.generation, genome=report.elite,
+                      validation_mean=report.elite_validation_mean,
+                      validation_std=report.elite_validation_std,
+                      validation_seeds=report.validation_seeds,
+                      validation_returns=report.elite_validation_returns,
+                      numerics=numerics or {}))
+    for kind, rows in (("policy", report.weight_stats), ("genome", report.genome_stats),
+                       ("direct_init", report.direct_init_stats)):
+        for stats in rows:
+            session.add(WeightStat(run_id=run_id, generation=report.generation, kind=kind,
+                                   name=stats.name, stats=stats.model_dump()))
+    if run.status == RunStatus.QUEUED:
+        run.status = check_transition(run.status, RunStatus.RUNNING)
+        run.started_at = datetime.now(UTC)
+    run.generations_done = report.generation + 1
+    run.frames_total = report.frames_total
+    run.last_score = report.elite_validation_mean
+    run.best_score = max(run.best_score if run.best_score is not None else -math.inf,
+                         report.elite_validation_mean)
+    if report.done and run.status == RunStatus.RUNNING and run.config.get("test_episodes", 0) == 0:
+        run.status = check_transition(run.status, RunStatus.COMPLETED)
+        run.finished_at = datetime.now(UTC)
+    session.commit()
+    return generation
+
+
+def record_test(session: Session, run_id: int, report: TestReport) -> Run:
+    run = get_run(session, run_id)
+    run.test_score = report.test_mean
+    if run.status == RunStatus.RUNNING:
+        run.status = check_transition(run.status, RunStatus.COMPLETED)
+        run.finished_at = datetime.now(UTC)
+    session.commit()
+    return run
+
+
+def _generation_dict(row: Generation, fields: Sequence[str]) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for name in fields:
+        if name == "fitness":
+            out[name] = np.frombuffer(row.fitness, dtype="<f8").tolist()
+        else:
+            out[name] = getattr(row, name)
+    return out
+
+
+def list_generations(session: Session, run_id: int, *, since: int | None = None,
+                     fields: Sequence[str] | None = None, max_points: int | None = None
+                     ) -> tuple[list[dict[str, Any]], int, bool]:
+    """Generations after ``since``, optionally only some fields, evenly thinned to at most
+    ``max_points`` rows (always keeping the last)."""
+    get_run(session, run_id)
+    chosen = list(fields) if fields else [f for f in GENERATION_FIELDS if f != "fitness"]
+    unknown = [f for f in chosen if f not in GENERATION_FIELDS]
+    if unknown:
+        raise InvalidRequestError(f"fields: unknown field(s) {', '.join(unknown)} (known: "
+                                  f"{', '.join(GENERATION_FIELDS)})", field="fields")
+    where = [Generation.run_id == run_id]
+    if since is not None:
+        where.append(Generation.index > since)
+    total = int(session.scalar(select(func.count()).where(*where)) or 0)
+    columns = [getattr(Generation, f) for f in {*chosen, "index"}]
+    query = select(Generation).options(load_only(*columns)).where(*where)
+    downsampled = max_points is not None and total > max_points
+    if downsampled:
+        assert max_points is not None
+        step = math.ceil(total / max_points)
+        last = session.scalar(select(func.max(Generation.index)).where(*where))
+        first = session.scalar(select(func.min(Generation.index)).where(*where))
+        query = query.where(or_((Generation.index - first) % step == 0,
+                                Generation.index == last))
+    rows = session.scalars(query.order_by(Generation.index)).all()
+    return [_generation_dict(r, chosen) for r in rows], total, downsampled
+
+
+def list_elites(session: Session, run_id: int) -> Sequence[Elite]:
+    get_run(session, run_id)
+    return session.scalars(select(Elite).where(Elite.run_id == run_id)
+                           .order_by(Elite.generation)).all()
+
+
+def get_elite(session: Session, run_id: int, generation: int | None) -> Elite:
+    get_run(session, run_id)
+    query = select(Elite).where(Elite.run_id == run_id)
+    if generation is None:
+        query = query.order_by(Elite.generation.desc()).limit(1)
+    else:
+        query = query.where(Elite.generation == generation)
+    elite = session.scalar(query)
+    if elite is None:
+        which = "any generation" if generation is None else f"generation {generation}"
+        raise NotFoundError(f"run {run_id} has no elite for {which}", field="generation")
+    return elite
+
+
+def list_weight_stats(session: Session, run_id: int, generation: int | None
+                      ) -> Sequence[WeightStat]:
+    get_run(session, run_id)
+    query = select(WeightStat).where(WeightStat.run_id == run_id)
+    if generation is not None:
+        query = query.where(or_(WeightStat.generation == generation,
+                                WeightStat.kind == "direct_init"))
+    return session.scalars(query.order_by(WeightStat.generation, WeightStat.kind,
+                                          WeightStat.id)).all()

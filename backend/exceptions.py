@@ -1,0 +1,30 @@
+"""The backend's error types. Routes raise them; ``main.py`` turns them into HTTP answers."""
+
+from __future__ import annotations
+
+
+class BackendError(Exception):
+    """Base class; ``status_code`` is what the API edge answers."""
+
+    status_code = 400
+
+    def __init__(self, message: str, field: str | None = None) -> None:
+        super().__init__(message)
+        self.message = message
+        self.field = field
+
+
+class NotFoundError(BackendError):
+    status_code = 404
+
+
+class InvalidTransitionError(BackendError):
+    status_code = 409
+
+
+class LimitExceededError(BackendError):
+    status_code = 422
+
+
+class InvalidRequestError(BackendError):
+    status_code = 422

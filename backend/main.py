@@ -1,0 +1,128 @@
+"""The FastAPI application: routes under /api/v1, errors that name the field, size limits."""
+
+from __future__ import annotations
+
+from collections.abc import AsyncIterator
+from contextlib import asynccontextmanager
+
+from fastapi import FastAPI, Request
+from fastapi.exceptions import RequestValidationError
+from fastapi.middleware.cors import CORSMiddleware
+from fastapi.responses import JSONResponse
+from pydantic import ValidationError
+from starlette.types import ASGIApp, Message, Receive, Scope, Send
+
+from worker.evolution.exceptions import EvolutionError
+
+from .api import api_router
+from .db import make_engine, session_factory
+from .exceptions import BackendError
+from .migrate import upgrade
+from .settings import Settings, get_settings
+
+
+def _location(loc: tuple | list, skip_body: bool = True) -> str:
+    parts = [str(p) for p in loc]
+    if skip_body and parts and parts[0] in ("body", "query", "path", "header"):
+        parts = parts[1:]
+    return ".".join(parts) or "body"
+
+
+def _errors(errors: list[dict], prefix: str = "") -> list[dict]:
+    out = []
+    for error in errors:
+        field = _location(error.get("loc", ()))
+        out.append({"field": f"{prefix}{field}" if prefix else field,
+                    "message": error.get("msg", "invalid"), "type": error.get("type", "")})
+    return out
+
+
+class BodySizeLimit:
+    """Refuse request bodies above the limit (413), whether or not they declare a length."""
+
+    def __init__(self, app: ASGIApp, max_bytes: int) -> None:
+        self.app = app
+        self.max_bytes = max_bytes
+
+    async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
+        if scope["type"] != "http":
+            await self.app(scope, receive, send)
+            return
+        declared = dict(scope.get("headers", [])).get(b"content-length")
+        if declared is not None and declared.isdigit() and int(declared) > self.max_bytes:
+            await self._too_large(send)
+            return
+        seen = 0
+
+        async def limited() -> Message:
+            nonlocal seen
+            message = await receive()
+            if message["type"] == "http.request":
+                seen += len(message.get("body", b""))
+                if seen > self.max_bytes:
+                    raise _TooLarge
+            return message
+
+        try:
+            await self.app(scope, limited, send)
+        except _TooLarge:
+            await self._too_large(send)
+
+    async def _too_large(self, send: Send) -> None:
+        response = JSONResponse(status_code=413, content={"detail": [{
+            "field": "body", "message": f"request body larger than {self.max_bytes} bytes",
+            "type": "too_large"}]})
+        await response({"type": "http"}, _empty_receive, send)
+
+
+class _TooLarge(Exception):
+    pass
+
+
+async def _empty_receive() -> Message:
+    return {"type": "http.request", "body": b"", "more_body": False}
+
+
+def create_app(settings: Settings | None = None) -> FastAPI:
+    settings = settings or get_settings()
+
+    @asynccontextmanager
+    async def lifespan(app: FastAPI) -> AsyncIterator[None]:
+        if settings.migrate_on_start:
+            upgrade(settings.resolved_database_url)
+        yield
+        app.state.engine.dispose()
+
+    app = FastAPI(title="HNE Lab", version="0.1.0", lifespan=lifespan,
+                  description="Deep neuroevolution runs, generations, elites and statistics.")
+    app.state.settings = settings
+    app.state.engine = make_engine(settings.resolved_database_url)
+    app.state.sessions = session_factory(app.state.engine)
+    app.include_router(api_router)
+    if settings.cors_origins:
+        app.add_middleware(CORSMiddleware, allow_origins=settings.cors_origins,
+                           allow_methods=["*"], allow_headers=["*"])
+    app.add_middleware(BodySizeLimit, max_bytes=settings.max_request_bytes)
+
+    @app.exception_handler(RequestValidationError)
+    async def _invalid_request(_request: Request, exc: RequestValidationError) -> JSONResponse:
+        return JSONResponse(status_code=422, content={"detail": _errors(list(exc.errors()))})
+
+    @app.exception_handler(ValidationError)
+    async def _invalid_config(_request: Request, exc: ValidationError) -> JSONResponse:
+        # Raised when a preset plus overrides does not make a valid RunConfig.
+        return JSONResponse(status_code=422,
+                            content={"detail": _errors(list(exc.errors()), prefix="config.")})
+
+    @app.exception_handler(BackendError)
+    async def _backend_error(_request: Request, exc: BackendError) -> JSONResponse:
+        return JSONResponse(status_code=exc.status_code, content={"detail": [{
+            "field": exc.field or "request", "message": exc.message,
+            "type": type(exc).__name__}]})
+
+    @app.exception_handler(EvolutionError)
+    async def _engine_error(_request: Request, exc: EvolutionError) -> JSONResponse:
+        return JSONResponse(status_code=422, content={"detail": [{
+            "field": "config", "message": str(exc), "type": type(exc).__name__}]})
+
+    return app

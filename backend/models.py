@@ -1,0 +1,118 @@
+"""The database tables (SQLAlchemy 2, typed). Alembic's migrations in migrations/ create them."""
+
+from __future__ import annotations
+
+from datetime import UTC, datetime
+from typing import Any, ClassVar
+
+from sqlalchemy import (
+    JSON,
+    BigInteger,
+    DateTime,
+    Float,
+    ForeignKey,
+    Integer,
+    LargeBinary,
+    String,
+    Text,
+    UniqueConstraint,
+)
+from sqlalchemy.orm import DeclarativeBase, Mapped, mapped_column, relationship
+
+
+def utcnow() -> datetime:
+    return datetime.now(UTC)
+
+
+class Base(DeclarativeBase):
+    type_annotation_map: ClassVar[dict] = {dict[str, Any]: JSON, list[Any]: JSON}
+
+
+class Run(Base):
+    __tablename__ = "runs"
+
+    id: Mapped[int] = mapped_column(Integer, primary_key=True)
+    name: Mapped[str] = mapped_column(String(200))
+    status: Mapped[str] = mapped_column(String(16), index=True)
+    algorithm: Mapped[str] = mapped_column(String(16), index=True)
+    encoding: Mapped[str] = mapped_column(String(16), index=True)
+    env_id: Mapped[str] = mapped_column(String(64), index=True)
+    config: Mapped[dict[str, Any]]
+    seed: Mapped[int] = mapped_column(BigInteger)
+    group_name: Mapped[str | None] = mapped_column(String(200), index=True)
+    tags: Mapped[list[Any]]
+    notes: Mapped[str] = mapped_column(Text, default="")
+    error: Mapped[str | None] = mapped_column(Text)
+    created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
+    updated_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow,
+                                                 onupdate=utcnow)
+    started_at: Mapped[datetime | None] = mapped_column(DateTime(timezone=True))
+    finished_at: Mapped[datetime | None] = mapped_column(DateTime(timezone=True))
+    generations_done: Mapped[int] = mapped_column(Integer, default=0)
+    frames_total: Mapped[int] = mapped_column(BigInteger, default=0)
+    best_score: Mapped[float | None] = mapped_column(Float)
+    last_score: Mapped[float | None] = mapped_column(Float)
+    test_score: Mapped[float | None] = mapped_column(Float)
+    genome_size: Mapped[int] = mapped_column(Integer)
+    policy_params: Mapped[int] = mapped_column(Integer)
+
+    generations: Mapped[list[Generation]] = relationship(
+        back_populates="run", cascade="all, delete-orphan", passive_deletes=True)
+
+
+class Generation(Base):
+    __tablename__ = "generations"
+    __table_args__ = (UniqueConstraint("run_id", "index", name="uq_generation_run_index"),)
+
+    id: Mapped[int] = mapped_column(Integer, primary_key=True)
+    run_id: Mapped[int] = mapped_column(ForeignKey("runs.id", ondelete="CASCADE"), index=True)
+    index: Mapped[int] = mapped_column(Integer)
+    frames_total: Mapped[int] = mapped_column(BigInteger)
+    frames_generation: Mapped[int] = mapped_column(BigInteger)
+    frames_evaluation: Mapped[int] = mapped_column(BigInteger)
+    frames_validation: Mapped[int] = mapped_column(BigInteger)
+    fitness_max: Mapped[float] = mapped_column(Float)
+    fitness_mean: Mapped[float] = mapped_column(Float)
+    fitness_median: Mapped[float] = mapped_column(Float)
+    fitness_std: Mapped[float] = mapped_column(Float)
+    summary: Mapped[dict[str, Any]]
+    # Every individual's fitness, float64 little-endian: 8 KB for N=1000 where JSON takes ~20.
+    fitness: Mapped[bytes] = mapped_column(LargeBinary)
+    elite_validation_mean: Mapped[float] = mapped_column(Float)
+    elite_validation_std: Mapped[float] = mapped_column(Float)
+    layer_scales: Mapped[dict[str, Any]]
+    evaluation_wall_s: Mapped[float] = mapped_column(Float)
+    validation_wall_s: Mapped[float] = mapped_column(Float)
+    decode_wall_s: Mapped[float] = mapped_column(Float)
+    created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
+
+    run: Mapped[Run] = relationship(back_populates="generations")
+
+
+class Elite(Base):
+    __tablename__ = "elites"
+    __table_args__ = (UniqueConstraint("run_id", "generation", name="uq_elite_run_generation"),)
+
+    id: Mapped[int] = mapped_column(Integer, primary_key=True)
+    run_id: Mapped[int] = mapped_column(ForeignKey("runs.id", ondelete="CASCADE"), index=True)
+    generation: Mapped[int] = mapped_column(Integer)
+    genome: Mapped[dict[str, Any]]
+    validation_mean: Mapped[float] = mapped_column(Float)
+    validation_std: Mapped[float] = mapped_column(Float)
+    validation_seeds: Mapped[list[Any]]
+    validation_returns: Mapped[list[Any]]
+    numerics: Mapped[dict[str, Any]]
+    created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
+
+
+class WeightStat(Base):
+    __tablename__ = "weight_stats"
+    __table_args__ = (UniqueConstraint("run_id", "generation", "kind", "name",
+                                       name="uq_weight_stat"),)
+
+    id: Mapped[int] = mapped_column(Integer, primary_key=True)
+    run_id: Mapped[int] = mapped_column(ForeignKey("runs.id", ondelete="CASCADE"), index=True)
+    generation: Mapped[int] = mapped_column(Integer)
+    kind: Mapped[str] = mapped_column(String(16))  # policy | genome | direct_init
+    name: Mapped[str] = mapped_column(String(64))
+    stats: Mapped[dict[str, Any]]

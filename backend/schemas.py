@@ -1,0 +1,164 @@
+"""Request and response bodies. The run configuration is the engine's ``RunConfig``: it is never
+defined twice."""
+
+from __future__ import annotations
+
+from datetime import datetime
+from typing import Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field
+
+from worker.evolution.config import RunConfig
+
+NAME_MAX = 200
+TAG_MAX = 64
+TAGS_MAX = 32
+
+
+class _Body(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+
+class RunCreate(_Body):
+    name: str | None = Field(None, max_length=NAME_MAX, description="Shown in the run list.")
+    group: str | None = Field(None, max_length=NAME_MAX,
+                              description="Experiment name shared by runs compared together.")
+    tags: list[str] = Field(default_factory=list, max_length=TAGS_MAX,
+                            description="Free labels to filter by.")
+    notes: str = Field("", max_length=10_000, description="Free text.")
+    preset: str | None = Field(None, description="Start from this preset (GET /presets).")
+    config: dict[str, Any] | None = Field(
+        None, description="A full run config, or overrides on the preset (see GET "
+        "/schema/config).")
+    repeats: int = Field(1, ge=1, description="Create this many runs with seeds seed, seed+1, "
+                         "... sharing one group.")
+
+
+class RunUpdate(_Body):
+    name: str | None = Field(None, max_length=NAME_MAX)
+    tags: list[str] | None = Field(None, max_length=TAGS_MAX)
+    notes: str | None = Field(None, max_length=10_000)
+    group: str | None = Field(None, max_length=NAME_MAX)
+
+
+class RunPublic(BaseModel):
+    model_config = ConfigDict(from_attributes=True)
+
+    id: int
+    name: str
+    status: str
+    algorithm: str
+    encoding: str
+    env_id: str
+    seed: int
+    group: str | None = Field(validation_alias="group_name")
+    tags: list[str]
+    notes: str
+    error: str | None
+    created_at: datetime
+    updated_at: datetime
+    started_at: datetime | None
+    finished_at: datetime | None
+    generations_done: int
+    frames_total: int
+    best_score: float | None
+    last_score: float | None
+    test_score: float | None
+    genome_size: int
+    policy_params: int
+    config: RunConfig
+
+
+class RunCreated(RunPublic):
+    siblings: list[int] = Field(description="Ids of all runs created by this request.")
+
+
+class RunList(BaseModel):
+    items: list[RunPublic]
+    total: int
+    limit: int
+    offset: int
+
+
+class PresetPublic(BaseModel):
+    name: str
+    description: str
+    config: RunConfig
+
+
+class EnvironmentPublic(BaseModel):
+    id: str
+    family: str
+    observation_shape: list[int]
+    discrete: bool
+    action_size: int
+    action_low: float
+    action_high: float
+    max_episode_steps: int
+    frame_skip: int
+    options: dict[str, str]
+    description: str
+
+
+class GenerationPublic(BaseModel):
+    index: int
+    frames_total: int
+    frames_generation: int
+    frames_evaluation: int
+    frames_validation: int
+    fitness_max: float
+    fitness_mean: float
+    fitness_median: float
+    fitness_std: float
+    summary: dict[str, float]
+    elite_validation_mean: float
+    elite_validation_std: float
+    layer_scales: dict[str, float]
+    evaluation_wall_s: float
+    validation_wall_s: float
+    decode_wall_s: float
+    created_at: datetime
+    fitness: list[float] | None = None
+
+
+GENERATION_FIELDS = tuple(GenerationPublic.model_fields)
+
+
+class GenerationList(BaseModel):
+    items: list[dict[str, Any]]
+    total: int
+    downsampled: bool
+
+
+class ElitePublic(BaseModel):
+    model_config = ConfigDict(from_attributes=True)
+
+    generation: int
+    validation_mean: float
+    validation_std: float
+    genome_length: int
+
+
+class WeightStatPublic(BaseModel):
+    model_config = ConfigDict(from_attributes=True)
+
+    generation: int
+    kind: str
+    name: str
+    stats: dict[str, Any]
+
+
+class CompareRequest(_Body):
+    runs: list[int] = Field(default_factory=list, max_length=500,
+                            description="Run ids; each run is its own group unless 'groups' "
+                            "is used.")
+    groups: list[str] = Field(default_factory=list, max_length=50,
+                              description="Group names: all runs of each group.")
+    points: int = Field(200, ge=2, le=2000, description="Points of the common frames grid.")
+    test: Literal["welch", "mannwhitney"] = Field("welch", description="Significance test.")
+
+
+class HealthPublic(BaseModel):
+    status: str
+    database: str
+    version: str

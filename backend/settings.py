@@ -1,0 +1,48 @@
+"""The backend's one settings object, read from environment variables and ``.env``."""
+
+from __future__ import annotations
+
+from functools import lru_cache
+from pathlib import Path
+
+from pydantic import Field
+from pydantic_settings import BaseSettings, SettingsConfigDict
+
+DEFAULT_DATA_DIR = Path("data")
+DEFAULT_MAX_POPULATION = 10_000
+DEFAULT_MAX_GENERATIONS = 100_000
+DEFAULT_MAX_REQUEST_BYTES = 1024 * 1024
+DEFAULT_MAX_REPEATS = 50
+
+
+class Settings(BaseSettings):
+    model_config = SettingsConfigDict(env_file=".env", extra="ignore")
+
+    database_url: str | None = Field(
+        None, description="SQLAlchemy URL; default: a SQLite file under data_dir.")
+    data_dir: Path = Field(DEFAULT_DATA_DIR, validation_alias="HNE_DATA_DIR",
+                           description="Where the embedded defaults keep their files.")
+    api_token: str | None = Field(None, validation_alias="HNE_API_TOKEN",
+                                  description="When set, every write needs this bearer token.")
+    read_token_required: bool = Field(
+        False, validation_alias="HNE_READ_TOKEN_REQUIRED",
+        description="Reads need the token too (only with HNE_API_TOKEN).")
+    cors_origins: list[str] = Field(default_factory=list, validation_alias="HNE_CORS_ORIGINS",
+                                    description="Origins allowed to call the API from a browser.")
+    max_population: int = Field(DEFAULT_MAX_POPULATION, validation_alias="HNE_MAX_POPULATION")
+    max_generations: int = Field(DEFAULT_MAX_GENERATIONS, validation_alias="HNE_MAX_GENERATIONS")
+    max_repeats: int = Field(DEFAULT_MAX_REPEATS, validation_alias="HNE_MAX_REPEATS")
+    max_request_bytes: int = Field(DEFAULT_MAX_REQUEST_BYTES,
+                                   validation_alias="HNE_MAX_REQUEST_BYTES")
+    migrate_on_start: bool = Field(True, validation_alias="HNE_MIGRATE_ON_START")
+
+    @property
+    def resolved_database_url(self) -> str:
+        if self.database_url:
+            return self.database_url
+        return f"sqlite:///{(self.data_dir / 'hne.db').as_posix()}"
+
+
+@lru_cache
+def get_settings() -> Settings:
+    return Settings()

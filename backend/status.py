@@ -1,0 +1,40 @@
+"""The run status state machine: the only legal moves between statuses."""
+
+from __future__ import annotations
+
+from enum import StrEnum
+
+from .exceptions import InvalidTransitionError
+
+
+class RunStatus(StrEnum):
+    QUEUED = "queued"
+    RUNNING = "running"
+    PAUSED = "paused"
+    COMPLETED = "completed"
+    FAILED = "failed"
+    CANCELLED = "cancelled"
+
+
+TRANSITIONS: dict[RunStatus, frozenset[RunStatus]] = {
+    RunStatus.QUEUED: frozenset({RunStatus.RUNNING, RunStatus.PAUSED, RunStatus.CANCELLED,
+                                 RunStatus.FAILED}),
+    RunStatus.RUNNING: frozenset({RunStatus.PAUSED, RunStatus.COMPLETED, RunStatus.FAILED,
+                                  RunStatus.CANCELLED}),
+    RunStatus.PAUSED: frozenset({RunStatus.QUEUED, RunStatus.CANCELLED}),
+    RunStatus.COMPLETED: frozenset(),
+    RunStatus.FAILED: frozenset(),
+    RunStatus.CANCELLED: frozenset(),
+}
+FINISHED = frozenset({RunStatus.COMPLETED, RunStatus.FAILED, RunStatus.CANCELLED})
+
+
+def check_transition(current: str, target: RunStatus) -> RunStatus:
+    """``target`` if the move from ``current`` is legal, else InvalidTransitionError."""
+    source = RunStatus(current)
+    if target not in TRANSITIONS[source]:
+        allowed = ", ".join(sorted(TRANSITIONS[source])) or "none (it is finished)"
+        raise InvalidTransitionError(
+            f"status: a {source} run cannot become {target} (allowed: {allowed})",
+            field="status")
+    return target
