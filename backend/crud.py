@@ -8,6 +8,7 @@ from datetime import UTC, datetime
 from typing import Any
 
 import numpy as np
+from pydantic import ValidationError
 from sqlalchemy import func, or_, select
 from sqlalchemy.orm import Session, load_only
 
@@ -15,7 +16,12 @@ from worker.evolution.config import RunConfig, _deep_merge
 from worker.evolution.presets import PRESETS
 from worker.evolution.reports import GenerationReport, TestReport
 
-from .exceptions import InvalidRequestError, LimitExceededError, NotFoundError
+from .exceptions import (
+    ConfigValidationError,
+    InvalidRequestError,
+    LimitExceededError,
+    NotFoundError,
+)
 from .models import Elite, Generation, Run, WeightStat
 from .schemas import GENERATION_FIELDS, RunCreate, RunUpdate
 from .settings import Settings
@@ -35,7 +41,12 @@ def resolve_config(preset: str | None, overrides: dict[str, Any] | None) -> RunC
         raise InvalidRequestError(f"preset: unknown preset {preset!r} (known: "
                                   f"{', '.join(PRESETS)})", field="preset")
     base = PRESETS[preset].config.model_dump() if preset else RunConfig().model_dump()
-    return RunConfig.model_validate(_deep_merge(base, overrides or {}))
+    try:
+        return RunConfig.model_validate(_deep_merge(base, overrides or {}))
+    except ValidationError as exc:
+        raise ConfigValidationError([
+            {"field": ".".join(["config", *(str(p) for p in e["loc"])]), "message": e["msg"],
+             "type": e["type"]} for e in exc.errors()]) from None
 
 
 def _check_limits(config: RunConfig, settings: Settings, repeats: int) -> None:

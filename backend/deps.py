@@ -6,7 +6,7 @@ import secrets
 from collections.abc import Iterator
 from typing import Annotated
 
-from fastapi import Depends, HTTPException, Request, status
+from fastapi import Depends, HTTPException, Path, Request, status
 from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
 from sqlalchemy.orm import Session
 
@@ -24,6 +24,10 @@ def get_session(request: Request) -> Iterator[Session]:
         yield session
 
 
+MAX_ID = 2**31 - 1  # ids and generation indices are 32-bit integers in every database
+
+RunId = Annotated[int, Path(ge=1, le=MAX_ID, description="The run's id.")]
+GenerationIndex = Annotated[int, Path(ge=0, le=MAX_ID, description="A generation index.")]
 SettingsDep = Annotated[Settings, Depends(get_settings_dep)]
 SessionDep = Annotated[Session, Depends(get_session)]
 Credentials = Annotated[HTTPAuthorizationCredentials | None, Depends(_bearer)]

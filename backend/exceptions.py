@@ -28,3 +28,14 @@ class LimitExceededError(BackendError):
 
 class InvalidRequestError(BackendError):
     status_code = 422
+
+
+class ConfigValidationError(BackendError):
+    """A preset plus overrides that does not make a valid run configuration."""
+
+    status_code = 422
+
+    def __init__(self, errors: list[dict]) -> None:
+        self.errors = errors
+        first = errors[0] if errors else {"field": "config", "message": "invalid"}
+        super().__init__(first["message"], field=first["field"])

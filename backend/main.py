@@ -9,32 +9,27 @@ from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
 from fastapi.middleware.cors import CORSMiddleware
 from fastapi.responses import JSONResponse
-from pydantic import ValidationError
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
 from worker.evolution.exceptions import EvolutionError
 
 from .api import api_router
 from .db import make_engine, session_factory
-from .exceptions import BackendError
+from .exceptions import BackendError, ConfigValidationError
 from .migrate import upgrade
 from .settings import Settings, get_settings
 
 
-def _location(loc: tuple | list, skip_body: bool = True) -> str:
+def _location(loc: tuple | list) -> str:
     parts = [str(p) for p in loc]
-    if skip_body and parts and parts[0] in ("body", "query", "path", "header"):
+    if parts and parts[0] in ("body", "query", "path", "header"):
         parts = parts[1:]
     return ".".join(parts) or "body"
 
 
-def _errors(errors: list[dict], prefix: str = "") -> list[dict]:
-    out = []
-    for error in errors:
-        field = _location(error.get("loc", ()))
-        out.append({"field": f"{prefix}{field}" if prefix else field,
-                    "message": error.get("msg", "invalid"), "type": error.get("type", "")})
-    return out
+def _errors(errors: list[dict]) -> list[dict]:
+    return [{"field": _location(e.get("loc", ())), "message": e.get("msg", "invalid"),
+             "type": e.get("type", "")} for e in errors]
 
 
 class BodySizeLimit:
@@ -108,11 +103,9 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     async def _invalid_request(_request: Request, exc: RequestValidationError) -> JSONResponse:
         return JSONResponse(status_code=422, content={"detail": _errors(list(exc.errors()))})
 
-    @app.exception_handler(ValidationError)
-    async def _invalid_config(_request: Request, exc: ValidationError) -> JSONResponse:
-        # Raised when a preset plus overrides does not make a valid RunConfig.
-        return JSONResponse(status_code=422,
-                            content={"detail": _errors(list(exc.errors()), prefix="config.")})
+    @app.exception_handler(ConfigValidationError)
+    async def _invalid_config(_request: Request, exc: ConfigValidationError) -> JSONResponse:
+        return JSONResponse(status_code=422, content={"detail": exc.errors})
 
     @app.exception_handler(BackendError)
     async def _backend_error(_request: Request, exc: BackendError) -> JSONResponse:

@@ -4,9 +4,9 @@ defined twice."""
 from __future__ import annotations
 
 from datetime import datetime
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import AliasChoices, BaseModel, ConfigDict, Field
 
 from worker.evolution.config import RunConfig
 
@@ -51,7 +51,7 @@ class RunPublic(BaseModel):
     encoding: str
     env_id: str
     seed: int
-    group: str | None = Field(validation_alias="group_name")
+    group: str | None = Field(validation_alias=AliasChoices("group_name", "group"))
     tags: list[str]
     notes: str
     error: str | None
@@ -149,7 +149,8 @@ class WeightStatPublic(BaseModel):
 
 
 class CompareRequest(_Body):
-    runs: list[int] = Field(default_factory=list, max_length=500,
+    runs: list[Annotated[int, Field(ge=1, le=2**31 - 1)]] = Field(
+        default_factory=list, max_length=500,
                             description="Run ids; each run is its own group unless 'groups' "
                             "is used.")
     groups: list[str] = Field(default_factory=list, max_length=50,

@@ -16,7 +16,7 @@ DEFAULT_MAX_REPEATS = 50
 
 
 class Settings(BaseSettings):
-    model_config = SettingsConfigDict(env_file=".env", extra="ignore")
+    model_config = SettingsConfigDict(env_file=".env", extra="ignore", populate_by_name=True)
 
     database_url: str | None = Field(
         None, description="SQLAlchemy URL; default: a SQLite file under data_dir.")

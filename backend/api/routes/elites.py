@@ -9,13 +9,13 @@ from worker.evolution.config import RunConfig
 from worker.evolution.elite_file import EliteDocument, RecordedEpisodes
 
 from ... import crud
-from ...deps import ReadAccess, SessionDep
+from ...deps import GenerationIndex, ReadAccess, RunId, SessionDep
 from ...schemas import ElitePublic
 
 router = APIRouter(prefix="/runs/{run_id}/elites", tags=["elites"])
 
 
-def _document(session, run_id: int, generation: int | None) -> EliteDocument:
+def _document(session, run_id: RunId, generation: int | None) -> EliteDocument:
     run = crud.get_run(session, run_id)
     elite = crud.get_elite(session, run_id, generation)
     return EliteDocument(config=RunConfig.model_validate(run.config), genome=elite.genome,
@@ -26,7 +26,7 @@ def _document(session, run_id: int, generation: int | None) -> EliteDocument:
 
 
 @router.get("", response_model=list[ElitePublic], dependencies=[ReadAccess])
-def list_elites(run_id: int, session: SessionDep) -> list[ElitePublic]:
+def list_elites(run_id: RunId, session: SessionDep) -> list[ElitePublic]:
     return [ElitePublic(generation=e.generation, validation_mean=e.validation_mean,
                         validation_std=e.validation_std,
                         genome_length=len(e.genome.get("mutations", [])))
@@ -34,18 +34,18 @@ def list_elites(run_id: int, session: SessionDep) -> list[ElitePublic]:
 
 
 @router.get("/latest", response_model=EliteDocument, dependencies=[ReadAccess])
-def latest_elite(run_id: int, session: SessionDep) -> EliteDocument:
+def latest_elite(run_id: RunId, session: SessionDep) -> EliteDocument:
     return _document(session, run_id, None)
 
 
 @router.get("/{generation}", response_model=EliteDocument, dependencies=[ReadAccess])
-def get_elite(run_id: int, generation: int, session: SessionDep) -> EliteDocument:
+def get_elite(run_id: RunId, generation: GenerationIndex, session: SessionDep) -> EliteDocument:
     return _document(session, run_id, generation)
 
 
 @router.get("/{generation}/weights.safetensors", dependencies=[ReadAccess],
             responses={200: {"content": {"application/octet-stream": {}}}})
-def elite_weights(run_id: int, generation: int, session: SessionDep) -> Response:
+def elite_weights(run_id: RunId, generation: GenerationIndex, session: SessionDep) -> Response:
     """The decoded policy weights, one tensor per layer (the API decodes on demand)."""
     from safetensors.torch import save
 

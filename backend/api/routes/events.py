@@ -17,7 +17,7 @@ from sqlalchemy import select
 from starlette.concurrency import run_in_threadpool
 
 from ... import crud
-from ...deps import ReadAccess
+from ...deps import MAX_ID, ReadAccess, RunId
 from ...models import Run
 from ...schemas import RunPublic
 from ...status import FINISHED
@@ -36,8 +36,9 @@ def _sse(event: str, data: object) -> str:
 
 @router.get("/runs/{run_id}/events", dependencies=[ReadAccess],
             responses={200: {"content": {"text/event-stream": {}}}})
-async def run_events(request: Request, run_id: int,
-                     since: int = Query(-1, ge=-1, description="Last generation already seen.")
+async def run_events(request: Request, run_id: RunId,
+                     since: int = Query(-1, ge=-1, le=MAX_ID,
+                                       description="Last generation already seen.")
                      ) -> StreamingResponse:
     factory = request.app.state.sessions
 

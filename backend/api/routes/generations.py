@@ -9,7 +9,7 @@ from fastapi import APIRouter, Query
 from fastapi.responses import Response
 
 from ... import crud
-from ...deps import ReadAccess, SessionDep
+from ...deps import MAX_ID, ReadAccess, RunId, SessionDep
 from ...schemas import GenerationList, WeightStatPublic
 
 router = APIRouter(prefix="/runs/{run_id}", tags=["generations"])
@@ -22,8 +22,9 @@ def _fields(fields: str | None) -> list[str] | None:
 
 @router.get("/generations", response_model=GenerationList, dependencies=[ReadAccess])
 def generations(
-    run_id: int, session: SessionDep,
-    since: int | None = Query(None, ge=-1, description="Only generations after this index."),
+    run_id: RunId, session: SessionDep,
+    since: int | None = Query(None, ge=-1, le=MAX_ID,
+                               description="Only generations after this index."),
     fields: str | None = Query(None, max_length=1000,
                                description="Comma-separated fields; 'fitness' adds the array."),
     max_points: int | None = Query(None, ge=2, le=MAX_POINTS,
@@ -36,7 +37,7 @@ def generations(
 
 @router.get("/generations.csv", dependencies=[ReadAccess],
             responses={200: {"content": {"text/csv": {}}}})
-def generations_csv(run_id: int, session: SessionDep,
+def generations_csv(run_id: RunId, session: SessionDep,
                     fields: str | None = Query(None, max_length=1000)) -> Response:
     items, _total, _ = crud.list_generations(session, run_id, fields=_fields(fields))
     out = io.StringIO()
@@ -51,7 +52,8 @@ def generations_csv(run_id: int, session: SessionDep,
 
 
 @router.get("/weight-stats", response_model=list[WeightStatPublic], dependencies=[ReadAccess])
-def weight_stats(run_id: int, session: SessionDep,
-                 generation: int | None = Query(None, ge=0)) -> list[WeightStatPublic]:
+def weight_stats(run_id: RunId, session: SessionDep,
+                 generation: int | None = Query(None, ge=0, le=MAX_ID)
+                 ) -> list[WeightStatPublic]:
     return [WeightStatPublic.model_validate(w)
             for w in crud.list_weight_stats(session, run_id, generation)]

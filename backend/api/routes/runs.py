@@ -7,7 +7,7 @@ from typing import Literal
 from fastapi import APIRouter, Query, Response, status
 
 from ... import crud
-from ...deps import ReadAccess, SessionDep, SettingsDep, WriteAccess
+from ...deps import MAX_ID, ReadAccess, RunId, SessionDep, SettingsDep, WriteAccess
 from ...schemas import RunCreate, RunCreated, RunList, RunPublic, RunUpdate
 from ...status import RunStatus
 
@@ -36,7 +36,7 @@ def list_runs(
                   "env"] = "id",
     order: Literal["asc", "desc"] = "desc",
     limit: int = Query(50, ge=1, le=MAX_PAGE),
-    offset: int = Query(0, ge=0),
+    offset: int = Query(0, ge=0, le=MAX_ID),
 ) -> RunList:
     items, total = crud.list_runs(session, status=status, env=env, algorithm=algorithm,
                                   encoding=encoding, group=group, tag=tag, sort=sort,
@@ -46,37 +46,37 @@ def list_runs(
 
 
 @router.get("/{run_id}", response_model=RunPublic, dependencies=[ReadAccess])
-def get_run(run_id: int, session: SessionDep) -> RunPublic:
+def get_run(run_id: RunId, session: SessionDep) -> RunPublic:
     return RunPublic.model_validate(crud.get_run(session, run_id))
 
 
 @router.patch("/{run_id}", response_model=RunPublic, dependencies=[WriteAccess])
-def update_run(run_id: int, body: RunUpdate, session: SessionDep) -> RunPublic:
+def update_run(run_id: RunId, body: RunUpdate, session: SessionDep) -> RunPublic:
     return RunPublic.model_validate(crud.update_run(session, run_id, body))
 
 
 @router.delete("/{run_id}", status_code=status.HTTP_204_NO_CONTENT, dependencies=[WriteAccess])
-def delete_run(run_id: int, session: SessionDep) -> Response:
+def delete_run(run_id: RunId, session: SessionDep) -> Response:
     crud.delete_run(session, run_id)
     return Response(status_code=status.HTTP_204_NO_CONTENT)
 
 
 @router.post("/{run_id}/cancel", response_model=RunPublic, dependencies=[WriteAccess])
-def cancel_run(run_id: int, session: SessionDep) -> RunPublic:
+def cancel_run(run_id: RunId, session: SessionDep) -> RunPublic:
     return RunPublic.model_validate(crud.set_status(session, run_id, RunStatus.CANCELLED))
 
 
 @router.post("/{run_id}/pause", response_model=RunPublic, dependencies=[WriteAccess])
-def pause_run(run_id: int, session: SessionDep) -> RunPublic:
+def pause_run(run_id: RunId, session: SessionDep) -> RunPublic:
     return RunPublic.model_validate(crud.set_status(session, run_id, RunStatus.PAUSED))
 
 
 @router.post("/{run_id}/resume", response_model=RunPublic, dependencies=[WriteAccess])
-def resume_run(run_id: int, session: SessionDep) -> RunPublic:
+def resume_run(run_id: RunId, session: SessionDep) -> RunPublic:
     return RunPublic.model_validate(crud.set_status(session, run_id, RunStatus.QUEUED))
 
 
 @router.post("/{run_id}/clone", response_model=RunPublic, status_code=status.HTTP_201_CREATED,
              dependencies=[WriteAccess])
-def clone_run(run_id: int, session: SessionDep) -> RunPublic:
+def clone_run(run_id: RunId, session: SessionDep) -> RunPublic:
     return RunPublic.model_validate(crud.clone_run(session, run_id))

@@ -1,0 +1,172 @@
+"""Generations, elites, weight statistics and compare through the API, on SQLite and Postgres."""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import threading
+import time
+
+import torch
+from safetensors.torch import load
+
+from tests.backend.factories import evolve_reports, ingest, make_client, tiny_config
+from worker.evolution.decoding import Decoder
+from worker.evolution.elite_file import load_elite
+from worker.evolution.encoding import build_encoding
+from worker.evolution.evaluation import Evaluator
+
+
+def _run_with_results(client, config: dict, **body) -> tuple[int, list]:
+    run_id = client.post("/api/v1/runs", json={"config": config, **body}).json()["id"]
+    reports = evolve_reports(client.get(f"/api/v1/runs/{run_id}").json()["config"])
+    ingest(client, run_id, reports)
+    return run_id, reports
+
+
+def test_generations_are_stored_and_served_as_the_engine_reported_them(database_url):
+    with make_client(database_url) as client:
+        run_id, reports = _run_with_results(client, tiny_config(max_generations=4))
+        run = client.get(f"/api/v1/runs/{run_id}").json()
+        assert run["status"] == "completed" and run["generations_done"] == 4
+        assert run["frames_total"] == reports[-1].frames_total
+        assert run["best_score"] == max(r.elite_validation_mean for r in reports)
+        body = client.get(f"/api/v1/runs/{run_id}/generations?fields=index,fitness,"
+                          "elite_validation_mean,frames_total").json()
+        assert body["total"] == 4 and not body["downsampled"]
+        assert [g["fitness"] for g in body["items"]] == [r.fitness for r in reports]
+        assert [g["elite_validation_mean"] for g in body["items"]] == [
+            r.elite_validation_mean for r in reports]
+        since = client.get(f"/api/v1/runs/{run_id}/generations?since=1").json()
+        assert [g["index"] for g in since["items"]] == [2, 3]
+        assert "fitness" not in since["items"][0]  # arrays only when asked for
+
+
+def test_storing_a_generation_twice_counts_it_once(database_url):
+    with make_client(database_url) as client:
+        run_id, reports = _run_with_results(client, tiny_config())
+        ingest(client, run_id, reports[:2])
+        assert client.get(f"/api/v1/runs/{run_id}/generations").json()["total"] == 3
+        assert len(client.get(f"/api/v1/runs/{run_id}/elites").json()) == 3
+
+
+def test_long_runs_are_downsampled_keeping_the_first_and_last(database_url):
+    with make_client(database_url) as client:
+        run_id, _ = _run_with_results(client, tiny_config(max_generations=9))
+        body = client.get(f"/api/v1/runs/{run_id}/generations?max_points=4").json()
+    assert body["downsampled"] and body["total"] == 9
+    indices = [g["index"] for g in body["items"]]
+    assert indices[0] == 0 and indices[-1] == 8 and len(indices) <= 5
+
+
+def test_unknown_generation_field_names_the_field(database_url):
+    with make_client(database_url) as client:
+        run_id, _ = _run_with_results(client, tiny_config(max_generations=1))
+        response = client.get(f"/api/v1/runs/{run_id}/generations?fields=index,colour")
+    assert response.status_code == 422 and response.json()["detail"][0]["field"] == "fields"
+
+
+def test_csv_export_has_one_row_per_generation(database_url):
+    with make_client(database_url) as client:
+        run_id, reports = _run_with_results(client, tiny_config())
+        text = client.get(f"/api/v1/runs/{run_id}/generations.csv?fields=index,"
+                          "frames_total,fitness_max").text
+    rows = list(csv.DictReader(io.StringIO(text)))
+    assert [int(r["index"]) for r in rows] == [0, 1, 2]
+    assert [float(r["fitness_max"]) for r in rows] == [r.summary.max for r in reports]
+
+
+def test_downloaded_elite_replays_to_its_recorded_returns(database_url):
+    with make_client(database_url) as client:
+        run_id, reports = _run_with_results(client, tiny_config())
+        elites = client.get(f"/api/v1/runs/{run_id}/elites").json()
+        assert [e["generation"] for e in elites] == [0, 1, 2]
+        text = client.get(f"/api/v1/runs/{run_id}/elites/2").text
+        assert client.get(f"/api/v1/runs/{run_id}/elites/latest").text == text
+        assert client.get(f"/api/v1/runs/{run_id}/elites/7").status_code == 404
+    document = load_elite(text)
+    assert document.genome == reports[-1].elite
+    result = Evaluator(document.config).evaluate([document.genome_object()],
+                                                 [document.validation.seeds])
+    assert result.returns[0] == document.validation.returns == reports[-1].elite_validation_returns
+
+
+def test_elite_weights_download_as_safetensors_of_the_decoded_policy(database_url):
+    with make_client(database_url) as client:
+        run_id, _ = _run_with_results(client, tiny_config(encoding="hyper"))
+        document = load_elite(client.get(f"/api/v1/runs/{run_id}/elites/1").text)
+        raw = client.get(f"/api/v1/runs/{run_id}/elites/1/weights.safetensors").content
+    tensors = load(raw)
+    encoding = build_encoding(document.config)
+    params = Decoder(encoding).policy_params([document.genome_object()])[0]
+    arch = encoding.architecture
+    assert set(tensors) == {f"{layer.name}.{part}" for layer in arch.layers
+                            for part in ("weight", "bias")}
+    w0, b0, _ = arch.offsets()[1]
+    assert torch.equal(tensors["fc2.weight"], params[w0:b0].reshape(64, 64))
+
+
+def test_weight_statistics_per_generation_with_the_direct_init_reference(database_url):
+    with make_client(database_url) as client:
+        run_id, reports = _run_with_results(client, tiny_config(encoding="hyper"))
+        stats = client.get(f"/api/v1/runs/{run_id}/weight-stats?generation=1").json()
+    kinds = {(s["kind"], s["name"]) for s in stats}
+    assert {("policy", "fc1"), ("genome", "H"), ("genome", "z"), ("direct_init", "fc1")} <= kinds
+    assert {s["generation"] for s in stats if s["kind"] == "policy"} == {1}
+    fc2 = next(s for s in stats if s["kind"] == "policy" and s["name"] == "fc2")
+    assert fc2["stats"] == reports[1].weight_stats[1].model_dump()
+
+
+def test_compare_two_groups_gives_bands_and_a_significance_test(database_url):
+    with make_client(database_url) as client:
+        for group, algorithm in (("ga", "ga"), ("rs", "rs")):
+            for seed in (1, 2, 3):
+                _run_with_results(client, tiny_config(seed=seed, algorithm=algorithm),
+                                  group=group)
+        body = client.post("/api/v1/compare", json={"groups": ["ga", "rs"],
+                                                    "points": 20}).json()
+        unknown = client.post("/api/v1/compare", json={"groups": ["nope"]})
+        empty = client.post("/api/v1/compare", json={})
+    assert set(body["curves"]["groups"]) == {"ga", "rs"}
+    assert body["final_scores"]["pairs"][0]["test"] == "welch"
+    assert len(body["groups"]["ga"]) == 3
+    json.dumps(body, allow_nan=False)
+    assert unknown.status_code == 422 and unknown.json()["detail"][0]["field"] == "groups"
+    assert empty.status_code == 422
+
+
+def test_run_stream_delivers_every_generation_in_order_as_it_is_stored(database_url):
+    with make_client(database_url) as client:
+        run_id = client.post("/api/v1/runs", json={"config": tiny_config(max_generations=5)}
+                             ).json()["id"]
+        reports = evolve_reports(client.get(f"/api/v1/runs/{run_id}").json()["config"])
+
+        def store_slowly() -> None:
+            for report in reports:
+                time.sleep(0.3)
+                ingest(client, run_id, [report])
+
+        writer = threading.Thread(target=store_slowly)
+        events = []
+        with client.stream("GET", f"/api/v1/runs/{run_id}/events") as stream:
+            writer.start()
+            event = None
+            for line in stream.iter_lines():
+                if line.startswith("event: "):
+                    event = line[7:]
+                elif line.startswith("data: "):
+                    events.append((event, json.loads(line[6:])))
+                    if event == "end":
+                        break
+        writer.join()
+    generations = [data["index"] for kind, data in events if kind == "generation"]
+    assert generations == [0, 1, 2, 3, 4]
+    statuses = [data["status"] for kind, data in events if kind == "status"]
+    assert statuses[0] == "queued" and statuses[-1] == "completed"
+    assert events[-1][0] == "end"
+
+
+def test_stream_of_an_unknown_run_is_a_404(database_url):
+    with make_client(database_url) as client:
+        assert client.get("/api/v1/runs/12345/events").status_code == 404

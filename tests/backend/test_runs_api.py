@@ -1,0 +1,130 @@
+"""Runs through the REST API, on SQLite and Postgres."""
+
+from __future__ import annotations
+
+from tests.backend.factories import make_client, tiny_config
+
+
+def _fields(response) -> list[str]:
+    return [d["field"] for d in response.json()["detail"]]
+
+
+def test_health_reports_the_database(database_url):
+    with make_client(database_url) as client:
+        body = client.get("/api/v1/health").json()
+    assert body["status"] == "ok" and body["database"] == "ok"
+
+
+def test_presets_environments_and_config_schema_are_listed(database_url):
+    with make_client(database_url) as client:
+        presets = client.get("/api/v1/presets").json()
+        envs = client.get("/api/v1/environments").json()
+        schema = client.get("/api/v1/schema/config").json()
+    assert {"cartpole-quick", "frostbite-paper-dne", "frostbite-paper-hne"} <= {
+        p["name"] for p in presets}
+    assert "ALE/Frostbite-v5" in {e["id"] for e in envs}
+    assert "population_size" in schema["properties"]
+
+
+def test_create_run_from_a_preset_with_overrides(database_url):
+    with make_client(database_url) as client:
+        response = client.post("/api/v1/runs", json={
+            "name": "first", "group": "g", "tags": ["a"], "preset": "cartpole-quick",
+            "config": {"sigma": 0.02, "env": {"id": "Acrobot-v1"}}})
+        assert response.status_code == 201, response.text
+        run = response.json()
+        assert run["status"] == "queued" and run["name"] == "first"
+        assert run["config"]["sigma"] == 0.02 and run["config"]["population_size"] == 64
+        assert run["env_id"] == "Acrobot-v1" and run["group"] == "g"
+        assert run["genome_size"] == run["policy_params"] == 6 * 64 + 64 + 64 * 64 + 64 + 64 * 3 + 3
+        assert client.get(f"/api/v1/runs/{run['id']}").json()["id"] == run["id"]
+
+
+def test_repeats_create_one_run_per_seed_in_one_group(database_url):
+    with make_client(database_url) as client:
+        created = client.post("/api/v1/runs", json={"config": tiny_config(seed=5),
+                                                    "repeats": 3}).json()
+        runs = [client.get(f"/api/v1/runs/{i}").json() for i in created["siblings"]]
+    assert [r["seed"] for r in runs] == [5, 6, 7]
+    assert len({r["group"] for r in runs}) == 1 and runs[0]["group"]
+
+
+def test_bad_input_is_a_4xx_naming_the_field(database_url):
+    with make_client(database_url, max_population=100) as client:
+        post = lambda body: client.post("/api/v1/runs", json=body)  # noqa: E731
+        assert _fields(post({"config": {"sigmaa": 1}})) == ["config.sigmaa"]
+        assert _fields(post({"config": {"sigma": -1}})) == ["config.sigma"]
+        assert _fields(post({"config": {"env": {"id": "Evil-v0"}}})) == ["config.env.id"]
+        assert _fields(post({"preset": "nope"})) == ["preset"]
+        assert _fields(post({"repeats": "many"})) == ["repeats"]
+        assert _fields(post({"colour": "red"})) == ["colour"]
+        limited = post({"config": {"population_size": 500, "truncation": 10}})
+        assert limited.status_code == 422 and _fields(limited) == ["config.population_size"]
+        assert client.get("/api/v1/runs/999").status_code == 404
+        assert _fields(client.get("/api/v1/runs?limit=0")) == ["limit"]
+        not_json = client.post("/api/v1/runs", content=b"{nope",
+                               headers={"content-type": "application/json"})
+        assert not_json.status_code == 422
+
+
+def test_oversized_request_body_is_refused(database_url):
+    with make_client(database_url, max_request_bytes=1000) as client:
+        response = client.post("/api/v1/runs", json={"notes": "x" * 5000})
+    assert response.status_code == 413 and _fields(response) == ["body"]
+
+
+def test_list_filters_sorts_and_paginates(database_url):
+    with make_client(database_url) as client:
+        for i, (env, algorithm) in enumerate([("CartPole-v1", "ga"), ("Acrobot-v1", "ga"),
+                                              ("CartPole-v1", "rs")]):
+            client.post("/api/v1/runs", json={"name": f"r{i}", "tags": [f"t{i % 2}"],
+                                              "config": {"env": {"id": env},
+                                                         "algorithm": algorithm}})
+        get = lambda query: client.get(f"/api/v1/runs?{query}").json()  # noqa: E731
+        assert get("")["total"] == 3
+        assert [r["name"] for r in get("env=CartPole-v1&sort=name&order=asc")["items"]] == [
+            "r0", "r2"]
+        assert [r["name"] for r in get("algorithm=rs")["items"]] == ["r2"]
+        assert {r["name"] for r in get("tag=t0")["items"]} == {"r0", "r2"}
+        page = get("limit=2&offset=2&sort=id&order=asc")
+        assert page["total"] == 3 and [r["name"] for r in page["items"]] == ["r2"]
+
+
+def test_patch_and_delete(database_url):
+    with make_client(database_url) as client:
+        run_id = client.post("/api/v1/runs", json={"name": "old"}).json()["id"]
+        patched = client.patch(f"/api/v1/runs/{run_id}", json={"name": "new", "tags": ["x"],
+                                                               "notes": "hi"}).json()
+        assert (patched["name"], patched["tags"], patched["notes"]) == ("new", ["x"], "hi")
+        assert client.patch(f"/api/v1/runs/{run_id}", json={"status": "completed"}
+                            ).status_code == 422
+        assert client.delete(f"/api/v1/runs/{run_id}").status_code == 204
+        assert client.get(f"/api/v1/runs/{run_id}").status_code == 404
+
+
+def test_run_control_follows_the_state_machine(database_url):
+    with make_client(database_url) as client:
+        run_id = client.post("/api/v1/runs", json={}).json()["id"]
+        assert client.post(f"/api/v1/runs/{run_id}/pause").json()["status"] == "paused"
+        assert client.post(f"/api/v1/runs/{run_id}/resume").json()["status"] == "queued"
+        assert client.post(f"/api/v1/runs/{run_id}/cancel").json()["status"] == "cancelled"
+        refused = client.post(f"/api/v1/runs/{run_id}/resume")
+        assert refused.status_code == 409 and _fields(refused) == ["status"]
+        clone = client.post(f"/api/v1/runs/{run_id}/clone")
+        assert clone.status_code == 201 and clone.json()["status"] == "queued"
+        assert clone.json()["config"] == client.get(f"/api/v1/runs/{run_id}").json()["config"]
+
+
+def test_writes_need_the_token_when_one_is_set(database_url):
+    with make_client(database_url, api_token="s3cret") as client:
+        assert client.post("/api/v1/runs", json={}).status_code == 401
+        wrong = client.post("/api/v1/runs", json={}, headers={"Authorization": "Bearer no"})
+        assert wrong.status_code == 401 and _fields(wrong) == ["Authorization"]
+        ok = client.post("/api/v1/runs", json={}, headers={"Authorization": "Bearer s3cret"})
+        assert ok.status_code == 201
+        assert client.get("/api/v1/runs").status_code == 200
+    with make_client(database_url, api_token="s3cret", read_token_required=True) as client:
+        assert client.get("/api/v1/runs").status_code == 401
+        assert client.get("/api/v1/runs", headers={"Authorization": "Bearer s3cret"}
+                          ).status_code == 200
+        assert client.get("/api/v1/health").status_code == 200
