@@ -57,14 +57,45 @@ def build_parser() -> argparse.ArgumentParser:
 
     verbs.add_parser("presets", help="list the presets")
     verbs.add_parser("envs", help="list the supported environments")
+
+    db = verbs.add_parser("db", help="database schema")
+    db.add_argument("action", choices=["upgrade"], help="upgrade: apply the migrations")
+
+    serve = verbs.add_parser("serve", help="run the REST API (migrates the database first)")
+    serve.add_argument("--host", default="127.0.0.1")
+    serve.add_argument("--port", type=int, default=8000)
+
+    runs = verbs.add_parser("runs", help="talk to a running API (HNE_API_URL, HNE_API_TOKEN)")
+    runs.add_argument("--api", help="the API's base URL (default $HNE_API_URL or "
+                      "http://127.0.0.1:8000)")
+    actions = runs.add_subparsers(dest="action", required=True)
+    submit = actions.add_parser("submit", help="submit a run")
+    submit.add_argument("--preset")
+    submit.add_argument("--config", type=Path, help="a JSON or YAML file of config fields")
+    submit.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE",
+                        help="one config field, e.g. --set sigma=0.02 --set env.id=Acrobot-v1")
+    submit.add_argument("--name")
+    submit.add_argument("--group")
+    submit.add_argument("--tag", action="append", default=[])
+    submit.add_argument("--repeats", type=int, default=1)
+    listing = actions.add_parser("list", help="list runs")
+    for key in ("status", "env", "algorithm", "encoding", "group", "tag"):
+        listing.add_argument(f"--{key}")
+    listing.add_argument("--limit", type=int, default=50)
+    for action in ("show", "cancel", "pause", "resume", "clone"):
+        actions.add_parser(action, help=f"{action} a run").add_argument("id", type=int)
+    download = actions.add_parser("download", help="download an elite (for hne replay)")
+    download.add_argument("id", type=int)
+    download.add_argument("--generation", type=int, help="default: the latest")
+    download.add_argument("--out", type=Path, help="default: run-ID-elite.json")
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
-        return {"evolve": _evolve, "replay": _replay, "presets": _presets,
-                "envs": _envs}[args.verb](args)
+        return {"evolve": _evolve, "replay": _replay, "presets": _presets, "envs": _envs,
+                "db": _db, "serve": _serve, "runs": _runs}[args.verb](args)
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return 130
@@ -227,6 +258,88 @@ def _envs(args: argparse.Namespace) -> int:
     for spec in ENVIRONMENTS.values():
         action = f"{spec.action_size} actions" if spec.discrete else f"{spec.action_size}-d box"
         print(f"{spec.id:26s} {spec.family:16s} obs {spec.observation_shape!s:14s} {action}")
+    return 0
+
+
+def _db(args: argparse.Namespace) -> int:
+    from backend.migrate import upgrade
+    from backend.settings import get_settings
+
+    url = get_settings().resolved_database_url
+    upgrade(url)
+    print(f"database at {url} is up to date")
+    return 0
+
+
+def _serve(args: argparse.Namespace) -> int:
+    import uvicorn
+
+    from backend.main import create_app
+
+    uvicorn.run(create_app(), host=args.host, port=args.port, log_level="info")
+    return 0
+
+
+def _parse_value(text: str) -> Any:
+    try:
+        return json.loads(text)
+    except json.JSONDecodeError:
+        return text
+
+
+def _runs(args: argparse.Namespace) -> int:
+    import httpx
+
+    from backend.client import ClientError, HNEClient
+
+    try:
+        with HNEClient(args.api) as client:
+            return _run_action(client, args)
+    except ClientError as exc:
+        return _fail(str(exc))
+    except (OSError, httpx.HTTPError) as exc:
+        return _fail(f"cannot reach the API: {exc}")
+
+
+def _run_action(client, args: argparse.Namespace) -> int:
+    action = args.action
+    if action == "submit":
+        config: dict[str, Any] = _read_mapping(args.config) if args.config else {}
+        for item in args.set:
+            key, _, value = item.partition("=")
+            node = config
+            *parents, leaf = key.split(".")
+            for p in parents:
+                node = node.setdefault(p, {})
+            node[leaf] = _parse_value(value)
+        run = client.submit(preset=args.preset, config=config or None, name=args.name,
+                            group=args.group, tags=args.tag, repeats=args.repeats)
+        print(f"submitted run {run['id']} ({run['status']}): {run['name']}")
+        for other in run["siblings"][1:]:
+            print(f"submitted run {other}")
+        return 0
+    if action == "list":
+        page = client.runs(status=args.status, env=args.env, algorithm=args.algorithm,
+                           encoding=args.encoding, group=args.group, tag=args.tag,
+                           limit=args.limit)
+        for run in page["items"]:
+            best = "-" if run["best_score"] is None else f"{run['best_score']:.1f}"
+            print(f"{run['id']:>6} {run['status']:10s} {run['algorithm']}/{run['encoding']:7s}"
+                  f" {run['env_id']:22s} gen {run['generations_done']:>5} best {best:>8}"
+                  f"  {run['name']}")
+        print(f"{len(page['items'])} of {page['total']} runs")
+        return 0
+    if action == "show":
+        print(json.dumps(client.run(args.id), indent=2))
+        return 0
+    if action in ("cancel", "pause", "resume", "clone"):
+        run = client.control(args.id, action)
+        print(f"run {run['id']}: {run['status']}")
+        return 0
+    text = client.elite(args.id, args.generation)
+    out = args.out or Path(f"run-{args.id}-elite.json")
+    out.write_text(text)
+    print(f"wrote {out} (replay it with: hne replay {out})")
     return 0
 
 

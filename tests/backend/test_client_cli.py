@@ -1,0 +1,115 @@
+"""`hne serve` and the `hne runs` verbs over real HTTP, and the Python client."""
+
+from __future__ import annotations
+
+import json
+import os
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import httpx
+import pytest
+
+from backend import crud
+from backend.client import ClientError, HNEClient
+from backend.db import make_engine, session_factory
+from tests.backend.factories import evolve_reports, tiny_config
+
+HNE = [sys.executable, "-m", "worker.cli"]
+TOKEN = "t0ken"
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@pytest.fixture
+def server(tmp_path):
+    """`hne serve` on a free port with a SQLite file and a write token."""
+    port = _free_port()
+    url = f"sqlite:///{tmp_path / 'hne.db'}"
+    env = {**os.environ, "DATABASE_URL": url, "HNE_API_TOKEN": TOKEN}
+    process = subprocess.Popen([*HNE, "serve", "--port", str(port)], env=env,
+                               stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    base = f"http://127.0.0.1:{port}"
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline:
+        try:
+            if httpx.get(f"{base}/api/v1/health", timeout=1).status_code == 200:
+                break
+        except httpx.HTTPError:
+            time.sleep(0.2)
+    else:
+        process.kill()
+        raise AssertionError(process.stderr.read().decode())
+    yield base, url
+    process.terminate()
+    process.wait(timeout=30)
+
+
+def _hne(base: str, *args: str, token: str = TOKEN, cwd: Path | None = None):
+    env = {**os.environ, "HNE_API_URL": base, "HNE_API_TOKEN": token}
+    return subprocess.run([*HNE, *args], capture_output=True, text=True, env=env, timeout=120,
+                          cwd=cwd)
+
+
+def test_runs_verbs_submit_list_show_control_and_download(server, tmp_path):
+    base, url = server
+    config_file = tmp_path / "tiny.json"
+    config_file.write_text(json.dumps(tiny_config()))
+    first = _hne(base, "runs", "submit", "--config", str(config_file), "--name", "results")
+    assert first.returncode == 0 and "submitted run 1" in first.stdout, first.stderr
+    submitted = _hne(base, "runs", "submit", "--preset", "cartpole-quick", "--set",
+                     "sigma=0.02", "--set", "env.id=Acrobot-v1", "--name", "cli", "--repeats",
+                     "2")
+    assert submitted.returncode == 0, submitted.stderr
+    assert submitted.stdout.count("submitted run") == 2
+    listed = _hne(base, "runs", "list", "--env", "Acrobot-v1")
+    assert "2 of 2 runs" in listed.stdout
+    shown = json.loads(_hne(base, "runs", "show", "2").stdout)
+    assert shown["config"]["sigma"] == 0.02 and shown["config"]["env"]["id"] == "Acrobot-v1"
+    assert "run 3: cancelled" in _hne(base, "runs", "cancel", "3").stdout
+
+    # A worker stores the results of run 1 in the shared database; the API serves them.
+    results = json.loads(_hne(base, "runs", "show", "1").stdout)
+    engine = make_engine(url)
+    with session_factory(engine)() as session:
+        for report in evolve_reports(results["config"]):
+            crud.record_generation(session, 1, report)
+    engine.dispose()
+    out = tmp_path / "elite.json"
+    downloaded = _hne(base, "runs", "download", "1", "--out", str(out))
+    assert downloaded.returncode == 0, downloaded.stderr
+    assert json.loads(out.read_text())["format"] == "hne-elite"
+    replay = subprocess.run([*HNE, "replay", str(out)], capture_output=True, text=True,
+                            timeout=120)
+    assert "matches the recorded validation returns" in replay.stdout, replay.stdout
+
+
+def test_runs_verbs_report_api_errors_with_the_field(server):
+    base, _ = server
+    bad = _hne(base, "runs", "submit", "--set", "sigma=-1")
+    assert bad.returncode == 2 and "config.sigma" in bad.stderr
+    unauthorised = _hne(base, "runs", "submit", token="wrong")
+    assert unauthorised.returncode == 2 and "Authorization" in unauthorised.stderr
+    missing = _hne(base, "runs", "show", "999")
+    assert missing.returncode == 2 and "HTTP 404" in missing.stderr
+
+
+def test_runs_verbs_say_when_the_api_is_unreachable():
+    done = _hne(f"http://127.0.0.1:{_free_port()}", "runs", "list")
+    assert done.returncode == 2 and "cannot reach the API" in done.stderr
+
+
+def test_client_raises_client_errors_naming_fields(server):
+    base, _ = server
+    with HNEClient(base, token=TOKEN) as client:
+        assert client.health()["status"] == "ok"
+        with pytest.raises(ClientError) as info:
+            client.submit(config={"population_size": 1})
+    assert info.value.status == 422 and info.value.fields[0][0] == "config.population_size"
