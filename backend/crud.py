@@ -22,8 +22,8 @@ from .exceptions import (
     LimitExceededError,
     NotFoundError,
 )
-from .models import Elite, Generation, Run, WeightStat
-from .schemas import GENERATION_FIELDS, RunCreate, RunUpdate
+from .models import Elite, Generation, Replay, Run, WeightStat
+from .schemas import GENERATION_FIELDS, ReplayCreate, RunCreate, RunUpdate
 from .settings import Settings
 from .status import FINISHED, RunStatus, check_transition
 
@@ -289,3 +289,69 @@ def list_weight_stats(session: Session, run_id: int, generation: int | None
                                 WeightStat.kind == "direct_init"))
     return session.scalars(query.order_by(WeightStat.generation, WeightStat.kind,
                                           WeightStat.id)).all()
+
+
+# -- replays ------------------------------------------------------------------------------
+
+def create_replay(session: Session, body: ReplayCreate, settings: Settings) -> Replay:
+    """Validate what to replay (an uploaded elite, or a run's) and queue it."""
+    from worker.evolution.elite_file import EliteDocument, RecordedEpisodes, load_elite
+    from worker.evolution.exceptions import GenomeFormatError
+
+    if (body.elite is None) == (body.run_id is None):
+        raise InvalidRequestError("elite: give either an elite document or a run_id",
+                                  field="elite")
+    if body.elite is not None:
+        import json
+
+        try:
+            document = load_elite(json.dumps(body.elite))
+        except GenomeFormatError as exc:
+            raise InvalidRequestError(str(exc), field=str(exc).split(":", 1)[0]) from None
+        run_id = None
+    else:
+        assert body.run_id is not None
+        run = get_run(session, body.run_id)
+        elite = get_elite(session, run.id, body.generation)
+        document = EliteDocument(config=RunConfig.model_validate(run.config),
+                                 genome=elite.genome, generation=elite.generation,
+                                 validation=RecordedEpisodes(seeds=elite.validation_seeds,
+                                                             returns=elite.validation_returns),
+                                 numerics=elite.numerics)
+        run_id = run.id
+    recorded: list[float] | None = None
+    if body.seeds is not None:
+        seeds = list(body.seeds)
+    else:
+        seeds = list(document.validation.seeds)
+        recorded = list(document.validation.returns)
+    if body.episodes is not None:
+        seeds = seeds[: body.episodes]
+        recorded = recorded[: body.episodes] if recorded is not None else None
+    if not seeds:
+        raise InvalidRequestError("seeds: nothing to replay", field="seeds")
+    if len(seeds) > settings.max_replay_episodes:
+        raise LimitExceededError(f"episodes: at most {settings.max_replay_episodes} episodes "
+                                 "on this server", field="episodes")
+    replay = Replay(run_id=run_id, status="queued", document=document.model_dump(mode="json"),
+                    seeds=seeds, recorded_returns=recorded)
+    session.add(replay)
+    session.commit()
+    return replay
+
+
+def get_replay(session: Session, replay_id: int) -> Replay:
+    replay = session.get(Replay, replay_id)
+    if replay is None:
+        raise NotFoundError(f"replay {replay_id} does not exist", field="replay_id")
+    return replay
+
+
+def finish_replay(session: Session, replay_id: int, *, returns: list[float] | None = None,
+                  frames: int | None = None, error: str | None = None) -> Replay:
+    replay = get_replay(session, replay_id)
+    replay.status = "failed" if error is not None else "completed"
+    replay.returns, replay.frames, replay.error = returns, frames, error
+    replay.finished_at = datetime.now(UTC)
+    session.commit()
+    return replay

@@ -116,3 +116,22 @@ class WeightStat(Base):
     kind: Mapped[str] = mapped_column(String(16))  # policy | genome | direct_init
     name: Mapped[str] = mapped_column(String(64))
     stats: Mapped[dict[str, Any]]
+
+
+class Replay(Base):
+    """An elite decoded and run again on chosen episodes (uploaded, or one of a run's)."""
+
+    __tablename__ = "replays"
+
+    id: Mapped[int] = mapped_column(Integer, primary_key=True)
+    run_id: Mapped[int | None] = mapped_column(ForeignKey("runs.id", ondelete="SET NULL"),
+                                               index=True)
+    status: Mapped[str] = mapped_column(String(16))
+    document: Mapped[dict[str, Any]]  # the elite document (config + genome + recorded episodes)
+    seeds: Mapped[list[Any]]
+    returns: Mapped[list[Any] | None] = mapped_column(JSON)
+    recorded_returns: Mapped[list[Any] | None] = mapped_column(JSON)
+    frames: Mapped[int | None] = mapped_column(BigInteger)
+    error: Mapped[str | None] = mapped_column(Text)
+    created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
+    finished_at: Mapped[datetime | None] = mapped_column(DateTime(timezone=True))

@@ -163,3 +163,33 @@ class HealthPublic(BaseModel):
     status: str
     database: str
     version: str
+
+
+class ReplayCreate(_Body):
+    elite: dict[str, Any] | None = Field(
+        None, description="An elite document (as downloaded from /runs/{id}/elites/...).")
+    run_id: int | None = Field(None, ge=1, le=2**31 - 1,
+                               description="Or: replay this run's elite...")
+    generation: int | None = Field(None, ge=0, le=2**31 - 1,
+                                   description="...of this generation (default: the latest).")
+    episodes: int | None = Field(None, ge=1, description="Episodes to run (default: the "
+                                 "recorded validation episodes).")
+    seeds: list[Annotated[int, Field(ge=0, le=2**31 - 1)]] | None = Field(
+        None, max_length=10_000, description="Episode seeds to use instead of the recorded.")
+
+
+class ReplayPublic(BaseModel):
+    model_config = ConfigDict(from_attributes=True)
+
+    id: int
+    run_id: int | None
+    status: str
+    seeds: list[int]
+    returns: list[float] | None
+    recorded_returns: list[float] | None
+    matches_recorded: bool | None
+    mean_return: float | None
+    frames: int | None
+    error: str | None
+    created_at: datetime
+    finished_at: datetime | None

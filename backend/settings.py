@@ -13,6 +13,7 @@ DEFAULT_MAX_POPULATION = 10_000
 DEFAULT_MAX_GENERATIONS = 100_000
 DEFAULT_MAX_REQUEST_BYTES = 1024 * 1024
 DEFAULT_MAX_REPEATS = 50
+DEFAULT_MAX_REPLAY_EPISODES = 100
 
 
 class Settings(BaseSettings):
@@ -34,6 +35,8 @@ class Settings(BaseSettings):
     max_repeats: int = Field(DEFAULT_MAX_REPEATS, validation_alias="HNE_MAX_REPEATS")
     max_request_bytes: int = Field(DEFAULT_MAX_REQUEST_BYTES,
                                    validation_alias="HNE_MAX_REQUEST_BYTES")
+    max_replay_episodes: int = Field(DEFAULT_MAX_REPLAY_EPISODES,
+                                     validation_alias="HNE_MAX_REPLAY_EPISODES")
     migrate_on_start: bool = Field(True, validation_alias="HNE_MIGRATE_ON_START")
 
     @property

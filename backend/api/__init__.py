@@ -2,10 +2,10 @@
 
 from fastapi import APIRouter
 
-from .routes import compare, elites, events, generations, meta, runs
+from .routes import compare, elites, events, generations, meta, replays, runs
 
 API_PREFIX = "/api/v1"
 
 api_router = APIRouter(prefix=API_PREFIX)
-for module in (meta, runs, generations, elites, compare, events):
+for module in (meta, runs, generations, elites, replays, compare, events):
     api_router.include_router(module.router)

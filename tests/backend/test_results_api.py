@@ -170,3 +170,51 @@ def test_run_stream_delivers_every_generation_in_order_as_it_is_stored(database_
 def test_stream_of_an_unknown_run_is_a_404(database_url):
     with make_client(database_url) as client:
         assert client.get("/api/v1/runs/12345/events").status_code == 404
+
+
+def _wait_for(client, replay_id: int) -> dict:
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline:
+        body = client.get(f"/api/v1/replays/{replay_id}").json()
+        if body["status"] in ("completed", "failed"):
+            return body
+        time.sleep(0.05)
+    raise AssertionError("replay did not finish")
+
+
+def test_replay_of_a_runs_elite_reproduces_its_recorded_returns(database_url):
+    with make_client(database_url) as client:
+        run_id, reports = _run_with_results(client, tiny_config())
+        accepted = client.post("/api/v1/replays", json={"run_id": run_id, "generation": 1})
+        assert accepted.status_code == 202, accepted.text
+        done = _wait_for(client, accepted.json()["id"])
+    assert done["status"] == "completed" and done["matches_recorded"] is True
+    assert done["returns"] == reports[1].elite_validation_returns
+
+
+def test_uploaded_elite_replays_on_chosen_seeds(database_url):
+    with make_client(database_url) as client:
+        run_id, _ = _run_with_results(client, tiny_config())
+        document = client.get(f"/api/v1/runs/{run_id}/elites/latest").json()
+        accepted = client.post("/api/v1/replays", json={"elite": document, "seeds": [5, 6]})
+        done = _wait_for(client, accepted.json()["id"])
+    assert done["status"] == "completed" and len(done["returns"]) == 2
+    assert done["matches_recorded"] is None and done["frames"] > 0
+
+
+def test_malformed_uploads_are_refused_naming_the_field(database_url):
+    with make_client(database_url, max_replay_episodes=5) as client:
+        run_id, _ = _run_with_results(client, tiny_config())
+        document = client.get(f"/api/v1/runs/{run_id}/elites/latest").json()
+        post = lambda body: client.post("/api/v1/replays", json=body)  # noqa: E731
+        broken = {**document, "genome": {**document["genome"], "init_seed": -4}}
+        assert post({"elite": broken}).json()["detail"][0]["field"] == "genome.init_seed"
+        wrong = {**document, "format": "zip"}
+        assert post({"elite": wrong}).json()["detail"][0]["field"] == "elite.format"
+        bad_config = {**document, "config": {**document["config"], "sigma": -1}}
+        assert post({"elite": bad_config}).json()["detail"][0]["field"] == "elite.config.sigma"
+        assert post({}).json()["detail"][0]["field"] == "elite"
+        too_many = post({"run_id": run_id, "seeds": list(range(6))})
+        assert too_many.status_code == 422 and too_many.json()["detail"][0]["field"] == \
+            "episodes"
+        assert client.get("/api/v1/replays/77").status_code == 404
