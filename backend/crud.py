@@ -15,6 +15,7 @@ from sqlalchemy.orm import Session, load_only
 from worker.evolution.config import RunConfig, _deep_merge
 from worker.evolution.presets import PRESETS
 from worker.evolution.reports import GenerationReport, TestReport
+from worker.evolution.sizes import parameter_counts
 
 from .exceptions import (
     ConfigValidationError,
@@ -63,15 +64,12 @@ def _check_limits(config: RunConfig, settings: Settings, repeats: int) -> None:
 
 def _new_run(config: RunConfig, name: str, group: str | None, tags: list[str],
              notes: str) -> Run:
-    from worker.evolution.encoding import build_encoding
-
-    encoding = build_encoding(config)
+    genome_size, policy_params = parameter_counts(config)
     return Run(name=name, status=RunStatus.QUEUED, algorithm=config.algorithm,
                encoding=config.encoding, env_id=config.env.id,
                config=config.model_dump(mode="json"), seed=config.seed, group_name=group,
                tags=tags, notes=notes, generations_done=0, frames_total=0,
-               genome_size=encoding.genome_size,
-               policy_params=encoding.architecture.num_params)
+               genome_size=genome_size, policy_params=policy_params)
 
 
 def create_runs(session: Session, body: RunCreate, settings: Settings) -> list[Run]:

@@ -10,7 +10,7 @@ from pydantic_settings import BaseSettings, SettingsConfigDict
 
 DEFAULT_DATA_DIR = Path("data")
 DEFAULT_MAX_POPULATION = 10_000
-DEFAULT_MAX_GENERATIONS = 100_000
+DEFAULT_MAX_GENERATIONS = 1_000_000  # the paper presets run to 1B frames, not generations
 DEFAULT_MAX_REQUEST_BYTES = 1024 * 1024
 DEFAULT_MAX_REPEATS = 50
 DEFAULT_MAX_REPLAY_EPISODES = 100

@@ -5,6 +5,7 @@ from tests.factories import make_config, make_genome
 from worker.evolution.decoding import Decoder, ParameterCache
 from worker.evolution.encoding import build_encoding
 from worker.evolution.exceptions import IncompatibleGenomeError
+from worker.evolution.policies import init_std_vector
 
 
 def _decoder(cache_bytes: int | None = 1 << 26) -> Decoder:
@@ -26,7 +27,7 @@ def test_decoding_matches_the_seed_list_definition_bit_for_bit():
     decoder = _decoder(None)
     genome = make_genome(5, mutations=12)
     expected = _replay_by_hand(genome, decoder.encoding.genome_size,
-                               decoder.encoding.architecture.init_std_vector())
+                               init_std_vector(decoder.encoding.architecture))
     assert torch.equal(decoder.decode(genome), expected)
 
 

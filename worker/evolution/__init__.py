@@ -3,29 +3,29 @@ environments and batched evaluation.
 
 It does no I/O of its own — no database, web, Redis or queue — and returns reports for the
 caller to store (a test enforces the imports). ``loop.run`` is the in-process driver.
+
+Names are imported lazily, so that ``worker.evolution.config`` (what the API validates with)
+can be used without loading torch or gymnasium.
 """
 
-from .config import EnvConfig, PolicyConfig, RunConfig
-from .evaluation import EvaluationResult, Evaluator
-from .ga import DeepGA, EvaluationTask, GAState, Phase
-from .genome import Genome, Mutation
-from .presets import PRESETS, get_preset
-from .reports import GenerationReport, TestReport
+from __future__ import annotations
 
-__all__ = [
-    "PRESETS",
-    "DeepGA",
-    "EnvConfig",
-    "EvaluationResult",
-    "EvaluationTask",
-    "Evaluator",
-    "GAState",
-    "GenerationReport",
-    "Genome",
-    "Mutation",
-    "Phase",
-    "PolicyConfig",
-    "RunConfig",
-    "TestReport",
-    "get_preset",
-]
+import importlib
+from typing import Any
+
+_EXPORTS = {
+    "EnvConfig": "config", "PolicyConfig": "config", "RunConfig": "config",
+    "HyperConfig": "config", "EvaluationResult": "evaluation", "Evaluator": "evaluation",
+    "DeepGA": "ga", "EvaluationTask": "ga", "GAState": "ga", "Phase": "ga",
+    "Genome": "genome", "Mutation": "genome", "PRESETS": "presets", "get_preset": "presets",
+    "GenerationReport": "reports", "TestReport": "reports",
+}
+
+__all__ = sorted(_EXPORTS)
+
+
+def __getattr__(name: str) -> Any:
+    module = _EXPORTS.get(name)
+    if module is None:
+        raise AttributeError(f"module 'worker.evolution' has no attribute {name!r}")
+    return getattr(importlib.import_module(f".{module}", __name__), name)

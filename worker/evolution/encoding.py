@@ -12,8 +12,9 @@ from typing import Protocol
 
 import torch
 
+from .architecture import PolicyArchitecture, build_architecture
 from .config import RunConfig
-from .policies import PolicyArchitecture, build_architecture
+from .policies import init_std_vector
 
 TARGET_ALL = "theta"
 
@@ -59,7 +60,7 @@ class DirectEncoding:
 
     def __init__(self, architecture: PolicyArchitecture) -> None:
         self.architecture = architecture
-        self._std = architecture.init_std_vector()
+        self._std = init_std_vector(architecture)
 
     @property
     def genome_size(self) -> int:

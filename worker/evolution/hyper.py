@@ -16,63 +16,35 @@ are not evolved. ``constant`` mode uses the paper's single multiplication consta
 
 from __future__ import annotations
 
-import itertools
 import math
-from dataclasses import dataclass
 
 import torch
 
+from .architecture import PolicyArchitecture
 from .config import HyperConfig
-from .policies import PolicyArchitecture
+from .hyper_layout import HyperLayout
 
 TARGET_H = "H"
 TARGET_Z = "z"
 GENERATION_BATCH = 8  # genomes generated per batched pass through H (bounds the memory)
 
 
-@dataclass(frozen=True)
-class GeneratedPiece:
-    """One policy tensor that H generates: where it goes and which chunks make it."""
-
-    name: str
-    policy_start: int
-    size: int
-    first_chunk: int
-    n_chunks: int
-    target_std: float
-
-
 class HyperEncoding:
     name = "hyper"
 
     def __init__(self, architecture: PolicyArchitecture, config: HyperConfig) -> None:
+        layout = HyperLayout(architecture, config)
         self.architecture = architecture
         self.config = config
-        chunk = config.chunk_size
-        pieces, direct, chunks = [], [], 0
-        for layer, (w0, b0, end) in zip(architecture.layers, architecture.offsets(), strict=True):
-            tensors = [(f"{layer.name}.weight", w0, b0 - w0)]
-            if config.generate_biases:
-                tensors.append((f"{layer.name}.bias", b0, end - b0))
-            else:
-                direct.append((b0, end - b0))
-            for name, start, size in tensors:
-                n = math.ceil(size / chunk)
-                pieces.append(GeneratedPiece(name, start, size, chunks, n, layer.init_std))
-                chunks += n
-        self.pieces = tuple(pieces)
-        self.n_chunks = chunks
-        # H's layers as (weight offset, bias offset, fan in, fan out) in the genome vector.
-        widths = [config.z_dim, *config.hidden_sizes, chunk]
-        self.h_layers, offset = [], 0
-        for n_in, n_out in itertools.pairwise(widths):
-            self.h_layers.append((offset, offset + n_in * n_out, n_in, n_out))
-            offset += n_in * n_out + n_out
-        self.h_size = offset
-        self.direct_biases = tuple(direct)  # (policy start, size), stored after H
-        self.direct_size = sum(size for _, size in direct)
-        self.z_start = self.h_size + self.direct_size
-        self._genome_size = self.z_start + self.n_chunks * config.z_dim
+        self.layout = layout
+        self.pieces = layout.pieces
+        self.n_chunks = layout.n_chunks
+        self.h_layers = layout.h_layers
+        self.h_size = layout.h_size
+        self.direct_biases = layout.direct_biases
+        self.direct_size = layout.direct_size
+        self.z_start = layout.z_start
+        self._genome_size = layout.genome_size
         self._std = self._init_std()
 
     # -- the genome vector --------------------------------------------------------------

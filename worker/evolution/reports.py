@@ -5,9 +5,24 @@ from __future__ import annotations
 import numpy as np
 from pydantic import BaseModel, Field
 
-from .weight_stats import TensorStats
-
 QUANTILES = (0.05, 0.25, 0.75, 0.95)
+
+
+class TensorStats(BaseModel):
+    """Distribution of one tensor's values (see weight_stats.py)."""
+
+    name: str
+    count: int
+    mean: float
+    std: float
+    min: float
+    max: float
+    quantiles: dict[str, float]
+    hist_low: float
+    hist_high: float
+    hist_counts: list[int]
+    underflow: int
+    overflow: int
 
 
 class FitnessSummary(BaseModel):

@@ -9,30 +9,15 @@ distribution (``direct_init_stats``) can be drawn side by side on the same axis.
 from __future__ import annotations
 
 import torch
-from pydantic import BaseModel
 
+from .architecture import PolicyArchitecture
 from .encoding import DirectEncoding, Encoding
-from .policies import PolicyArchitecture
+from .reports import TensorStats
 
 HISTOGRAM_BINS = 32
 HISTOGRAM_HALF_WIDTH_STDS = 4.0
 QUANTILES = (0.01, 0.05, 0.25, 0.5, 0.75, 0.95, 0.99)
 MAX_QUANTILE_ELEMENTS = 16_000_000  # torch.quantile's limit
-
-
-class TensorStats(BaseModel):
-    name: str
-    count: int
-    mean: float
-    std: float
-    min: float
-    max: float
-    quantiles: dict[str, float]
-    hist_low: float
-    hist_high: float
-    hist_counts: list[int]
-    underflow: int
-    overflow: int
 
 
 def tensor_stats(name: str, values: torch.Tensor, reference_std: float) -> TensorStats:

@@ -1,0 +1,15 @@
+"""Parameter counts of a run, without torch: what the API stores with each run it creates."""
+
+from __future__ import annotations
+
+from .architecture import build_architecture
+from .config import RunConfig
+from .hyper_layout import HyperLayout
+
+
+def parameter_counts(config: RunConfig) -> tuple[int, int]:
+    """(genome size, policy parameters): equal for the direct encoding, not for HNE."""
+    architecture = build_architecture(config)
+    if config.encoding == "hyper":
+        return HyperLayout(architecture, config.hyper).genome_size, architecture.num_params
+    return architecture.num_params, architecture.num_params
