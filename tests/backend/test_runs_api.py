@@ -128,3 +128,44 @@ def test_writes_need_the_token_when_one_is_set(database_url):
         assert client.get("/api/v1/runs", headers={"Authorization": "Bearer s3cret"}
                           ).status_code == 200
         assert client.get("/api/v1/health").status_code == 200
+
+
+def test_run_list_stream_announces_new_and_changed_runs(database_url):
+    import json
+    import threading
+    import time
+
+    with make_client(database_url) as client:
+        first = client.post("/api/v1/runs", json={"name": "before"}).json()["id"]
+
+        def change_things() -> None:
+            time.sleep(0.6)
+            client.post("/api/v1/runs", json={"name": "after"})
+            time.sleep(0.6)
+            client.post(f"/api/v1/runs/{first}/cancel")
+
+        events = []
+        worker = threading.Thread(target=change_things)
+        with client.stream("GET", "/api/v1/runs-events") as stream:
+            worker.start()
+            kind = None
+            for line in stream.iter_lines():
+                if line.startswith("event: "):
+                    kind = line[7:]
+                elif line.startswith("data: "):
+                    events.append((kind, json.loads(line[6:])))
+                    if any(k == "run" and d["status"] == "cancelled" for k, d in events):
+                        break
+        worker.join()
+    assert events[0] == ("ready", {"runs": 1})
+    runs = [d for k, d in events if k == "run"]
+    assert runs[0]["name"] == "after" and runs[-1]["id"] == first
+
+
+def test_cors_origins_are_a_setting(database_url):
+    origin = "http://lab.example"
+    with make_client(database_url, cors_origins=[origin]) as client:
+        allowed = client.get("/api/v1/health", headers={"Origin": origin})
+        other = client.get("/api/v1/health", headers={"Origin": "http://elsewhere.example"})
+    assert allowed.headers.get("access-control-allow-origin") == origin
+    assert "access-control-allow-origin" not in other.headers
