@@ -9,7 +9,8 @@ from typing import Any
 
 import numpy as np
 from pydantic import ValidationError
-from sqlalchemy import func, or_, select
+from sqlalchemy import delete, func, or_, select
+from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session, load_only
 
 from worker.evolution.config import RunConfig, _deep_merge
@@ -23,7 +24,7 @@ from .exceptions import (
     LimitExceededError,
     NotFoundError,
 )
-from .models import Elite, Generation, Replay, Run, WeightStat
+from .models import ChunkResult, Elite, Generation, Replay, Run, WeightStat
 from .schemas import GENERATION_FIELDS, ReplayCreate, RunCreate, RunUpdate
 from .settings import Settings
 from .status import FINISHED, RunStatus, check_transition
@@ -171,9 +172,16 @@ def record_generation(session: Session, run_id: int, report: GenerationReport,
                                                        Generation.index == report.generation))
     if existing is not None:
         return existing
+    generation = _add_generation(session, run, report, numerics)
+    session.commit()
+    return generation
+
+
+def _add_generation(session: Session, run: Run, report: GenerationReport,
+                    numerics: dict[str, str] | None) -> Generation:
     s = report.summary
     generation = Generation(
-        run_id=run_id, index=report.generation, frames_total=report.frames_total,
+        run_id=run.id, index=report.generation, frames_total=report.frames_total,
         frames_generation=report.frames_generation, frames_evaluation=report.frames_evaluation,
         frames_validation=report.frames_validation, fitness_max=s.max, fitness_mean=s.mean,
         fitness_median=s.median, fitness_std=s.std, summary=s.model_dump(),
@@ -183,7 +191,7 @@ def record_generation(session: Session, run_id: int, report: GenerationReport,
         evaluation_wall_s=report.evaluation_wall_s, validation_wall_s=report.validation_wall_s,
         decode_wall_s=report.decode_wall_s)
     session.add(generation)
-    session.add(Elite(run_id=run_id, generation=report.generation, genome=report.elite,
+    session.add(Elite(run_id=run.id, generation=report.generation, genome=report.elite,
                       validation_mean=report.elite_validation_mean,
                       validation_std=report.elite_validation_std,
                       validation_seeds=report.validation_seeds,
@@ -192,7 +200,7 @@ def record_generation(session: Session, run_id: int, report: GenerationReport,
     for kind, rows in (("policy", report.weight_stats), ("genome", report.genome_stats),
                        ("direct_init", report.direct_init_stats)):
         for stats in rows:
-            session.add(WeightStat(run_id=run_id, generation=report.generation, kind=kind,
+            session.add(WeightStat(run_id=run.id, generation=report.generation, kind=kind,
                                    name=stats.name, stats=stats.model_dump()))
     if run.status == RunStatus.QUEUED:
         run.status = check_transition(run.status, RunStatus.RUNNING)
@@ -205,18 +213,121 @@ def record_generation(session: Session, run_id: int, report: GenerationReport,
     if report.done and run.status == RunStatus.RUNNING and run.config.get("test_episodes", 0) == 0:
         run.status = check_transition(run.status, RunStatus.COMPLETED)
         run.finished_at = datetime.now(UTC)
-    session.commit()
     return generation
 
 
 def record_test(session: Session, run_id: int, report: TestReport) -> Run:
     run = get_run(session, run_id)
+    _add_test(run, report)
+    session.commit()
+    return run
+
+
+def _add_test(run: Run, report: TestReport) -> None:
     run.test_score = report.test_mean
     if run.status == RunStatus.RUNNING:
         run.status = check_transition(run.status, RunStatus.COMPLETED)
         run.finished_at = datetime.now(UTC)
+
+
+# -- the queue's bookkeeping --------------------------------------------------------------
+
+def init_state(session: Session, run_id: int, state: dict[str, Any]) -> Run:
+    """Give a run its initial algorithm state, unless it has one already."""
+    run = session.scalar(select(Run).where(Run.id == run_id).with_for_update())
+    if run is None:
+        raise NotFoundError(f"run {run_id} does not exist", field="run_id")
+    if run.state is None:
+        run.state = state
+    if run.status == RunStatus.QUEUED:
+        run.status = check_transition(run.status, RunStatus.RUNNING)
+        run.started_at = run.started_at or datetime.now(UTC)
     session.commit()
     return run
+
+
+def store_chunk(session: Session, run_id: int, generation: int, phase: str, chunk: int, *,
+                returns: list[list[float]], lengths: list[list[int]], frames: int, steps: int,
+                wall_s: float, decode_s: float, worker: str) -> bool:
+    """Keep one chunk's results; False if they were stored already (a duplicate job)."""
+    session.add(ChunkResult(run_id=run_id, generation=generation, phase=phase, chunk=chunk,
+                            returns=returns, lengths=lengths, frames=frames, steps=steps,
+                            wall_s=wall_s, decode_s=decode_s, worker=worker))
+    try:
+        session.commit()
+    except IntegrityError:
+        session.rollback()
+        return False
+    return True
+
+
+def stored_chunks(session: Session, run_id: int, generation: int, phase: str
+                  ) -> dict[int, ChunkResult]:
+    rows = session.scalars(select(ChunkResult).where(
+        ChunkResult.run_id == run_id, ChunkResult.generation == generation,
+        ChunkResult.phase == phase))
+    return {row.chunk: row for row in rows}
+
+
+def advance_run(session: Session, run_id: int, generation: int, phase: str,
+                new_state: dict[str, Any], report: GenerationReport | TestReport | None,
+                numerics: dict[str, str] | None = None) -> bool:
+    """Move a run past one phase, atomically: new state, its report, its chunks dropped.
+
+    False when the run is no longer in that phase (another gather got there first): the
+    caller's duplicate work is dropped, never counted twice.
+    """
+    run = session.scalar(select(Run).where(Run.id == run_id).with_for_update())
+    if run is None:
+        raise NotFoundError(f"run {run_id} does not exist", field="run_id")
+    state = run.state or {}
+    if (state.get("generation"), state.get("phase")) != (generation, phase):
+        session.rollback()
+        return False
+    run.state = new_state
+    if isinstance(report, GenerationReport):
+        _add_generation(session, run, report, numerics)
+    elif isinstance(report, TestReport):
+        _add_test(run, report)
+    session.execute(delete(ChunkResult).where(
+        ChunkResult.run_id == run_id, ChunkResult.generation == generation,
+        ChunkResult.phase == phase))
+    if new_state.get("phase") == "done" and run.status == RunStatus.RUNNING:
+        run.status = check_transition(run.status, RunStatus.COMPLETED)
+        run.finished_at = datetime.now(UTC)
+    elif (run.pause_requested and run.status == RunStatus.RUNNING
+          and new_state.get("phase") == "evaluate"):  # pause between generations
+        run.status = check_transition(run.status, RunStatus.PAUSED)
+        run.pause_requested = False
+    try:
+        session.commit()
+    except IntegrityError:
+        session.rollback()
+        return False
+    return True
+
+
+def request_pause(session: Session, run_id: int) -> Run:
+    """Queued runs pause at once; running ones after the phase in progress."""
+    run = get_run(session, run_id)
+    if run.status == RunStatus.RUNNING and run.state is not None:
+        run.pause_requested = True
+        session.commit()
+        return run
+    return set_status(session, run_id, RunStatus.PAUSED)
+
+
+def resume(session: Session, run_id: int) -> Run:
+    run = set_status(session, run_id, RunStatus.QUEUED)
+    run.pause_requested = False
+    session.commit()
+    return run
+
+
+def active_runs(session: Session) -> Sequence[Run]:
+    """Runs that should have work in the queue."""
+    return session.scalars(select(Run).where(Run.status.in_(
+        [RunStatus.QUEUED, RunStatus.RUNNING])).order_by(Run.id)).all()
 
 
 def _generation_dict(row: Generation, fields: Sequence[str]) -> dict[str, Any]:

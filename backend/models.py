@@ -8,6 +8,7 @@ from typing import Any, ClassVar
 from sqlalchemy import (
     JSON,
     BigInteger,
+    Boolean,
     DateTime,
     Float,
     ForeignKey,
@@ -55,6 +56,10 @@ class Run(Base):
     test_score: Mapped[float | None] = mapped_column(Float)
     genome_size: Mapped[int] = mapped_column(Integer)
     policy_params: Mapped[int] = mapped_column(Integer)
+    # The algorithm's state at the last finished phase (worker.evolution.ga.GAState as JSON):
+    # what a worker resumes from, whatever happened to Redis or the other workers.
+    state: Mapped[dict[str, Any] | None] = mapped_column(JSON)
+    pause_requested: Mapped[bool] = mapped_column(Boolean, default=False)
 
     generations: Mapped[list[Generation]] = relationship(
         back_populates="run", cascade="all, delete-orphan", passive_deletes=True)
@@ -135,3 +140,25 @@ class Replay(Base):
     error: Mapped[str | None] = mapped_column(Text)
     created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
     finished_at: Mapped[datetime | None] = mapped_column(DateTime(timezone=True))
+
+
+class ChunkResult(Base):
+    """One evaluated chunk of a phase: stored once, so finished work survives losing Redis."""
+
+    __tablename__ = "chunk_results"
+    __table_args__ = (UniqueConstraint("run_id", "generation", "phase", "chunk",
+                                       name="uq_chunk_result"),)
+
+    id: Mapped[int] = mapped_column(Integer, primary_key=True)
+    run_id: Mapped[int] = mapped_column(ForeignKey("runs.id", ondelete="CASCADE"), index=True)
+    generation: Mapped[int] = mapped_column(Integer)
+    phase: Mapped[str] = mapped_column(String(16))
+    chunk: Mapped[int] = mapped_column(Integer)
+    returns: Mapped[list[Any]]
+    lengths: Mapped[list[Any]]
+    frames: Mapped[int] = mapped_column(BigInteger)
+    steps: Mapped[int] = mapped_column(BigInteger)
+    wall_s: Mapped[float] = mapped_column(Float)
+    decode_s: Mapped[float] = mapped_column(Float)
+    worker: Mapped[str] = mapped_column(String(200))
+    created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow)

@@ -66,6 +66,7 @@ class RunPublic(BaseModel):
     test_score: float | None
     genome_size: int
     policy_params: int
+    pause_requested: bool = False
     config: RunConfig
 
 

@@ -21,6 +21,8 @@ class Settings(BaseSettings):
 
     database_url: str | None = Field(
         None, description="SQLAlchemy URL; default: a SQLite file under data_dir.")
+    redis_url: str | None = Field(
+        None, description="The job queue's Redis; unset: runs wait for a worker's reconciler.")
     data_dir: Path = Field(DEFAULT_DATA_DIR, validation_alias="HNE_DATA_DIR",
                            description="Where the embedded defaults keep their files.")
     api_token: str | None = Field(None, validation_alias="HNE_API_TOKEN",

@@ -61,6 +61,12 @@ def build_parser() -> argparse.ArgumentParser:
     db = verbs.add_parser("db", help="database schema")
     db.add_argument("action", choices=["upgrade"], help="upgrade: apply the migrations")
 
+    work = verbs.add_parser("worker", help="run one queue worker (REDIS_URL, DATABASE_URL)")
+    work.add_argument("--redis-url", help="default: $REDIS_URL")
+    work.add_argument("--database-url", help="default: $DATABASE_URL or ./data/hne.db")
+    work.add_argument("--name", help="default: host-pid-random")
+    work.add_argument("--burst", action="store_true", help="quit when the queue is empty")
+
     serve = verbs.add_parser("serve", help="run the REST API (migrates the database first)")
     serve.add_argument("--host", default="127.0.0.1")
     serve.add_argument("--port", type=int, default=8000)
@@ -95,7 +101,8 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return {"evolve": _evolve, "replay": _replay, "presets": _presets, "envs": _envs,
-                "db": _db, "serve": _serve, "runs": _runs}[args.verb](args)
+                "db": _db, "serve": _serve, "runs": _runs,
+                "worker": _worker}[args.verb](args)
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return 130
@@ -268,6 +275,17 @@ def _db(args: argparse.Namespace) -> int:
     url = get_settings().resolved_database_url
     upgrade(url)
     print(f"database at {url} is up to date")
+    return 0
+
+
+def _worker(args: argparse.Namespace) -> int:
+    from backend.settings import get_settings
+    from worker.runner import run_worker
+
+    overrides = {k: v for k, v in (("redis_url", args.redis_url),
+                                   ("database_url", args.database_url)) if v}
+    settings = get_settings().model_copy(update=overrides)
+    run_worker(settings, name=args.name, burst=args.burst)
     return 0
 
 

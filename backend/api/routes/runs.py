@@ -6,7 +6,7 @@ from typing import Literal
 
 from fastapi import APIRouter, Query, Response, status
 
-from ... import crud
+from ... import crud, queue
 from ...deps import MAX_ID, ReadAccess, RunId, SessionDep, SettingsDep, WriteAccess
 from ...schemas import RunCreate, RunCreated, RunList, RunPublic, RunUpdate
 from ...status import RunStatus
@@ -19,6 +19,8 @@ MAX_PAGE = 500
              dependencies=[WriteAccess])
 def create_run(body: RunCreate, session: SessionDep, settings: SettingsDep) -> RunCreated:
     runs = crud.create_runs(session, body, settings)
+    for run in runs:
+        queue.enqueue_start(settings, run.id)
     first = RunPublic.model_validate(runs[0])
     return RunCreated(**first.model_dump(), siblings=[r.id for r in runs])
 
@@ -62,21 +64,28 @@ def delete_run(run_id: RunId, session: SessionDep) -> Response:
 
 
 @router.post("/{run_id}/cancel", response_model=RunPublic, dependencies=[WriteAccess])
-def cancel_run(run_id: RunId, session: SessionDep) -> RunPublic:
-    return RunPublic.model_validate(crud.set_status(session, run_id, RunStatus.CANCELLED))
+def cancel_run(run_id: RunId, session: SessionDep, settings: SettingsDep) -> RunPublic:
+    run = crud.set_status(session, run_id, RunStatus.CANCELLED)
+    queue.drop_jobs(settings, run_id)
+    return RunPublic.model_validate(run)
 
 
 @router.post("/{run_id}/pause", response_model=RunPublic, dependencies=[WriteAccess])
 def pause_run(run_id: RunId, session: SessionDep) -> RunPublic:
-    return RunPublic.model_validate(crud.set_status(session, run_id, RunStatus.PAUSED))
+    """Queued runs pause at once; running ones after the generation in progress."""
+    return RunPublic.model_validate(crud.request_pause(session, run_id))
 
 
 @router.post("/{run_id}/resume", response_model=RunPublic, dependencies=[WriteAccess])
-def resume_run(run_id: RunId, session: SessionDep) -> RunPublic:
-    return RunPublic.model_validate(crud.set_status(session, run_id, RunStatus.QUEUED))
+def resume_run(run_id: RunId, session: SessionDep, settings: SettingsDep) -> RunPublic:
+    run = crud.resume(session, run_id)
+    queue.enqueue_start(settings, run_id)
+    return RunPublic.model_validate(run)
 
 
 @router.post("/{run_id}/clone", response_model=RunPublic, status_code=status.HTTP_201_CREATED,
              dependencies=[WriteAccess])
-def clone_run(run_id: RunId, session: SessionDep) -> RunPublic:
-    return RunPublic.model_validate(crud.clone_run(session, run_id))
+def clone_run(run_id: RunId, session: SessionDep, settings: SettingsDep) -> RunPublic:
+    clone = crud.clone_run(session, run_id)
+    queue.enqueue_start(settings, clone.id)
+    return RunPublic.model_validate(clone)

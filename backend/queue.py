@@ -1,0 +1,65 @@
+"""The API's side of the job queue: it enqueues by dotted name and never imports the worker.
+
+Redis is disposable: when it is down or unset, the run stays queued in the database and the
+workers' reconciler enqueues it as soon as one runs, so the API never fails on it.
+"""
+
+from __future__ import annotations
+
+import logging
+
+from .settings import Settings
+
+QUEUE_NAME = "hne"
+START_TASK = "worker.tasks.start_run"
+JOB_PREFIX = "hne"
+
+log = logging.getLogger(__name__)
+
+
+def run_job_prefix(run_id: int) -> str:
+    return f"{JOB_PREFIX}-{run_id}-"  # RQ ids allow letters, digits, _ and -
+
+
+def _queue(settings: Settings):
+    from redis import Redis
+    from rq import Queue
+
+    return Queue(QUEUE_NAME, connection=Redis.from_url(settings.redis_url))
+
+
+def enqueue_start(settings: Settings, run_id: int) -> bool:
+    """Ask a worker to start (or continue) a run; False when no queue is reachable."""
+    if not settings.redis_url:
+        return False
+    from redis.exceptions import RedisError
+
+    try:
+        _queue(settings).enqueue_call(START_TASK, args=(run_id,),
+                                      job_id=f"{run_job_prefix(run_id)}start", result_ttl=60)
+    except RedisError as exc:
+        log.warning("run %s stays queued: %s", run_id, exc)
+        return False
+    return True
+
+
+def drop_jobs(settings: Settings, run_id: int) -> int:
+    """Remove a cancelled run's queued jobs; running ones see the status and stop."""
+    if not settings.redis_url:
+        return 0
+    from redis.exceptions import RedisError
+    from rq.job import Job
+
+    try:
+        queue = _queue(settings)
+        prefix = run_job_prefix(run_id)
+        dropped = 0
+        for job_id in queue.get_job_ids():
+            if job_id.startswith(prefix):
+                job = Job.fetch(job_id, connection=queue.connection)
+                job.cancel()
+                dropped += 1
+        return dropped
+    except RedisError as exc:
+        log.warning("could not drop the jobs of run %s: %s", run_id, exc)
+        return 0

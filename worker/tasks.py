@@ -1,0 +1,275 @@
+"""The RQ job functions: the one adapter between the engine, the queue and the database.
+
+A run moves phase by phase (evaluate, then validate, per generation). For each phase the
+population is cut into chunks; each chunk is a job any worker may take (``evaluate_chunk``),
+and a job that depends on all of them (``gather``) tells the algorithm, stores the phase's
+outcome and the new state in one transaction, then enqueues the next phase.
+
+The database is the source of truth and Redis is disposable. Every chunk's result is stored
+once, keyed by (run, generation, phase, chunk); every job first checks that the run is still in
+its phase and drops itself otherwise; ``reconcile`` re-enqueues whatever a run's current phase
+is missing (lost jobs, an emptied Redis, a killed worker's chunk). Because every piece of work
+is deterministic, a retried chunk gives the same numbers, so the end result is the same.
+"""
+
+from __future__ import annotations
+
+import traceback
+from collections import OrderedDict
+from dataclasses import dataclass, field
+from typing import Any
+
+from redis import Redis
+from rq import Queue
+from rq.job import Job, JobStatus
+from rq.worker import Worker
+from sqlalchemy.orm import Session, sessionmaker
+
+from backend import crud
+from backend.db import make_engine, session_factory
+from backend.queue import JOB_PREFIX, QUEUE_NAME, START_TASK, run_job_prefix
+from backend.settings import Settings, get_settings
+from backend.status import RunStatus
+from worker.evolution.config import RunConfig
+from worker.evolution.evaluation import EvaluationResult, Evaluator
+from worker.evolution.ga import DeepGA, GAState, Phase
+from worker.evolution.loop import with_diagnostics
+from worker.evolution.reports import GenerationReport
+from worker.numerics import numerics_profile
+
+CHUNK_TASK = "worker.tasks.evaluate_chunk"
+GATHER_TASK = "worker.tasks.gather"
+JOB_TIMEOUT_S = 24 * 3600  # Atari chunks can take long; lost ones are found by heartbeats
+RESULT_TTL_S = 600
+EVALUATORS_KEPT = 4  # configs whose envs and decode caches a worker keeps warm
+HEALTHY = {JobStatus.QUEUED, JobStatus.DEFERRED, JobStatus.SCHEDULED}
+ACTIVE = (RunStatus.QUEUED, RunStatus.RUNNING)
+
+
+@dataclass
+class WorkerContext:
+    """What a worker process holds between jobs: connections and warm evaluators."""
+
+    settings: Settings
+    connection: Redis
+    sessions: sessionmaker[Session]
+    name: str = "local"
+    evaluators: OrderedDict[str, Evaluator] = field(default_factory=OrderedDict)
+
+    @property
+    def queue(self) -> Queue:
+        return Queue(QUEUE_NAME, connection=self.connection)
+
+    def evaluator(self, config: RunConfig) -> Evaluator:
+        key = config.model_dump_json()
+        evaluator = self.evaluators.get(key)
+        if evaluator is None:
+            evaluator = self.evaluators[key] = Evaluator(config)
+            while len(self.evaluators) > EVALUATORS_KEPT:
+                self.evaluators.popitem(last=False)[1].close()
+        self.evaluators.move_to_end(key)
+        return evaluator
+
+
+_context: WorkerContext | None = None
+
+
+def configure(settings: Settings, connection: Redis, name: str = "local") -> WorkerContext:
+    """Set this process's context (``hne worker`` does, before it takes jobs)."""
+    global _context
+    _context = WorkerContext(settings, connection,
+                             session_factory(make_engine(settings.resolved_database_url)), name)
+    return _context
+
+
+def context() -> WorkerContext:
+    if _context is None:  # a plain `rq worker`: settings from the environment
+        settings = get_settings()
+        if not settings.redis_url:
+            raise RuntimeError("REDIS_URL is not set")
+        return configure(settings, Redis.from_url(settings.redis_url))
+    return _context
+
+
+def job_id(run_id: int, generation: int, phase: str, part: str) -> str:
+    return f"{run_job_prefix(run_id)}{generation}-{phase}-{part}"
+
+
+# -- jobs ---------------------------------------------------------------------------------
+
+def start_run(run_id: int) -> str:
+    """Give a queued run its initial state, then enqueue its current phase."""
+    ctx = context()
+    with ctx.sessions() as session:
+        run = crud.get_run(session, run_id)
+        if run.status not in ACTIVE:
+            return f"skipped: run {run_id} is {run.status}"
+        if run.state is None:
+            config = RunConfig.model_validate(run.config)
+            crud.init_state(session, run_id, DeepGA(config).init().model_dump(mode="json"))
+        else:
+            crud.init_state(session, run_id, run.state)
+    return enqueue_phase(run_id)
+
+
+def evaluate_chunk(run_id: int, generation: int, phase: str, chunk: int) -> str:
+    ctx = context()
+    loaded = _current(ctx, run_id, generation, phase)
+    if isinstance(loaded, str):
+        return loaded
+    config, algorithm, state = loaded
+    try:
+        part = algorithm.ask(state).chunks(config.chunk_size)[chunk]
+        result = ctx.evaluator(config).evaluate(part.genomes, part.seeds)
+    except Exception:
+        _fail(ctx, run_id, f"chunk {chunk} of {phase} {generation}")
+        raise
+    with ctx.sessions() as session:
+        stored = crud.store_chunk(session, run_id, generation, phase, chunk,
+                                  returns=result.returns, lengths=result.lengths,
+                                  frames=result.frames, steps=result.steps,
+                                  wall_s=result.wall_s, decode_s=result.decode_s,
+                                  worker=ctx.name)
+    return "stored" if stored else "duplicate dropped"
+
+
+def gather(run_id: int, generation: int, phase: str) -> str:
+    ctx = context()
+    loaded = _current(ctx, run_id, generation, phase)
+    if isinstance(loaded, str):
+        return loaded
+    config, algorithm, state = loaded
+    task = algorithm.ask(state)
+    n_chunks = len(task.chunks(config.chunk_size))
+    with ctx.sessions() as session:
+        chunks = crud.stored_chunks(session, run_id, generation, phase)
+    if len(chunks) < n_chunks:
+        return f"waiting: {n_chunks - len(chunks)} chunk(s) missing (the reconciler re-runs them)"
+    result = EvaluationResult.concat([
+        EvaluationResult(returns=c.returns, frames=c.frames, steps=c.steps, wall_s=c.wall_s,
+                         decode_s=c.decode_s, lengths=c.lengths)
+        for c in (chunks[k] for k in range(n_chunks))])
+    try:
+        new_state, report = algorithm.tell(state, task, result)
+        if isinstance(report, GenerationReport):
+            report = with_diagnostics(ctx.evaluator(config), report)
+    except Exception:
+        _fail(ctx, run_id, f"gathering {phase} {generation}")
+        raise
+    with ctx.sessions() as session:
+        advanced = crud.advance_run(session, run_id, generation, phase,
+                                    new_state.model_dump(mode="json"), report,
+                                    numerics_profile())
+    if not advanced:
+        return "duplicate dropped"
+    if new_state.done:
+        return "done"
+    return enqueue_phase(run_id)
+
+
+def _current(ctx: WorkerContext, run_id: int, generation: int, phase: str
+             ) -> tuple[RunConfig, DeepGA, GAState] | str:
+    """The run's config, algorithm and state, if it is still active and in this phase."""
+    with ctx.sessions() as session:
+        try:
+            run = crud.get_run(session, run_id)
+        except crud.NotFoundError:
+            return f"skipped: run {run_id} was deleted"
+        if run.status not in ACTIVE:
+            return f"skipped: run {run_id} is {run.status}"
+        state_data, config_data = run.state, run.config
+    if state_data is None or (state_data["generation"], state_data["phase"]) != (generation,
+                                                                                  phase):
+        return "stale: the run has moved on"
+    config = RunConfig.model_validate(config_data)
+    return config, DeepGA(config), GAState.model_validate(state_data)
+
+
+def _fail(ctx: WorkerContext, run_id: int, where: str) -> None:
+    with ctx.sessions() as session:
+        run = crud.get_run(session, run_id)
+        if run.status in ACTIVE:
+            crud.set_status(session, run_id, RunStatus.FAILED,
+                            error=f"{where}:\n{traceback.format_exc()}")
+
+
+# -- enqueueing and reconciling ----------------------------------------------------------
+
+def _live(job: Job | None, connection: Redis) -> bool:
+    """A job that will still run: waiting, or started on a worker that is alive."""
+    if job is None:
+        return False
+    status = job.get_status(refresh=True)
+    if status in HEALTHY:
+        return True
+    if status == JobStatus.STARTED and job.worker_name:
+        return Worker.find_by_key(Worker.redis_worker_namespace_prefix + job.worker_name,
+                                  connection=connection) is not None
+    return False
+
+
+def _fetch(job_id_: str, connection: Redis) -> Job | None:
+    try:
+        return Job.fetch(job_id_, connection=connection)
+    except Exception:  # NoSuchJobError, or a job hash left half-written by a flush
+        return None
+
+
+def _ensure(ctx: WorkerContext, job_id_: str, task: str, args: tuple[Any, ...],
+            depends_on: list[Job] | None = None) -> Job:
+    job = _fetch(job_id_, ctx.connection)
+    if _live(job, ctx.connection):
+        assert job is not None
+        return job
+    if job is not None:
+        job.delete()
+    return ctx.queue.enqueue_call(task, args=args, job_id=job_id_, timeout=JOB_TIMEOUT_S,
+                                  result_ttl=RESULT_TTL_S, failure_ttl=7 * 24 * 3600,
+                                  depends_on=depends_on or None)
+
+
+def enqueue_phase(run_id: int) -> str:
+    """Enqueue what the run's current phase still needs: missing chunks, then the gather."""
+    ctx = context()
+    with ctx.sessions() as session:
+        run = crud.get_run(session, run_id)
+        if run.status not in ACTIVE or run.state is None:
+            return f"nothing to enqueue: run {run_id} is {run.status}"
+        config = RunConfig.model_validate(run.config)
+        state = GAState.model_validate(run.state)
+        if state.done:
+            return "done"
+        done = set(crud.stored_chunks(session, run_id, state.generation, state.phase))
+    n_chunks = len(DeepGA(config).ask(state).chunks(config.chunk_size))
+    g, phase = state.generation, state.phase.value
+    chunk_jobs = [_ensure(ctx, job_id(run_id, g, phase, f"chunk{k}"), CHUNK_TASK,
+                          (run_id, g, phase, k))
+                  for k in range(n_chunks) if k not in done]
+    _ensure(ctx, job_id(run_id, g, phase, "gather"), GATHER_TASK, (run_id, g, phase),
+            depends_on=chunk_jobs)
+    return f"enqueued {phase} {g}: {len(chunk_jobs)} chunk(s) and the gather"
+
+
+def reconcile() -> list[str]:
+    """Re-enqueue the missing work of every active run (idempotent; any worker may run it)."""
+    ctx = context()
+    with ctx.sessions() as session:
+        runs = [(r.id, r.state is None) for r in crud.active_runs(session)]
+    actions = []
+    for run_id, fresh in runs:
+        if fresh:
+            job = _fetch(f"{run_job_prefix(run_id)}start", ctx.connection)
+            if not _live(job, ctx.connection):
+                if job is not None:
+                    job.delete()
+                ctx.queue.enqueue_call(START_TASK, args=(run_id,),
+                                       job_id=f"{run_job_prefix(run_id)}start",
+                                       result_ttl=RESULT_TTL_S)
+                actions.append(f"run {run_id}: start enqueued")
+        else:
+            actions.append(f"run {run_id}: {enqueue_phase(run_id)}")
+    return actions
+
+
+__all__ = ["JOB_PREFIX", "Phase", "configure", "enqueue_phase", "evaluate_chunk", "gather",
+           "reconcile", "start_run"]
