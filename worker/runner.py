@@ -2,9 +2,10 @@
 
 It is a non-forking ``SimpleWorker`` (a forked work horse would start cold every job), with one
 torch thread (run one worker per core), torch and gymnasium loaded once, and two threads of its
-own: a heartbeat, so that a worker killed in the middle of a long chunk is known dead within
-``WORKER_TTL_S`` (RQ's own heartbeat does not beat during a SimpleWorker's job), and the
-reconciler, which re-enqueues whatever an active run is missing.
+own: a heartbeat (a key with a ``ALIVE_TTL_S`` expiry, renewed every ``HEARTBEAT_S``), so that a
+worker killed in the middle of a long chunk is known dead within seconds (RQ's own worker key
+is given the job's whole timeout when a job starts), and the reconciler, which re-enqueues
+whatever an active run is missing.
 """
 
 from __future__ import annotations
@@ -22,7 +23,8 @@ from backend.queue import QUEUE_NAME
 from backend.settings import Settings
 
 WORKER_TTL_S = 15
-HEARTBEAT_S = 4
+ALIVE_TTL_S = 10
+HEARTBEAT_S = 2
 RECONCILE_S = 5
 RECONCILE_LOCK = "hne:reconciler-lock"
 
@@ -42,11 +44,16 @@ class HNEWorker(SimpleWorker):
         threading.Thread(target=self._reconcile, name="hne-reconciler", daemon=True).start()
 
     def _beat(self) -> None:
-        while not self._stop.wait(HEARTBEAT_S):
+        from worker.tasks import alive_key
+
+        key = alive_key(self.name)
+        while True:
             try:
-                self.connection.expire(self.key, WORKER_TTL_S)
+                self.connection.set(key, "1", ex=ALIVE_TTL_S)
             except Exception as exc:  # Redis away: the worker retries; the loop must not die
                 log.warning("heartbeat failed: %s", exc)
+            if self._stop.wait(HEARTBEAT_S):
+                return
 
     def _reconcile(self) -> None:
         from worker import tasks

@@ -22,7 +22,6 @@ from typing import Any
 from redis import Redis
 from rq import Queue
 from rq.job import Job, JobStatus
-from rq.worker import Worker
 from sqlalchemy.orm import Session, sessionmaker
 
 from backend import crud
@@ -32,7 +31,7 @@ from backend.settings import Settings, get_settings
 from backend.status import RunStatus
 from worker.evolution.config import RunConfig
 from worker.evolution.evaluation import EvaluationResult, Evaluator
-from worker.evolution.ga import DeepGA, GAState, Phase
+from worker.evolution.ga import DeepGA, GAState
 from worker.evolution.loop import with_diagnostics
 from worker.evolution.reports import GenerationReport
 from worker.numerics import numerics_profile
@@ -195,6 +194,11 @@ def _fail(ctx: WorkerContext, run_id: int, where: str) -> None:
 
 # -- enqueueing and reconciling ----------------------------------------------------------
 
+def alive_key(worker_name: str) -> str:
+    """Set by each worker's heartbeat thread with a short TTL: gone soon after a kill."""
+    return f"{JOB_PREFIX}:alive:{worker_name}"
+
+
 def _live(job: Job | None, connection: Redis) -> bool:
     """A job that will still run: waiting, or started on a worker that is alive."""
     if job is None:
@@ -203,8 +207,7 @@ def _live(job: Job | None, connection: Redis) -> bool:
     if status in HEALTHY:
         return True
     if status == JobStatus.STARTED and job.worker_name:
-        return Worker.find_by_key(Worker.redis_worker_namespace_prefix + job.worker_name,
-                                  connection=connection) is not None
+        return bool(connection.exists(alive_key(job.worker_name)))
     return False
 
 
@@ -216,16 +219,17 @@ def _fetch(job_id_: str, connection: Redis) -> Job | None:
 
 
 def _ensure(ctx: WorkerContext, job_id_: str, task: str, args: tuple[Any, ...],
-            depends_on: list[Job] | None = None) -> Job:
+            depends_on: list[Job] | None = None, renew: bool = False) -> tuple[Job, bool]:
+    """The job, enqueued again unless a live one exists (or ``renew``); True if it is new."""
     job = _fetch(job_id_, ctx.connection)
-    if _live(job, ctx.connection):
+    if not renew and _live(job, ctx.connection):
         assert job is not None
-        return job
+        return job, False
     if job is not None:
         job.delete()
     return ctx.queue.enqueue_call(task, args=args, job_id=job_id_, timeout=JOB_TIMEOUT_S,
                                   result_ttl=RESULT_TTL_S, failure_ttl=7 * 24 * 3600,
-                                  depends_on=depends_on or None)
+                                  depends_on=depends_on or None), True
 
 
 def enqueue_phase(run_id: int) -> str:
@@ -242,12 +246,17 @@ def enqueue_phase(run_id: int) -> str:
         done = set(crud.stored_chunks(session, run_id, state.generation, state.phase))
     n_chunks = len(DeepGA(config).ask(state).chunks(config.chunk_size))
     g, phase = state.generation, state.phase.value
-    chunk_jobs = [_ensure(ctx, job_id(run_id, g, phase, f"chunk{k}"), CHUNK_TASK,
-                          (run_id, g, phase, k))
-                  for k in range(n_chunks) if k not in done]
-    _ensure(ctx, job_id(run_id, g, phase, "gather"), GATHER_TASK, (run_id, g, phase),
-            depends_on=chunk_jobs)
-    return f"enqueued {phase} {g}: {len(chunk_jobs)} chunk(s) and the gather"
+    ensured = [_ensure(ctx, job_id(run_id, g, phase, f"chunk{k}"), CHUNK_TASK,
+                       (run_id, g, phase, k))
+               for k in range(n_chunks) if k not in done]
+    chunk_jobs = [job for job, _ in ensured]
+    renewed = sum(new for _, new in ensured)
+    # A re-created chunk job loses the old one's dependents: the gather must be renewed too.
+    _, gather_new = _ensure(ctx, job_id(run_id, g, phase, "gather"), GATHER_TASK,
+                            (run_id, g, phase), depends_on=chunk_jobs, renew=renewed > 0)
+    if not renewed and not gather_new:
+        return f"{phase} {g}: all {len(chunk_jobs)} pending job(s) alive"
+    return f"enqueued {phase} {g}: {renewed} chunk(s) and the gather"
 
 
 def reconcile() -> list[str]:
@@ -271,5 +280,5 @@ def reconcile() -> list[str]:
     return actions
 
 
-__all__ = ["JOB_PREFIX", "Phase", "configure", "enqueue_phase", "evaluate_chunk", "gather",
-           "reconcile", "start_run"]
+__all__ = ["alive_key", "configure", "enqueue_phase", "evaluate_chunk", "gather", "reconcile",
+           "start_run"]

@@ -62,3 +62,99 @@ def test_run_through_two_workers_equals_the_in_process_evolution(system):
     assert [g["fitness"] for g in items] == [r.fitness for r in reference]
     assert elites == [r.elite for r in reference]
     assert [g["frames_total"] for g in items] == [r.frames_total for r in reference]
+
+
+SLOW = {**CONFIG, "eval_slots": 1, "validation_episodes": 20, "max_generations": 4}
+
+
+def _generations(client, run_id: int) -> int:
+    return client.get(f"/api/v1/runs/{run_id}").json()["generations_done"]
+
+
+def _assert_identical_to_reference(client, run_id: int) -> None:
+    run = wait_for(lambda: _finished(client, run_id), timeout=300)
+    assert run["status"] == "completed", run["error"]
+    items, elites = _stored(client, run_id)
+    reference = _reference(client.get(f"/api/v1/runs/{run_id}").json()["config"])
+    assert [g["fitness"] for g in items] == [r.fitness for r in reference]
+    assert [g["elite_validation_mean"] for g in items] == [
+        r.elite_validation_mean for r in reference]
+    assert elites == [r.elite for r in reference]
+
+
+def test_a_worker_killed_mid_chunk_costs_time_not_results(system):
+    import signal
+    import time
+
+    from redis import Redis
+    from rq.registry import StartedJobRegistry
+
+    client, add_worker, redis_url = system
+    victim = add_worker("victim")
+    run_id = client.post("/api/v1/runs", json={"config": SLOW}).json()["id"]
+    started = StartedJobRegistry("hne", connection=Redis.from_url(redis_url))
+    wait_for(lambda: any("chunk" in j for j in started.get_job_ids()), every=0.02)
+    time.sleep(0.3)
+    victim.send_signal(signal.SIGKILL)
+    victim.wait()
+    killed_at = time.monotonic()
+    add_worker("rescuer")
+    # The killed chunk is found (worker heartbeat gone) and re-run well within a minute.
+    wait_for(lambda: _generations(client, run_id) >= 1 or _finished(client, run_id),
+             timeout=60)
+    assert time.monotonic() - killed_at < 60
+    _assert_identical_to_reference(client, run_id)
+
+
+def test_an_emptied_redis_costs_time_not_results(system):
+    from redis import Redis
+
+    client, add_worker, redis_url = system
+    add_worker("w1")
+    add_worker("w2")
+    run_id = client.post("/api/v1/runs", json={"config": {**CONFIG, "max_generations": 6}}
+                         ).json()["id"]
+    wait_for(lambda: _generations(client, run_id) >= 2, every=0.02)
+    Redis.from_url(redis_url).flushall()
+    _assert_identical_to_reference(client, run_id)
+
+
+def test_cancel_stops_the_run_and_drops_its_queued_jobs(system):
+    import time
+
+    from redis import Redis
+    from rq import Queue
+
+    client, add_worker, redis_url = system
+    add_worker("w1")
+    run_id = client.post("/api/v1/runs", json={"config": {**SLOW, "max_generations": 50}}
+                         ).json()["id"]
+    wait_for(lambda: _generations(client, run_id) >= 1, every=0.05)
+    cancelled = client.post(f"/api/v1/runs/{run_id}/cancel").json()
+    assert cancelled["status"] == "cancelled"
+    done_then = _generations(client, run_id)
+    queue = Queue("hne", connection=Redis.from_url(redis_url))
+    assert not [j for j in queue.get_job_ids() if j.startswith(f"hne-{run_id}-")]
+    time.sleep(3)
+    assert _generations(client, run_id) <= done_then + 1  # at most the generation in flight
+    assert client.get(f"/api/v1/runs/{run_id}").json()["status"] == "cancelled"
+
+
+def test_pause_waits_for_the_generation_and_resume_ends_identical(system):
+    import time
+
+    client, add_worker, _ = system
+    add_worker("w1")
+    run_id = client.post("/api/v1/runs", json={"config": {**CONFIG, "max_generations": 8}}
+                         ).json()["id"]
+    wait_for(lambda: _generations(client, run_id) >= 1, every=0.02)
+    requested = client.post(f"/api/v1/runs/{run_id}/pause").json()
+    assert requested["status"] in ("running", "paused")
+    paused = wait_for(lambda: (r := client.get(f"/api/v1/runs/{run_id}").json())["status"]
+                      == "paused" and r)
+    held = paused["generations_done"]
+    assert held < 8
+    time.sleep(2)
+    assert _generations(client, run_id) == held
+    assert client.post(f"/api/v1/runs/{run_id}/resume").json()["status"] == "queued"
+    _assert_identical_to_reference(client, run_id)
