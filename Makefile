@@ -8,7 +8,7 @@ STAMP  := $(VENV)/.installed-stamp
 # Pinned exactly: a CPU build of this release lies on the development machines' disk; a range
 # pulls a multi-GB CUDA build. Installed first so that nothing else can choose another torch.
 TORCH  := torch==2.13.0
-OUT    ?= data/runs/cartpole-quick
+PORT   ?= 8000
 
 .PHONY: venv up test lint bench clean
 
@@ -21,7 +21,7 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 up: venv
-	$(VENV)/bin/hne evolve --preset cartpole-quick --out $(OUT)
+	$(VENV)/bin/hne up --port $(PORT)
 
 test: venv
 	$(VENV)/bin/ruff check .

@@ -1,8 +1,49 @@
-# HNE Lab in containers. For now the one service is a local evolution; the API, the database and
-# the RQ workers join it in their own issues. Results land in ./data on the host.
+# HNE Lab distributed: Postgres and Redis, the API (runs the migrations, then serves) and
+# workers. `docker compose up --scale worker=4`; workers on other machines need only
+# `hne worker` with the same REDIS_URL and DATABASE_URL (see the README).
 services:
-  evolve:
-    build: .
-    command: ["evolve", "--preset", "cartpole-quick", "--out", "/data/runs/cartpole-quick"]
+  postgres:
+    image: postgres:16
+    environment:
+      POSTGRES_USER: hne
+      POSTGRES_PASSWORD: hne
+      POSTGRES_DB: hne
     volumes:
-      - ./data:/data
+      - postgres-data:/var/lib/postgresql/data
+    healthcheck:
+      test: ["CMD-SHELL", "pg_isready -U hne"]
+      interval: 5s
+      retries: 10
+
+  redis:
+    image: redis:7
+    command: ["redis-server", "--save", "", "--appendonly", "no"]
+
+  api:
+    build: .
+    command: ["serve", "--host", "0.0.0.0", "--port", "8000"]
+    environment:
+      DATABASE_URL: postgresql+psycopg://hne:hne@postgres:5432/hne
+      REDIS_URL: redis://redis:6379/0
+      HNE_API_TOKEN: ${HNE_API_TOKEN:-}
+    ports:
+      - "8000:8000"
+    depends_on:
+      postgres:
+        condition: service_healthy
+      redis:
+        condition: service_started
+
+  worker:
+    build: .
+    command: ["worker"]
+    environment:
+      DATABASE_URL: postgresql+psycopg://hne:hne@postgres:5432/hne
+      REDIS_URL: redis://redis:6379/0
+    deploy:
+      replicas: 2
+    depends_on:
+      - api
+
+volumes:
+  postgres-data:

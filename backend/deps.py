@@ -35,7 +35,7 @@ Credentials = Annotated[HTTPAuthorizationCredentials | None, Depends(_bearer)]
 
 def _check(settings: Settings, credentials: HTTPAuthorizationCredentials | None) -> None:
     token = settings.api_token
-    if token is None:
+    if not token:  # unset or empty (as compose passes an unset variable): no auth
         return
     if credentials is None or not secrets.compare_digest(credentials.credentials, token):
         raise HTTPException(status.HTTP_401_UNAUTHORIZED,

@@ -1,20 +1,41 @@
-"""The compose file and Dockerfile name commands that exist (Docker cannot run here)."""
+"""The compose file and Dockerfile name commands and settings that exist (Docker cannot run
+on the development machines)."""
 
 from pathlib import Path
 
 import yaml
 
+from backend.settings import Settings
 from worker.cli import build_parser
 
 ROOT = Path(__file__).resolve().parents[1]
+COMPOSE = yaml.safe_load((ROOT / "docker-compose.yml").read_text())
 
 
-def test_every_compose_service_runs_a_valid_hne_command():
-    compose = yaml.safe_load((ROOT / "docker-compose.yml").read_text())
-    assert compose["services"]
-    for name, service in compose["services"].items():
-        assert service.get("build") == ".", name
-        build_parser().parse_args(service["command"])  # exits on an unknown verb or flag
+def _setting_names() -> set[str]:
+    names = set()
+    for name, field in Settings.model_fields.items():
+        alias = field.validation_alias
+        names.add((alias if isinstance(alias, str) else name).upper())
+    return names
+
+
+def test_compose_has_the_distributed_services():
+    assert {"postgres", "redis", "api", "worker"} <= set(COMPOSE["services"])
+    assert COMPOSE["services"]["worker"]["deploy"]["replicas"] >= 2
+
+
+def test_every_built_service_runs_a_valid_hne_command():
+    for _name, service in COMPOSE["services"].items():
+        if service.get("build") == ".":
+            build_parser().parse_args(service["command"])  # exits on an unknown verb or flag
+
+
+def test_every_environment_variable_of_our_services_is_a_setting():
+    known = _setting_names()
+    for name, service in COMPOSE["services"].items():
+        if service.get("build") == ".":
+            assert set(service.get("environment", {})) <= known, name
 
 
 def test_dockerfile_installs_the_pinned_torch_and_runs_hne():
@@ -23,6 +44,7 @@ def test_dockerfile_installs_the_pinned_torch_and_runs_hne():
     assert 'ENTRYPOINT ["hne"]' in dockerfile
 
 
-def test_makefile_pins_the_same_torch_as_the_project():
-    assert "torch==2.13.0" in (ROOT / "Makefile").read_text()
+def test_makefile_pins_the_same_torch_as_the_project_and_up_runs_hne_up():
+    makefile = (ROOT / "Makefile").read_text()
+    assert "torch==2.13.0" in makefile and "hne up" in makefile
     assert '"torch==2.13.0"' in (ROOT / "pyproject.toml").read_text()

@@ -61,6 +61,12 @@ def build_parser() -> argparse.ArgumentParser:
     db = verbs.add_parser("db", help="database schema")
     db.add_argument("action", choices=["upgrade"], help="upgrade: apply the migrations")
 
+    up = verbs.add_parser("up", help="run the whole system here: embedded Redis, SQLite, the "
+                          "API and one worker per core")
+    up.add_argument("--port", type=int, default=8000)
+    up.add_argument("--host", default="127.0.0.1")
+    up.add_argument("--workers", type=int, help="default: one per core")
+
     work = verbs.add_parser("worker", help="run one queue worker (REDIS_URL, DATABASE_URL)")
     work.add_argument("--redis-url", help="default: $REDIS_URL")
     work.add_argument("--database-url", help="default: $DATABASE_URL or ./data/hne.db")
@@ -102,7 +108,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         return {"evolve": _evolve, "replay": _replay, "presets": _presets, "envs": _envs,
                 "db": _db, "serve": _serve, "runs": _runs,
-                "worker": _worker}[args.verb](args)
+                "worker": _worker, "up": _up}[args.verb](args)
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return 130
@@ -276,6 +282,12 @@ def _db(args: argparse.Namespace) -> int:
     upgrade(url)
     print(f"database at {url} is up to date")
     return 0
+
+
+def _up(args: argparse.Namespace) -> int:
+    from worker.up import up
+
+    return up(args.port, args.workers, args.host)
 
 
 def _worker(args: argparse.Namespace) -> int:

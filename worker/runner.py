@@ -27,6 +27,7 @@ ALIVE_TTL_S = 10
 HEARTBEAT_S = 2
 RECONCILE_S = 5
 RECONCILE_LOCK = "hne:reconciler-lock"
+PARENT_ENV = "HNE_SUPERVISOR_PID"  # set by `hne up`: exit when that process is gone
 
 log = logging.getLogger("hne.worker")
 
@@ -47,7 +48,12 @@ class HNEWorker(SimpleWorker):
         from worker.tasks import alive_key
 
         key = alive_key(self.name)
+        parent = os.environ.get(PARENT_ENV)
         while True:
+            if parent is not None and os.getppid() != int(parent):
+                # The supervisor (`hne up`) is gone: leave now. Work in flight is lost, and
+                # the reconciler of whichever worker runs next re-enqueues it.
+                os._exit(0)
             try:
                 self.connection.set(key, "1", ex=ALIVE_TTL_S)
             except Exception as exc:  # Redis away: the worker retries; the loop must not die

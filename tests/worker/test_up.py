@@ -1,0 +1,86 @@
+"""`hne up` runs the whole system with no setup, and leaves no process behind."""
+
+from __future__ import annotations
+
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import httpx
+
+from tests.worker.factories import wait_for
+
+HNE = [sys.executable, "-m", "worker.cli"]
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def _children(pid: int) -> list[int]:
+    found = []
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                fields = (entry / "stat").read_text().rsplit(")", 1)[1].split()
+            except OSError:
+                continue
+            if int(fields[1]) == pid:
+                found.append(int(entry.name))
+    return found
+
+
+def _alive(pid: int) -> bool:
+    try:
+        state = (Path("/proc") / str(pid) / "stat").read_text().rsplit(")", 1)[1].split()[0]
+    except OSError:
+        return False
+    return state != "Z"
+
+
+def _start(tmp_path: Path) -> tuple[subprocess.Popen, str]:
+    port = _free_port()
+    env = {k: v for k, v in os.environ.items() if k not in ("REDIS_URL", "DATABASE_URL")}
+    process = subprocess.Popen([*HNE, "up", "--port", str(port), "--workers", "2"], cwd=tmp_path,
+                               env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+    base = f"http://127.0.0.1:{port}/api/v1"
+
+    def healthy():
+        try:
+            return httpx.get(f"{base}/health", timeout=1).status_code == 200
+        except httpx.HTTPError:
+            return False
+
+    wait_for(healthy, timeout=90, every=0.2)
+    return process, base
+
+
+def test_up_runs_a_submitted_evolution_and_stops_everything_on_sigterm(tmp_path):
+    process, base = _start(tmp_path)
+    children = _children(process.pid)
+    assert len(children) == 4  # redis-server, the API and two workers
+    run = httpx.post(f"{base}/runs", json={"preset": "cartpole-quick",
+                                           "config": {"max_generations": 3}}).json()
+    done = wait_for(lambda: (r := httpx.get(f"{base}/runs/{run['id']}").json())["status"]
+                    in ("completed", "failed") and r, timeout=120)
+    assert done["status"] == "completed" and done["generations_done"] == 3
+    assert (tmp_path / "data" / "hne.db").exists()
+    process.send_signal(signal.SIGTERM)
+    assert process.wait(timeout=60) == 0
+    assert [pid for pid in children if _alive(pid)] == []
+
+
+def test_children_die_with_a_killed_supervisor(tmp_path):
+    process, _ = _start(tmp_path)
+    children = _children(process.pid)
+    assert len(children) == 4
+    process.kill()
+    process.wait()
+    wait_for(lambda: not [pid for pid in children if _alive(pid)], timeout=30)
+    time.sleep(0.1)
