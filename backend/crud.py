@@ -21,6 +21,7 @@ from worker.evolution.sizes import parameter_counts
 from .exceptions import (
     ConfigValidationError,
     InvalidRequestError,
+    InvalidTransitionError,
     LimitExceededError,
     NotFoundError,
 )
@@ -90,6 +91,18 @@ def create_runs(session: Session, body: RunCreate, settings: Settings) -> list[R
     return runs
 
 
+def stored_config(run: Run) -> RunConfig:
+    """The run's config as the engine reads it; a clear 409 if it no longer validates."""
+    try:
+        return RunConfig.model_validate(run.config)
+    except ValidationError as exc:
+        first = exc.errors()[0]
+        where = ".".join(["config", *(str(p) for p in first["loc"])])
+        raise InvalidTransitionError(
+            f"{where}: run {run.id}'s stored config no longer validates ({first['msg']})",
+            field=where) from None
+
+
 def get_run(session: Session, run_id: int) -> Run:
     run = session.get(Run, run_id)
     if run is None:
@@ -154,7 +167,7 @@ def set_status(session: Session, run_id: int, target: RunStatus,
 
 def clone_run(session: Session, run_id: int) -> Run:
     source = get_run(session, run_id)
-    config = RunConfig.model_validate(source.config)
+    config = stored_config(source)
     clone = _new_run(config, f"{source.name} (clone)", source.group_name, list(source.tags),
                      source.notes)
     session.add(clone)
@@ -422,7 +435,7 @@ def create_replay(session: Session, body: ReplayCreate, settings: Settings) -> R
         assert body.run_id is not None
         run = get_run(session, body.run_id)
         elite = get_elite(session, run.id, body.generation)
-        document = EliteDocument(config=RunConfig.model_validate(run.config),
+        document = EliteDocument(config=stored_config(run),
                                  genome=elite.genome, generation=elite.generation,
                                  validation=RecordedEpisodes(seeds=elite.validation_seeds,
                                                              returns=elite.validation_returns),

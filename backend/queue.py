@@ -63,3 +63,53 @@ def drop_jobs(settings: Settings, run_id: int) -> int:
     except RedisError as exc:
         log.warning("could not drop the jobs of run %s: %s", run_id, exc)
         return 0
+
+
+FAILED_SHOWN = 50
+TRACEBACK_CHARS = 4000
+
+
+def status(settings: Settings) -> dict:
+    """Workers, queue lengths and failed jobs, as the queue page shows them."""
+    if not settings.redis_url:
+        return {"available": False, "reason": "REDIS_URL is not set", "workers": [],
+                "queues": {}, "failed_jobs": []}
+    from redis.exceptions import RedisError
+    from rq import Worker
+    from rq.job import Job
+    from rq.registry import DeferredJobRegistry, FailedJobRegistry, StartedJobRegistry
+
+    try:
+        queue = _queue(settings)
+        connection = queue.connection
+        workers = []
+        for worker in Worker.all(connection=connection):
+            job = worker.get_current_job()
+            workers.append({
+                "name": worker.name, "hostname": worker.hostname, "pid": worker.pid,
+                "state": worker.get_state(), "current_job": job.id if job else None,
+                "last_heartbeat": worker.last_heartbeat.isoformat()
+                if worker.last_heartbeat else None,
+                "alive": bool(connection.exists(f"{JOB_PREFIX}:alive:{worker.name}")),
+            })
+        failed_registry = FailedJobRegistry(queue=queue)
+        failed = []
+        for job_id in failed_registry.get_job_ids()[:FAILED_SHOWN]:
+            try:
+                job = Job.fetch(job_id, connection=connection)
+            except Exception:  # expired between the listing and the fetch
+                continue
+            failed.append({"id": job.id, "function": job.func_name, "args": list(job.args),
+                           "ended_at": job.ended_at.isoformat() if job.ended_at else None,
+                           "traceback": (job.exc_info or "")[-TRACEBACK_CHARS:]})
+        return {
+            "available": True, "workers": workers, "failed_jobs": failed,
+            "queues": {QUEUE_NAME: {
+                "queued": queue.count,
+                "started": StartedJobRegistry(queue=queue).count,
+                "deferred": DeferredJobRegistry(queue=queue).count,
+                "failed": failed_registry.count}},
+        }
+    except RedisError as exc:
+        return {"available": False, "reason": f"Redis: {exc}", "workers": [], "queues": {},
+                "failed_jobs": []}

@@ -67,7 +67,8 @@ class RunPublic(BaseModel):
     genome_size: int
     policy_params: int
     pause_requested: bool = False
-    config: RunConfig
+    # As stored: a run whose config no longer validates (the engine changed) still shows.
+    config: dict[str, Any] = Field(description="The run's full configuration (RunConfig).")
 
 
 class RunCreated(RunPublic):

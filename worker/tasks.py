@@ -14,8 +14,10 @@ is deterministic, a retried chunk gives the same numbers, so the end result is t
 
 from __future__ import annotations
 
+import functools
 import traceback
 from collections import OrderedDict
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -96,6 +98,21 @@ def job_id(run_id: int, generation: int, phase: str, part: str) -> str:
 
 # -- jobs ---------------------------------------------------------------------------------
 
+def _marks_run_failed(job: Callable[..., str]) -> Callable[..., str]:
+    """A job that raises marks its run failed, with the traceback, before RQ records it."""
+
+    @functools.wraps(job)
+    def wrapper(run_id: int, *args: Any) -> str:
+        try:
+            return job(run_id, *args)
+        except Exception:
+            _fail(context(), run_id, f"{job.__name__}{(run_id, *args)}")
+            raise
+
+    return wrapper
+
+
+@_marks_run_failed
 def start_run(run_id: int) -> str:
     """Give a queued run its initial state, then enqueue its current phase."""
     ctx = context()
@@ -111,18 +128,15 @@ def start_run(run_id: int) -> str:
     return enqueue_phase(run_id)
 
 
+@_marks_run_failed
 def evaluate_chunk(run_id: int, generation: int, phase: str, chunk: int) -> str:
     ctx = context()
     loaded = _current(ctx, run_id, generation, phase)
     if isinstance(loaded, str):
         return loaded
     config, algorithm, state = loaded
-    try:
-        part = algorithm.ask(state).chunks(config.chunk_size)[chunk]
-        result = ctx.evaluator(config).evaluate(part.genomes, part.seeds)
-    except Exception:
-        _fail(ctx, run_id, f"chunk {chunk} of {phase} {generation}")
-        raise
+    part = algorithm.ask(state).chunks(config.chunk_size)[chunk]
+    result = ctx.evaluator(config).evaluate(part.genomes, part.seeds)
     with ctx.sessions() as session:
         stored = crud.store_chunk(session, run_id, generation, phase, chunk,
                                   returns=result.returns, lengths=result.lengths,
@@ -132,6 +146,7 @@ def evaluate_chunk(run_id: int, generation: int, phase: str, chunk: int) -> str:
     return "stored" if stored else "duplicate dropped"
 
 
+@_marks_run_failed
 def gather(run_id: int, generation: int, phase: str) -> str:
     ctx = context()
     loaded = _current(ctx, run_id, generation, phase)
@@ -148,13 +163,9 @@ def gather(run_id: int, generation: int, phase: str) -> str:
         EvaluationResult(returns=c.returns, frames=c.frames, steps=c.steps, wall_s=c.wall_s,
                          decode_s=c.decode_s, lengths=c.lengths)
         for c in (chunks[k] for k in range(n_chunks))])
-    try:
-        new_state, report = algorithm.tell(state, task, result)
-        if isinstance(report, GenerationReport):
-            report = with_diagnostics(ctx.evaluator(config), report)
-    except Exception:
-        _fail(ctx, run_id, f"gathering {phase} {generation}")
-        raise
+    new_state, report = algorithm.tell(state, task, result)
+    if isinstance(report, GenerationReport):
+        report = with_diagnostics(ctx.evaluator(config), report)
     with ctx.sessions() as session:
         advanced = crud.advance_run(session, run_id, generation, phase,
                                     new_state.model_dump(mode="json"), report,
@@ -186,7 +197,10 @@ def _current(ctx: WorkerContext, run_id: int, generation: int, phase: str
 
 def _fail(ctx: WorkerContext, run_id: int, where: str) -> None:
     with ctx.sessions() as session:
-        run = crud.get_run(session, run_id)
+        try:
+            run = crud.get_run(session, run_id)
+        except crud.NotFoundError:
+            return
         if run.status in ACTIVE:
             crud.set_status(session, run_id, RunStatus.FAILED,
                             error=f"{where}:\n{traceback.format_exc()}")

@@ -158,3 +158,31 @@ def test_pause_waits_for_the_generation_and_resume_ends_identical(system):
     assert _generations(client, run_id) == held
     assert client.post(f"/api/v1/runs/{run_id}/resume").json()["status"] == "queued"
     _assert_identical_to_reference(client, run_id)
+
+
+def test_queue_status_lists_workers_queue_lengths_and_failed_jobs(system):
+    client, add_worker, _ = system
+    add_worker("w-status")
+    wait_for(lambda: [w for w in client.get("/api/v1/queue").json()["workers"]
+                      if w["name"] == "w-status" and w["alive"]])
+    body = client.get("/api/v1/queue").json()
+    assert body["available"] and set(body["queues"]["hne"]) == {"queued", "started",
+                                                                 "deferred", "failed"}
+    worker = next(w for w in body["workers"] if w["name"] == "w-status")
+    assert worker["state"] in ("idle", "busy") and worker["last_heartbeat"]
+
+
+def test_a_run_that_fails_is_marked_failed_with_its_traceback(system, monkeypatch):
+    client, add_worker, _ = system
+    add_worker("w-fail")
+    run_id = client.post("/api/v1/runs", json={"config": CONFIG}).json()["id"]
+    # Corrupt the stored config behind the API's back, as a bug or a bad migration would.
+    with client.app.state.sessions() as session:
+        from backend.models import Run
+
+        run = session.get(Run, run_id)
+        run.config = {**run.config, "env": {**run.config["env"], "max_episode_frames": 0}}
+        session.commit()
+    failed = wait_for(lambda: (r := client.get(f"/api/v1/runs/{run_id}").json())["status"]
+                      == "failed" and r, timeout=60)
+    assert "Traceback" in failed["error"] and "max_episode_frames" in failed["error"]

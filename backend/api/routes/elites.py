@@ -5,7 +5,6 @@ from __future__ import annotations
 from fastapi import APIRouter
 from fastapi.responses import Response
 
-from worker.evolution.config import RunConfig
 from worker.evolution.elite_file import EliteDocument, RecordedEpisodes
 
 from ... import crud
@@ -18,7 +17,7 @@ router = APIRouter(prefix="/runs/{run_id}/elites", tags=["elites"])
 def _document(session, run_id: RunId, generation: int | None) -> EliteDocument:
     run = crud.get_run(session, run_id)
     elite = crud.get_elite(session, run_id, generation)
-    return EliteDocument(config=RunConfig.model_validate(run.config), genome=elite.genome,
+    return EliteDocument(config=crud.stored_config(run), genome=elite.genome,
                          generation=elite.generation,
                          validation=RecordedEpisodes(seeds=elite.validation_seeds,
                                                      returns=elite.validation_returns),

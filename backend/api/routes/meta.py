@@ -12,7 +12,8 @@ from worker.evolution.config import RunConfig
 from worker.evolution.environments import ENVIRONMENTS
 from worker.evolution.presets import PRESETS
 
-from ...deps import ReadAccess, SessionDep
+from ... import queue
+from ...deps import ReadAccess, SessionDep, SettingsDep
 from ...schemas import EnvironmentPublic, HealthPublic, PresetPublic
 
 router = APIRouter(tags=["meta"])
@@ -50,6 +51,12 @@ def environments() -> list[EnvironmentPublic]:
         max_episode_steps=s.max_episode_steps, frame_skip=s.frame_skip,
         options={k: t.__name__ for k, t in s.options.items()}, description=s.description)
         for s in ENVIRONMENTS.values()]
+
+
+@router.get("/queue", dependencies=[ReadAccess])
+def queue_status(settings: SettingsDep) -> dict[str, Any]:
+    """Workers (name, host, state, current job, last heartbeat), queue lengths, failed jobs."""
+    return queue.status(settings)
 
 
 @router.get("/schema/config", dependencies=[ReadAccess])
