@@ -186,3 +186,73 @@ def test_a_run_that_fails_is_marked_failed_with_its_traceback(system, monkeypatc
     failed = wait_for(lambda: (r := client.get(f"/api/v1/runs/{run_id}").json())["status"]
                       == "failed" and r, timeout=60)
     assert "Traceback" in failed["error"] and "max_episode_frames" in failed["error"]
+
+
+def test_killing_and_restarting_the_api_mid_run_costs_nothing(tmp_path):
+    import os
+    import signal
+    import socket
+    import subprocess
+    import sys
+
+    import httpx
+
+    def free_port() -> int:
+        with socket.socket() as s:
+            s.bind(("127.0.0.1", 0))
+            return s.getsockname()[1]
+
+    database_url = f"sqlite:///{tmp_path / 'hne.db'}"
+    with redis_server(tmp_path) as redis_url:
+        port = free_port()
+        env = {**os.environ, "DATABASE_URL": database_url, "REDIS_URL": redis_url}
+        base = f"http://127.0.0.1:{port}/api/v1"
+
+        def serve() -> subprocess.Popen:
+            process = subprocess.Popen([sys.executable, "-m", "worker.cli", "serve", "--port",
+                                        str(port)], env=env, stdout=subprocess.DEVNULL,
+                                       stderr=subprocess.DEVNULL)
+
+            def up():
+                try:
+                    return httpx.get(f"{base}/health", timeout=1).status_code == 200
+                except httpx.HTTPError:
+                    return False
+
+            wait_for(up, timeout=60)
+            return process
+
+        api = serve()
+        worker = start_worker(redis_url, database_url, "w-api")
+        try:
+            config = {**CONFIG, "max_generations": 6}
+            run_id = httpx.post(f"{base}/runs", json={"config": config}).json()["id"]
+            wait_for(lambda: httpx.get(f"{base}/runs/{run_id}").json()["generations_done"] >= 2,
+                     every=0.02)
+            api.send_signal(signal.SIGKILL)
+            api.wait()
+            api = serve()
+            client = httpx.Client(base_url=base.removesuffix("/api/v1"))
+            _assert_identical_to_reference(client, run_id)
+        finally:
+            stop(worker)
+            api.terminate()
+            api.wait(timeout=30)
+
+
+def test_two_runs_share_one_worker_generation_by_generation(system):
+    client, add_worker, _ = system
+    first = client.post("/api/v1/runs", json={"config": {**CONFIG, "max_generations": 4}}
+                        ).json()["id"]
+    second = client.post("/api/v1/runs", json={"config": {**CONFIG, "max_generations": 4,
+                                                          "seed": 8}}).json()["id"]
+    add_worker("w-shared")
+    wait_for(lambda: _finished(client, first) and _finished(client, second))
+    stamps = {}
+    for run_id in (first, second):
+        items = client.get(f"/api/v1/runs/{run_id}/generations?fields=index,created_at"
+                           ).json()["items"]
+        stamps[run_id] = [g["created_at"] for g in items]
+    # Interleaved: the second run had stored generations before the first one finished.
+    assert min(stamps[second]) < max(stamps[first])
+    assert min(stamps[first]) < max(stamps[second])
