@@ -35,6 +35,8 @@ bench: venv
 	PYTHONPATH=.:bench $(PY) bench/bench_cartpole_eval.py
 	PYTHONPATH=.:bench $(PY) bench/bench_atari_eval.py
 	PYTHONPATH=.:bench $(PY) bench/bench_lunarlander.py
+	PYTHONPATH=.:bench $(PY) bench/bench_api.py
+	PYTHONPATH=.:bench $(PY) bench/bench_queue.py
 
 clean:
 	rm -rf $(VENV) .pytest_cache .ruff_cache
