@@ -266,6 +266,11 @@ def store_chunk(session: Session, run_id: int, generation: int, phase: str, chun
     session.add(ChunkResult(run_id=run_id, generation=generation, phase=phase, chunk=chunk,
                             returns=returns, lengths=lengths, frames=frames, steps=steps,
                             wall_s=wall_s, decode_s=decode_s, worker=worker))
+    return _commit_unless_duplicate(session)
+
+
+def _commit_unless_duplicate(session: Session) -> bool:
+    """Commit; False (and nothing written) when a unique key says it was done already."""
     try:
         session.commit()
     except IntegrityError:
@@ -312,12 +317,7 @@ def advance_run(session: Session, run_id: int, generation: int, phase: str,
           and new_state.get("phase") == "evaluate"):  # pause between generations
         run.status = check_transition(run.status, RunStatus.PAUSED)
         run.pause_requested = False
-    try:
-        session.commit()
-    except IntegrityError:
-        session.rollback()
-        return False
-    return True
+    return _commit_unless_duplicate(session)
 
 
 def request_pause(session: Session, run_id: int) -> Run:

@@ -2,8 +2,19 @@
 
 from __future__ import annotations
 
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+
+import httpx
 import pytest
 from fastapi.testclient import TestClient
+from redis import Redis
+from rq import Queue
+from rq.registry import StartedJobRegistry
 
 from backend.main import create_app
 from backend.settings import Settings
@@ -83,12 +94,6 @@ def _assert_identical_to_reference(client, run_id: int) -> None:
 
 
 def test_a_worker_killed_mid_chunk_costs_time_not_results(system):
-    import signal
-    import time
-
-    from redis import Redis
-    from rq.registry import StartedJobRegistry
-
     client, add_worker, redis_url = system
     victim = add_worker("victim")
     run_id = client.post("/api/v1/runs", json={"config": SLOW}).json()["id"]
@@ -107,8 +112,6 @@ def test_a_worker_killed_mid_chunk_costs_time_not_results(system):
 
 
 def test_an_emptied_redis_costs_time_not_results(system):
-    from redis import Redis
-
     client, add_worker, redis_url = system
     add_worker("w1")
     add_worker("w2")
@@ -120,11 +123,6 @@ def test_an_emptied_redis_costs_time_not_results(system):
 
 
 def test_cancel_stops_the_run_and_drops_its_queued_jobs(system):
-    import time
-
-    from redis import Redis
-    from rq import Queue
-
     client, add_worker, redis_url = system
     add_worker("w1")
     run_id = client.post("/api/v1/runs", json={"config": {**SLOW, "max_generations": 50}}
@@ -141,8 +139,6 @@ def test_cancel_stops_the_run_and_drops_its_queued_jobs(system):
 
 
 def test_pause_waits_for_the_generation_and_resume_ends_identical(system):
-    import time
-
     client, add_worker, _ = system
     add_worker("w1")
     run_id = client.post("/api/v1/runs", json={"config": {**CONFIG, "max_generations": 8}}
@@ -172,7 +168,7 @@ def test_queue_status_lists_workers_queue_lengths_and_failed_jobs(system):
     assert worker["state"] in ("idle", "busy") and worker["last_heartbeat"]
 
 
-def test_a_run_that_fails_is_marked_failed_with_its_traceback(system, monkeypatch):
+def test_a_run_that_fails_is_marked_failed_with_its_traceback(system):
     client, add_worker, _ = system
     add_worker("w-fail")
     run_id = client.post("/api/v1/runs", json={"config": CONFIG}).json()["id"]
@@ -189,14 +185,6 @@ def test_a_run_that_fails_is_marked_failed_with_its_traceback(system, monkeypatc
 
 
 def test_killing_and_restarting_the_api_mid_run_costs_nothing(tmp_path):
-    import os
-    import signal
-    import socket
-    import subprocess
-    import sys
-
-    import httpx
-
     def free_port() -> int:
         with socket.socket() as s:
             s.bind(("127.0.0.1", 0))
