@@ -31,10 +31,11 @@ OVERHEAD_GOAL = 1.15
 
 
 def config_for(generations: int, seed: int) -> dict:
-    # 16 evaluation chunks of 8 and 2 validation chunks of 8 (C=15 plus the previous elite).
+    # 4 evaluation chunks of 32 and 4 validation chunks of 4 candidates (C=15 + the elite).
     return {"env": {"id": "CartPole-v1"}, "population_size": 128, "truncation": 10,
             "elite_candidates": 15, "validation_episodes": 30, "max_generations": generations,
-            "chunk_size": 8, "eval_slots": 64, "sigma": 0.05, "seed": seed}
+            "chunk_size": 32, "validation_chunk_size": 4, "eval_slots": 64, "sigma": 0.05,
+            "seed": seed}
 
 
 def in_process(config: dict) -> float:
@@ -83,8 +84,9 @@ def main() -> None:
          f"≥ {SPEEDUP_GOAL}×", "yes" if one / two >= SPEEDUP_GOAL else "no"],
     ]
     body = table(["how", "wall s (whole run)", "ratio", "goal", "met"], rows)
-    body += (f"\n\nOne CartPole-v1 GA run, N = 128, {generations} generations, chunks of 8 "
-             "(16 evaluation and 2 validation jobs a generation, plus the gathering job), "
+    body += (f"\n\nOne CartPole-v1 GA run, N = 128, {generations} generations, population "
+             "chunks of 32 and validation chunks of 4 candidates (4 + 4 jobs a generation, plus "
+             "the gathering jobs), "
              "E = 30, C = 15; SQLite database, a private redis-server; workers started and "
              "registered before the run is submitted. Wall time from the POST to the run's "
              "`completed` status.")

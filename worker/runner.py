@@ -25,7 +25,7 @@ from backend.settings import Settings
 WORKER_TTL_S = 15
 ALIVE_TTL_S = 10
 HEARTBEAT_S = 2
-RECONCILE_S = 5
+RECONCILE_S = 10  # with ALIVE_TTL_S: a killed worker's chunk runs again within ~20 s
 RECONCILE_LOCK = "hne:reconciler-lock"
 PARENT_ENV = "HNE_SUPERVISOR_PID"  # set by `hne up`: exit when that process is gone
 

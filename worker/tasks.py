@@ -98,15 +98,25 @@ def job_id(run_id: int, generation: int, phase: str, part: str) -> str:
 
 # -- jobs ---------------------------------------------------------------------------------
 
+INFRASTRUCTURE = ("redis.", "rq.", "sqlalchemy.", "psycopg")
+
+
+def _is_infrastructure(error: BaseException) -> bool:
+    """Redis, the queue or the database failing: the job fails and is retried, the run lives."""
+    return type(error).__module__.startswith(INFRASTRUCTURE)
+
+
 def _marks_run_failed(job: Callable[..., str]) -> Callable[..., str]:
-    """A job that raises marks its run failed, with the traceback, before RQ records it."""
+    """A job whose *work* raises marks its run failed, with the traceback. A failure of Redis
+    or the database only fails the job: the reconciler enqueues the work again."""
 
     @functools.wraps(job)
     def wrapper(run_id: int, *args: Any) -> str:
         try:
             return job(run_id, *args)
-        except Exception:
-            _fail(context(), run_id, f"{job.__name__}{(run_id, *args)}")
+        except Exception as error:
+            if not _is_infrastructure(error):
+                _fail(context(), run_id, f"{job.__name__}{(run_id, *args)}")
             raise
 
     return wrapper
@@ -135,7 +145,7 @@ def evaluate_chunk(run_id: int, generation: int, phase: str, chunk: int) -> str:
     if isinstance(loaded, str):
         return loaded
     config, algorithm, state = loaded
-    part = algorithm.ask(state).chunks(config.chunk_size)[chunk]
+    part = algorithm.ask(state).chunks(config.chunk_size_for(phase))[chunk]
     result = ctx.evaluator(config).evaluate(part.genomes, part.seeds)
     with ctx.sessions() as session:
         stored = crud.store_chunk(session, run_id, generation, phase, chunk,
@@ -154,7 +164,7 @@ def gather(run_id: int, generation: int, phase: str) -> str:
         return loaded
     config, algorithm, state = loaded
     task = algorithm.ask(state)
-    n_chunks = len(task.chunks(config.chunk_size))
+    n_chunks = len(task.chunks(config.chunk_size_for(phase)))
     with ctx.sessions() as session:
         chunks = crud.stored_chunks(session, run_id, generation, phase)
     if len(chunks) < n_chunks:
@@ -174,7 +184,12 @@ def gather(run_id: int, generation: int, phase: str) -> str:
         return "duplicate dropped"
     if new_state.done:
         return "done"
-    return enqueue_phase(run_id)
+    try:
+        return enqueue_phase(run_id)
+    except Exception as error:  # stored already; a lost Redis must not undo that
+        if not _is_infrastructure(error):
+            raise
+        return f"advanced; the reconciler enqueues the next phase ({type(error).__name__})"
 
 
 def _current(ctx: WorkerContext, run_id: int, generation: int, phase: str
@@ -258,7 +273,7 @@ def enqueue_phase(run_id: int) -> str:
         if state.done:
             return "done"
         done = set(crud.stored_chunks(session, run_id, state.generation, state.phase))
-    n_chunks = len(DeepGA(config).ask(state).chunks(config.chunk_size))
+    n_chunks = len(DeepGA(config).ask(state).chunks(config.chunk_size_for(state.phase)))
     g, phase = state.generation, state.phase.value
     ensured = [_ensure(ctx, job_id(run_id, g, phase, f"chunk{k}"), CHUNK_TASK,
                        (run_id, g, phase, k))

@@ -30,8 +30,8 @@ def test_different_seeds_give_different_runs():
 
 
 def test_chunk_size_does_not_change_results():
-    whole = _reports(make_config(seed=4, chunk_size=16))
-    chunked = _reports(make_config(seed=4, chunk_size=3))
+    whole = _reports(make_config(seed=4, chunk_size=16, validation_chunk_size=16))
+    chunked = _reports(make_config(seed=4, chunk_size=3, validation_chunk_size=1))
     assert [r.model_dump(exclude=_TIMINGS) for r in whole] == [
         r.model_dump(exclude=_TIMINGS) for r in chunked]
 

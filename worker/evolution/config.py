@@ -200,6 +200,11 @@ class RunConfig(_Strict):
         64, ge=1, le=MAX_POPULATION,
         description="Individuals per evaluation job; a generation fans out into chunks.",
     )
+    validation_chunk_size: int = Field(
+        2, ge=1, le=MAX_POPULATION,
+        description="Elite candidates per validation job: each plays E episodes, so these "
+        "chunks hold fewer genomes than population chunks and validation still fans out.",
+    )
     eval_slots: int = Field(
         64, ge=1, le=4096,
         description="Episodes simulated side by side by one evaluator (batched forward). Changes "
@@ -224,6 +229,10 @@ class RunConfig(_Strict):
         if kind == "mlp" and spec.is_atari:
             raise ValueError("policy.kind: an mlp cannot read Atari frames; use nature_cnn")
         return self
+
+    def chunk_size_for(self, phase: str) -> int:
+        """Genomes per evaluation job in this phase (validation and test: the candidates)."""
+        return self.chunk_size if phase == "evaluate" else self.validation_chunk_size
 
     @property
     def policy_kind(self) -> Literal["mlp", "nature_cnn"]:

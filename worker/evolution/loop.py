@@ -13,7 +13,7 @@ from .reports import GenerationReport, TestReport
 
 def evaluate_task(evaluator: Evaluator, task: EvaluationTask, chunk_size: int
                   ) -> EvaluationResult:
-    """A task evaluated chunk by chunk, as the queue would fan it out."""
+    """A task evaluated chunk by chunk, as the queue fans it out."""
     return EvaluationResult.concat([evaluator.evaluate(part.genomes, part.seeds)
                                     for part in task.chunks(chunk_size)])
 
@@ -27,7 +27,7 @@ def run(config: RunConfig, evaluator: Evaluator | None = None, state: GAState | 
     state = state or algorithm.init()
     while not state.done:
         task = algorithm.ask(state)
-        result = evaluate_task(evaluator, task, config.chunk_size)
+        result = evaluate_task(evaluator, task, config.chunk_size_for(task.phase))
         state, report = algorithm.tell(state, task, result)
         if on_state is not None:
             on_state(state)
