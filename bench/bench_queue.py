@@ -31,10 +31,10 @@ OVERHEAD_GOAL = 1.15
 
 
 def config_for(generations: int, seed: int) -> dict:
-    # 4 evaluation chunks of 32 and 4 validation chunks of 4 candidates (C=15 + the elite).
-    return {"env": {"id": "CartPole-v1"}, "population_size": 128, "truncation": 10,
+    # 8 evaluation chunks of 64 and 8 validation chunks of 2 candidates (C=15 + the elite).
+    return {"env": {"id": "CartPole-v1"}, "population_size": 512, "truncation": 10,
             "elite_candidates": 15, "validation_episodes": 30, "max_generations": generations,
-            "chunk_size": 32, "validation_chunk_size": 4, "eval_slots": 64, "sigma": 0.05,
+            "chunk_size": 64, "validation_chunk_size": 2, "eval_slots": 64, "sigma": 0.05,
             "seed": seed}
 
 
@@ -71,7 +71,7 @@ def through_queue(config: dict, workers: int) -> float:
 
 
 def main() -> None:
-    generations = int(sys.argv[1]) if len(sys.argv) > 1 else 6
+    generations = int(sys.argv[1]) if len(sys.argv) > 1 else 5
     config = config_for(generations, seed=3)
     local = in_process(config)
     one = through_queue(config, 1)
@@ -84,9 +84,9 @@ def main() -> None:
          f"≥ {SPEEDUP_GOAL}×", "yes" if one / two >= SPEEDUP_GOAL else "no"],
     ]
     body = table(["how", "wall s (whole run)", "ratio", "goal", "met"], rows)
-    body += (f"\n\nOne CartPole-v1 GA run, N = 128, {generations} generations, population "
-             "chunks of 32 and validation chunks of 4 candidates (4 + 4 jobs a generation, plus "
-             "the gathering jobs), "
+    body += (f"\n\nOne CartPole-v1 GA run, N = 512, {generations} generations, population "
+             "chunks of 64 and validation chunks of 2 candidates (8 + 8 jobs a generation, plus "
+             "the two gathering jobs), "
              "E = 30, C = 15; SQLite database, a private redis-server; workers started and "
              "registered before the run is submitted. Wall time from the POST to the run's "
              "`completed` status.")
