@@ -244,3 +244,19 @@ def test_two_runs_share_one_worker_generation_by_generation(system):
     # Interleaved: the second run had stored generations before the first one finished.
     assert min(stamps[second]) < max(stamps[first])
     assert min(stamps[first]) < max(stamps[second])
+
+
+def test_run_through_workers_on_postgres_equals_the_in_process_evolution(tmp_path):
+    from tests.backend.factories import postgres_database
+
+    with postgres_database() as database_url, redis_server(tmp_path) as redis_url:
+        app = create_app(Settings(database_url=database_url, redis_url=redis_url))
+        workers = [start_worker(redis_url, database_url, f"pg-{i}") for i in range(2)]
+        try:
+            with TestClient(app) as client:
+                run_id = client.post("/api/v1/runs", json={"config": CONFIG}).json()["id"]
+                _assert_identical_to_reference(client, run_id)
+        finally:
+            for process in workers:
+                stop(process)
+            app.state.engine.dispose()

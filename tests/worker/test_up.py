@@ -84,3 +84,34 @@ def test_children_die_with_a_killed_supervisor(tmp_path):
     process.wait()
     wait_for(lambda: not [pid for pid in children if _alive(pid)], timeout=30)
     time.sleep(0.1)
+
+
+def test_up_uses_the_redis_and_database_it_is_given(tmp_path):
+    from tests.backend.factories import postgres_database
+    from tests.worker.factories import redis_server
+
+    with postgres_database() as database_url, redis_server(tmp_path) as redis_url:
+        port = _free_port()
+        env = {**os.environ, "REDIS_URL": redis_url, "DATABASE_URL": database_url}
+        process = subprocess.Popen([*HNE, "up", "--port", str(port), "--workers", "1"],
+                                   cwd=tmp_path, env=env, stdout=subprocess.DEVNULL,
+                                   stderr=subprocess.STDOUT)
+        base = f"http://127.0.0.1:{port}/api/v1"
+        try:
+            def healthy():
+                try:
+                    return httpx.get(f"{base}/health", timeout=1).status_code == 200
+                except httpx.HTTPError:
+                    return False
+
+            wait_for(healthy, timeout=90, every=0.2)
+            assert len(_children(process.pid)) == 2  # the API and the worker: no own Redis
+            run = httpx.post(f"{base}/runs", json={"preset": "cartpole-quick",
+                                                   "config": {"max_generations": 2}}).json()
+            done = wait_for(lambda: (r := httpx.get(f"{base}/runs/{run['id']}").json())
+                            ["status"] in ("completed", "failed") and r, timeout=120)
+            assert done["status"] == "completed"
+            assert not (tmp_path / "data" / "hne.db").exists()
+        finally:
+            process.send_signal(signal.SIGTERM)
+            process.wait(timeout=60)
