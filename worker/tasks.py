@@ -296,13 +296,8 @@ def reconcile() -> list[str]:
     actions = []
     for run_id, fresh in runs:
         if fresh:
-            job = _fetch(f"{run_job_prefix(run_id)}start", ctx.connection)
-            if not _live(job, ctx.connection):
-                if job is not None:
-                    job.delete()
-                ctx.queue.enqueue_call(START_TASK, args=(run_id,),
-                                       job_id=f"{run_job_prefix(run_id)}start",
-                                       result_ttl=RESULT_TTL_S)
+            _, new = _ensure(ctx, f"{run_job_prefix(run_id)}start", START_TASK, (run_id,))
+            if new:
                 actions.append(f"run {run_id}: start enqueued")
         else:
             actions.append(f"run {run_id}: {enqueue_phase(run_id)}")

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import json
 import os
-import socket
 import subprocess
 import sys
 import time
@@ -17,21 +16,16 @@ from backend import crud
 from backend.client import ClientError, HNEClient
 from backend.db import make_engine, session_factory
 from tests.backend.factories import evolve_reports, tiny_config
+from tests.worker.factories import free_port
 
 HNE = [sys.executable, "-m", "worker.cli"]
 TOKEN = "t0ken"
 
 
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
 @pytest.fixture
 def server(tmp_path):
     """`hne serve` on a free port with a SQLite file and a write token."""
-    port = _free_port()
+    port = free_port()
     url = f"sqlite:///{tmp_path / 'hne.db'}"
     env = {**os.environ, "DATABASE_URL": url, "HNE_API_TOKEN": TOKEN}
     process = subprocess.Popen([*HNE, "serve", "--port", str(port)], env=env,
@@ -102,7 +96,7 @@ def test_runs_verbs_report_api_errors_with_the_field(server):
 
 
 def test_runs_verbs_say_when_the_api_is_unreachable():
-    done = _hne(f"http://127.0.0.1:{_free_port()}", "runs", "list")
+    done = _hne(f"http://127.0.0.1:{free_port()}", "runs", "list")
     assert done.returncode == 2 and "cannot reach the API" in done.stderr
 
 

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import os
 import signal
-import socket
 import subprocess
 import sys
 import time
@@ -18,7 +17,14 @@ from rq.registry import StartedJobRegistry
 
 from backend.main import create_app
 from backend.settings import Settings
-from tests.worker.factories import redis_server, start_worker, stop, wait_for
+from tests.worker.factories import (
+    free_port,
+    redis_server,
+    start_worker,
+    stop,
+    wait_for,
+    wait_healthy,
+)
 from worker.evolution import loop
 from worker.evolution.config import RunConfig
 
@@ -185,11 +191,6 @@ def test_a_run_that_fails_is_marked_failed_with_its_traceback(system):
 
 
 def test_killing_and_restarting_the_api_mid_run_costs_nothing(tmp_path):
-    def free_port() -> int:
-        with socket.socket() as s:
-            s.bind(("127.0.0.1", 0))
-            return s.getsockname()[1]
-
     database_url = f"sqlite:///{tmp_path / 'hne.db'}"
     with redis_server(tmp_path) as redis_url:
         port = free_port()
@@ -201,13 +202,7 @@ def test_killing_and_restarting_the_api_mid_run_costs_nothing(tmp_path):
                                         str(port)], env=env, stdout=subprocess.DEVNULL,
                                        stderr=subprocess.DEVNULL)
 
-            def up():
-                try:
-                    return httpx.get(f"{base}/health", timeout=1).status_code == 200
-                except httpx.HTTPError:
-                    return False
-
-            wait_for(up, timeout=60)
+            wait_healthy(base, timeout=60)
             return process
 
         api = serve()

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import os
 import signal
-import socket
 import subprocess
 import sys
 import time
@@ -12,15 +11,9 @@ from pathlib import Path
 
 import httpx
 
-from tests.worker.factories import wait_for
+from tests.worker.factories import free_port, wait_for, wait_healthy
 
 HNE = [sys.executable, "-m", "worker.cli"]
-
-
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def _children(pid: int) -> list[int]:
@@ -45,19 +38,12 @@ def _alive(pid: int) -> bool:
 
 
 def _start(tmp_path: Path) -> tuple[subprocess.Popen, str]:
-    port = _free_port()
+    port = free_port()
     env = {k: v for k, v in os.environ.items() if k not in ("REDIS_URL", "DATABASE_URL")}
     process = subprocess.Popen([*HNE, "up", "--port", str(port), "--workers", "2"], cwd=tmp_path,
                                env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
     base = f"http://127.0.0.1:{port}/api/v1"
-
-    def healthy():
-        try:
-            return httpx.get(f"{base}/health", timeout=1).status_code == 200
-        except httpx.HTTPError:
-            return False
-
-    wait_for(healthy, timeout=90, every=0.2)
+    wait_healthy(base)
     return process, base
 
 
@@ -91,20 +77,14 @@ def test_up_uses_the_redis_and_database_it_is_given(tmp_path):
     from tests.worker.factories import redis_server
 
     with postgres_database() as database_url, redis_server(tmp_path) as redis_url:
-        port = _free_port()
+        port = free_port()
         env = {**os.environ, "REDIS_URL": redis_url, "DATABASE_URL": database_url}
         process = subprocess.Popen([*HNE, "up", "--port", str(port), "--workers", "1"],
                                    cwd=tmp_path, env=env, stdout=subprocess.DEVNULL,
                                    stderr=subprocess.STDOUT)
         base = f"http://127.0.0.1:{port}/api/v1"
         try:
-            def healthy():
-                try:
-                    return httpx.get(f"{base}/health", timeout=1).status_code == 200
-                except httpx.HTTPError:
-                    return False
-
-            wait_for(healthy, timeout=90, every=0.2)
+            wait_healthy(base)
             assert len(_children(process.pid)) == 2  # the API and the worker: no own Redis
             run = httpx.post(f"{base}/runs", json={"preset": "cartpole-quick",
                                                    "config": {"max_generations": 2}}).json()
