@@ -7,5 +7,8 @@ COPY worker ./worker
 COPY migrations ./migrations
 COPY alembic.ini ./
 COPY backend ./backend
+# The dashboard's static files: a non-editable install does not carry them, so say where they are.
+COPY frontend ./frontend
+ENV HNE_FRONTEND_DIR=/app/frontend
 RUN pip install --no-cache-dir "torch==2.13.0" && pip install --no-cache-dir .
 ENTRYPOINT ["hne"]

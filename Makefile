@@ -37,6 +37,7 @@ bench: venv
 	PYTHONPATH=.:bench $(PY) bench/bench_lunarlander.py
 	PYTHONPATH=.:bench $(PY) bench/bench_api.py
 	PYTHONPATH=.:bench $(PY) bench/bench_queue.py
+	PYTHONPATH=.:bench $(PY) bench/bench_dashboard.py
 
 clean:
 	rm -rf $(VENV) .pytest_cache .ruff_cache

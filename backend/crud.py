@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from datetime import UTC, datetime
+from datetime import UTC, datetime, timedelta
 from typing import Any
 
 import numpy as np
@@ -469,11 +469,30 @@ def get_replay(session: Session, replay_id: int) -> Replay:
     return replay
 
 
+def queued_replays(session: Session, older_than_s: float) -> list[int]:
+    """Replays still waiting for a worker after ``older_than_s`` (the reconciler's to check)."""
+    cutoff = datetime.now(UTC) - timedelta(seconds=older_than_s)
+    return list(session.scalars(select(Replay.id).where(Replay.status == "queued",
+                                                        Replay.created_at < cutoff)))
+
+
+def start_replay(session: Session, replay_id: int) -> Replay | None:
+    """Mark a queued replay running; None when it is not queued (a duplicate job)."""
+    replay = get_replay(session, replay_id)
+    if replay.status != "queued":
+        return None
+    replay.status = "running"
+    session.commit()
+    return replay
+
+
 def finish_replay(session: Session, replay_id: int, *, returns: list[float] | None = None,
-                  frames: int | None = None, error: str | None = None) -> Replay:
+                  frames: int | None = None, error: str | None = None,
+                  video: bytes | None = None, video_frames: int | None = None) -> Replay:
     replay = get_replay(session, replay_id)
     replay.status = "failed" if error is not None else "completed"
     replay.returns, replay.frames, replay.error = returns, frames, error
+    replay.video, replay.video_frames = video, video_frames
     replay.finished_at = datetime.now(UTC)
     session.commit()
     return replay

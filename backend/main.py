@@ -17,6 +17,7 @@ from worker.evolution.exceptions import EvolutionError
 from .api import api_router
 from .db import make_engine, session_factory
 from .exceptions import BackendError, ConfigValidationError
+from .frontend import mount_dashboard
 from .migrate import upgrade
 from .settings import Settings, get_settings
 
@@ -142,4 +143,6 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         return JSONResponse(status_code=422, content={"detail": [{
             "field": "config", "message": str(exc), "type": type(exc).__name__}]})
 
+    if settings.frontend_dir is not None and (settings.frontend_dir / "index.html").is_file():
+        mount_dashboard(app, settings.frontend_dir)
     return app

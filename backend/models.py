@@ -140,6 +140,9 @@ class Replay(Base):
     error: Mapped[str | None] = mapped_column(Text)
     created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
     finished_at: Mapped[datetime | None] = mapped_column(DateTime(timezone=True))
+    # The first episode rendered to an animated GIF by the worker (None: not rendered).
+    video: Mapped[bytes | None] = mapped_column(LargeBinary, deferred=True)
+    video_frames: Mapped[int | None] = mapped_column(Integer)
 
 
 class ChunkResult(Base):

@@ -12,6 +12,8 @@ from .settings import Settings
 
 QUEUE_NAME = "hne"
 START_TASK = "worker.tasks.start_run"
+REPLAY_TASK = "worker.tasks.replay"
+REPLAY_TIMEOUT_S = 3600
 JOB_PREFIX = "hne"
 
 log = logging.getLogger(__name__)
@@ -39,6 +41,26 @@ def enqueue_start(settings: Settings, run_id: int) -> bool:
                                       job_id=f"{run_job_prefix(run_id)}start", result_ttl=60)
     except RedisError as exc:
         log.warning("run %s stays queued: %s", run_id, exc)
+        return False
+    return True
+
+
+def replay_job_id(replay_id: int) -> str:
+    return f"{JOB_PREFIX}-replay-{replay_id}"
+
+
+def enqueue_replay(settings: Settings, replay_id: int) -> bool:
+    """Ask a worker to play a replay; False when no queue is reachable (the caller runs it)."""
+    if not settings.redis_url:
+        return False
+    from redis.exceptions import RedisError
+
+    try:
+        _queue(settings).enqueue_call(REPLAY_TASK, args=(replay_id,),
+                                      job_id=replay_job_id(replay_id), result_ttl=600,
+                                      timeout=REPLAY_TIMEOUT_S)
+    except RedisError as exc:
+        log.warning("replay %s not queued: %s", replay_id, exc)
         return False
     return True
 

@@ -193,5 +193,7 @@ class ReplayPublic(BaseModel):
     mean_return: float | None
     frames: int | None
     error: str | None
+    video_url: str | None = Field(None, description="The first episode as an animated GIF.")
+    video_frames: int | None = None
     created_at: datetime
     finished_at: datetime | None

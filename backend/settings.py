@@ -8,12 +8,14 @@ from pathlib import Path
 from pydantic import Field
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
+API_PREFIX = "/api/v1"  # every REST route lives under it; the dashboard is served at /
 DEFAULT_DATA_DIR = Path("data")
 DEFAULT_MAX_POPULATION = 10_000
 DEFAULT_MAX_GENERATIONS = 1_000_000  # the paper presets run to 1B frames, not generations
 DEFAULT_MAX_REQUEST_BYTES = 1024 * 1024
 DEFAULT_MAX_REPEATS = 50
 DEFAULT_MAX_REPLAY_EPISODES = 100
+DEFAULT_FRONTEND_DIR = Path(__file__).resolve().parents[1] / "frontend"
 
 
 class Settings(BaseSettings):
@@ -40,6 +42,9 @@ class Settings(BaseSettings):
     max_replay_episodes: int = Field(DEFAULT_MAX_REPLAY_EPISODES,
                                      validation_alias="HNE_MAX_REPLAY_EPISODES")
     migrate_on_start: bool = Field(True, validation_alias="HNE_MIGRATE_ON_START")
+    frontend_dir: Path | None = Field(
+        DEFAULT_FRONTEND_DIR, validation_alias="HNE_FRONTEND_DIR",
+        description="The dashboard's static files, served at /; empty: serve the API only.")
 
     @property
     def resolved_database_url(self) -> str:

@@ -40,8 +40,18 @@ def table(headers: list[str], rows: list[list[object]]) -> str:
     return "\n".join(lines)
 
 
-def write_section(name: str, title: str, body: str) -> None:
-    """Replace (or append) the section ``name`` of docs/BENCHMARKS.md."""
+RESULTS = DOC.parent / "RESULTS.md"
+RESULTS_HEADER = """# Results: DNE vs HNE vs random search
+
+Written by `bench/study.py`: every run below went through the real system (`hne up`: the API,
+an embedded Redis, the queue workers), and the statistics are the ones the dashboard's compare
+page shows (`POST /api/v1/compare`). Rerun the command above a section to refresh it.
+"""
+
+
+def write_section(name: str, title: str, body: str, doc: Path = DOC,
+                  header: str = HEADER) -> None:
+    """Replace (or append) the section ``name`` of ``doc`` (docs/BENCHMARKS.md by default)."""
     command = "python " + " ".join([Path(sys.argv[0]).as_posix(), *sys.argv[1:]])
     try:
         commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
@@ -51,13 +61,13 @@ def write_section(name: str, title: str, body: str) -> None:
     start, end = f"<!-- bench:{name} -->", f"<!-- /bench:{name} -->"
     section = (f"{start}\n## {title}\n\n`{command}` (commit {commit or '?'}) on {machine()}.\n\n"
                f"{body.strip()}\n{end}")
-    text = DOC.read_text() if DOC.exists() else HEADER
+    text = doc.read_text() if doc.exists() else header
     if start in text and end in text:
         before, rest = text.split(start, 1)
         _, after = rest.split(end, 1)
         text = before + section + after
     else:
         text = text.rstrip() + "\n\n" + section + "\n"
-    DOC.parent.mkdir(parents=True, exist_ok=True)
-    DOC.write_text(text)
+    doc.parent.mkdir(parents=True, exist_ok=True)
+    doc.write_text(text)
     print(section)

@@ -48,3 +48,10 @@ def test_makefile_pins_the_same_torch_as_the_project_and_up_runs_hne_up():
     makefile = (ROOT / "Makefile").read_text()
     assert "torch==2.13.0" in makefile and "hne up" in makefile
     assert '"torch==2.13.0"' in (ROOT / "pyproject.toml").read_text()
+
+
+def test_the_image_carries_the_dashboard_and_tells_the_api_where_it_is():
+    dockerfile = (ROOT / "Dockerfile").read_text()
+    assert "COPY frontend ./frontend" in dockerfile
+    assert "ENV HNE_FRONTEND_DIR=/app/frontend" in dockerfile
+    assert "HNE_FRONTEND_DIR" in _setting_names()

@@ -19,7 +19,7 @@ import traceback
 from collections import OrderedDict
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, NamedTuple
 
 from redis import Redis
 from rq import Queue
@@ -28,12 +28,20 @@ from sqlalchemy.orm import Session, sessionmaker
 
 from backend import crud
 from backend.db import make_engine, session_factory
-from backend.queue import JOB_PREFIX, QUEUE_NAME, START_TASK, run_job_prefix
+from backend.queue import (
+    JOB_PREFIX,
+    QUEUE_NAME,
+    REPLAY_TASK,
+    START_TASK,
+    replay_job_id,
+    run_job_prefix,
+)
 from backend.settings import Settings, get_settings
 from backend.status import RunStatus
 from worker.evolution.config import RunConfig
 from worker.evolution.evaluation import EvaluationResult, Evaluator
-from worker.evolution.ga import DeepGA, GAState
+from worker.evolution.exceptions import EvaluationInterrupted
+from worker.evolution.ga import DeepGA, EvaluationTask, GAState
 from worker.evolution.loop import with_diagnostics
 from worker.evolution.reports import GenerationReport
 from worker.numerics import numerics_profile
@@ -43,8 +51,19 @@ GATHER_TASK = "worker.tasks.gather"
 JOB_TIMEOUT_S = 24 * 3600  # Atari chunks can take long; lost ones are found by heartbeats
 RESULT_TTL_S = 600
 EVALUATORS_KEPT = 4  # configs whose envs and decode caches a worker keeps warm
+PHASES_KEPT = 8  # parsed phases (state + task) a worker keeps, for runs that interleave
 HEALTHY = {JobStatus.QUEUED, JobStatus.DEFERRED, JobStatus.SCHEDULED}
 ACTIVE = (RunStatus.QUEUED, RunStatus.RUNNING)
+REPLAY_GRACE_S = 5  # a replay queued this long without a live job was lost with Redis
+
+
+class ParsedPhase(NamedTuple):
+    """One phase of one run, parsed: what its chunk jobs and its gather work from."""
+
+    config: RunConfig
+    algorithm: DeepGA
+    state: GAState
+    task: EvaluationTask
 
 
 @dataclass
@@ -56,6 +75,7 @@ class WorkerContext:
     sessions: sessionmaker[Session]
     name: str = "local"
     evaluators: OrderedDict[str, Evaluator] = field(default_factory=OrderedDict)
+    phases: OrderedDict[tuple[int, int, str], ParsedPhase] = field(default_factory=OrderedDict)
 
     @property
     def queue(self) -> Queue:
@@ -144,9 +164,13 @@ def evaluate_chunk(run_id: int, generation: int, phase: str, chunk: int) -> str:
     loaded = _current(ctx, run_id, generation, phase)
     if isinstance(loaded, str):
         return loaded
-    config, algorithm, state = loaded
-    part = algorithm.ask(state).chunks(config.chunk_size_for(phase))[chunk]
-    result = ctx.evaluator(config).evaluate(part.genomes, part.seeds)
+    config = loaded.config
+    part = loaded.task.chunks(config.chunk_size_for(phase))[chunk]
+    try:
+        result = ctx.evaluator(config).evaluate(part.genomes, part.seeds,
+                                                should_stop=lambda: _stopped(ctx, run_id))
+    except EvaluationInterrupted:
+        return f"interrupted: run {run_id} is no longer active"
     with ctx.sessions() as session:
         stored = crud.store_chunk(session, run_id, generation, phase, chunk,
                                   returns=result.returns, lengths=result.lengths,
@@ -162,8 +186,7 @@ def gather(run_id: int, generation: int, phase: str) -> str:
     loaded = _current(ctx, run_id, generation, phase)
     if isinstance(loaded, str):
         return loaded
-    config, algorithm, state = loaded
-    task = algorithm.ask(state)
+    config, algorithm, state, task = loaded
     n_chunks = len(task.chunks(config.chunk_size_for(phase)))
     with ctx.sessions() as session:
         chunks = crud.stored_chunks(session, run_id, generation, phase)
@@ -192,9 +215,20 @@ def gather(run_id: int, generation: int, phase: str) -> str:
         return f"advanced; the reconciler enqueues the next phase ({type(error).__name__})"
 
 
+def replay(replay_id: int) -> str:
+    """Play a replay (returns and a GIF of its first episode); stored on the replay row."""
+    from worker.replaying import execute_replay
+
+    return execute_replay(context().sessions, replay_id)
+
+
 def _current(ctx: WorkerContext, run_id: int, generation: int, phase: str
-             ) -> tuple[RunConfig, DeepGA, GAState] | str:
-    """The run's config, algorithm and state, if it is still active and in this phase."""
+             ) -> ParsedPhase | str:
+    """The run's config, algorithm, state and task, if it is still active and in this phase.
+
+    The parsed phase is kept per worker: every chunk job of a phase would otherwise validate
+    the whole population's state and rebuild its task again. A (run, generation, phase) names
+    one state only (the run is deterministic), so the cached copy can never be out of date."""
     with ctx.sessions() as session:
         try:
             run = crud.get_run(session, run_id)
@@ -206,8 +240,26 @@ def _current(ctx: WorkerContext, run_id: int, generation: int, phase: str
     if state_data is None or (state_data["generation"], state_data["phase"]) != (generation,
                                                                                   phase):
         return "stale: the run has moved on"
-    config = RunConfig.model_validate(config_data)
-    return config, DeepGA(config), GAState.model_validate(state_data)
+    key = (run_id, generation, phase)
+    cached = ctx.phases.get(key)
+    if cached is None:
+        config = RunConfig.model_validate(config_data)
+        algorithm = DeepGA(config)
+        state = GAState.model_validate(state_data)
+        cached = ctx.phases[key] = ParsedPhase(config, algorithm, state, algorithm.ask(state))
+        while len(ctx.phases) > PHASES_KEPT:
+            ctx.phases.popitem(last=False)
+    return cached
+
+
+def _stopped(ctx: WorkerContext, run_id: int) -> bool:
+    """Asked by a running chunk every few tenths of a second: was its run cancelled (or
+    deleted)? The database is asked, not Redis, so a cancel is seen even after a flush."""
+    with ctx.sessions() as session:
+        try:
+            return crud.get_run(session, run_id).status not in ACTIVE
+        except crud.NotFoundError:
+            return True
 
 
 def _fail(ctx: WorkerContext, run_id: int, where: str) -> None:
@@ -301,8 +353,14 @@ def reconcile() -> list[str]:
                 actions.append(f"run {run_id}: start enqueued")
         else:
             actions.append(f"run {run_id}: {enqueue_phase(run_id)}")
+    with ctx.sessions() as session:
+        waiting = crud.queued_replays(session, older_than_s=REPLAY_GRACE_S)
+    for replay_id in waiting:
+        _, new = _ensure(ctx, replay_job_id(replay_id), REPLAY_TASK, (replay_id,))
+        if new:
+            actions.append(f"replay {replay_id}: enqueued again")
     return actions
 
 
 __all__ = ["alive_key", "configure", "enqueue_phase", "evaluate_chunk", "gather", "reconcile",
-           "start_run"]
+           "replay", "start_run"]

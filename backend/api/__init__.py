@@ -2,9 +2,10 @@
 
 from fastapi import APIRouter
 
+from ..settings import API_PREFIX
 from .routes import compare, elites, events, generations, meta, replays, runs
 
-API_PREFIX = "/api/v1"
+__all__ = ["API_PREFIX", "api_router"]
 
 api_router = APIRouter(prefix=API_PREFIX)
 for module in (meta, runs, generations, elites, replays, compare, events):

@@ -192,6 +192,20 @@ def test_replay_of_a_runs_elite_reproduces_its_recorded_returns(database_url):
     assert done["returns"] == reports[1].elite_validation_returns
 
 
+def test_a_finished_replay_serves_its_first_episode_as_a_gif(database_url):
+    with make_client(database_url) as client:
+        run_id, _ = _run_with_results(client, tiny_config())
+        accepted = client.post("/api/v1/replays", json={"run_id": run_id, "episodes": 2})
+        done = _wait_for(client, accepted.json()["id"])
+        assert done["video_url"] == f"/api/v1/replays/{done['id']}/video.gif"
+        assert done["video_frames"] > 1
+        video = client.get(done["video_url"])
+        missing = client.get("/api/v1/replays/999/video.gif")
+    assert video.status_code == 200 and video.headers["content-type"] == "image/gif"
+    assert video.content[:6] == b"GIF89a"
+    assert missing.status_code == 404 and missing.json()["detail"][0]["field"] == "replay_id"
+
+
 def test_uploaded_elite_replays_on_chosen_seeds(database_url):
     with make_client(database_url) as client:
         run_id, _ = _run_with_results(client, tiny_config())

@@ -73,3 +73,18 @@ def test_cuda_device_without_a_gpu_is_a_clear_error():
     else:
         with pytest.raises(DeviceUnavailableError, match="cuda"):
             Evaluator(make_config(device="cuda"))
+
+
+def test_should_stop_interrupts_a_running_evaluation_and_no_answer_changes_nothing(
+        monkeypatch):
+    from worker.evolution import evaluation
+    from worker.evolution.exceptions import EvaluationInterrupted
+
+    monkeypatch.setattr(evaluation, "STOP_CHECK_S", 0.0)  # ask at every step
+    evaluator = Evaluator(make_config(eval_slots=3))
+    asked = []
+    reference = evaluator.evaluate(GENOMES, SEEDS)
+    kept = evaluator.evaluate(GENOMES, SEEDS, should_stop=lambda: bool(asked.append(1)))
+    assert kept.returns == reference.returns and len(asked) > 10
+    with pytest.raises(EvaluationInterrupted):
+        evaluator.evaluate(GENOMES, SEEDS, should_stop=lambda: True)

@@ -13,6 +13,7 @@ import pytest
 from fastapi.testclient import TestClient
 from redis import Redis
 from rq import Queue
+from rq.job import Job, JobStatus
 from rq.registry import StartedJobRegistry
 
 from backend.main import create_app
@@ -144,6 +145,27 @@ def test_cancel_stops_the_run_and_drops_its_queued_jobs(system):
     assert client.get(f"/api/v1/runs/{run_id}").json()["status"] == "cancelled"
 
 
+def test_cancel_stops_a_chunk_in_the_middle_and_frees_its_worker(system):
+    client, add_worker, redis_url = system
+    add_worker("w1")
+    # One chunk of 32 individuals x 100 episodes, one at a time: many seconds of work.
+    long_chunk = {**CONFIG, "population_size": 32, "chunk_size": 32, "eval_slots": 1,
+                  "episodes_per_individual": 100}
+    run_id = client.post("/api/v1/runs", json={"config": long_chunk}).json()["id"]
+    connection = Redis.from_url(redis_url)
+    started = StartedJobRegistry("hne", connection=connection)
+    chunk_id = f"hne-{run_id}-0-evaluate-chunk0"
+    wait_for(lambda: chunk_id in started.get_job_ids(), every=0.02)
+    time.sleep(0.5)
+    client.post(f"/api/v1/runs/{run_id}/cancel")
+    cancelled_at = time.monotonic()
+    job = Job.fetch(chunk_id, connection=connection)
+    wait_for(lambda: job.get_status(refresh=True) == JobStatus.FINISHED, every=0.05, timeout=10)
+    assert time.monotonic() - cancelled_at < 3
+    assert job.return_value().startswith("interrupted")
+    assert client.get(f"/api/v1/runs/{run_id}").json()["generations_done"] == 0
+
+
 def test_pause_waits_for_the_generation_and_resume_ends_identical(system):
     client, add_worker, _ = system
     add_worker("w1")
@@ -255,3 +277,20 @@ def test_run_through_workers_on_postgres_equals_the_in_process_evolution(tmp_pat
             for process in workers:
                 stop(process)
             app.state.engine.dispose()
+
+
+def test_a_replay_is_played_by_a_worker_and_matches_its_recorded_returns(system):
+    client, add_worker, redis_url = system
+    add_worker("w1")
+    run_id = client.post("/api/v1/runs", json={"config": {**CONFIG, "max_generations": 2}}
+                         ).json()["id"]
+    wait_for(lambda: _finished(client, run_id))
+    replay_id = client.post("/api/v1/replays", json={"run_id": run_id, "episodes": 3}
+                            ).json()["id"]
+    done = wait_for(lambda: (r := client.get(f"/api/v1/replays/{replay_id}").json())
+                    ["status"] in ("completed", "failed") and r, every=0.05)
+    assert done["status"] == "completed", done["error"]
+    assert done["matches_recorded"] is True
+    assert client.get(done["video_url"]).content[:6] == b"GIF89a"
+    job = Job.fetch(f"hne-replay-{replay_id}", connection=Redis.from_url(redis_url))
+    assert job.get_status() == JobStatus.FINISHED and job.return_value() == "completed"

@@ -11,6 +11,7 @@ other chunk sizes or with other slot counts, gives the same numbers (tests pin t
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -22,9 +23,11 @@ from .decoding import DEFAULT_CACHE_BYTES, Decoder, ParameterCache
 from .encoding import build_encoding
 from .environments import get_spec
 from .envs import EnvPool, make_pool
-from .exceptions import DeviceUnavailableError
+from .exceptions import DeviceUnavailableError, EvaluationInterrupted
 from .genome import Genome
 from .policies import PolicyBatch
+
+STOP_CHECK_S = 0.5  # how often a running evaluation asks its caller whether to stop
 
 
 @dataclass
@@ -83,8 +86,13 @@ class Evaluator:
             pool = self._pools[size] = make_pool(self.config.env, size, self._vectorised)
         return pool
 
-    def evaluate(self, genomes: list[Genome], seeds: list[list[int]]) -> EvaluationResult:
-        """Run ``seeds[i]`` episodes of ``genomes[i]``; returns in the same order."""
+    def evaluate(self, genomes: list[Genome], seeds: list[list[int]],
+                 should_stop: Callable[[], bool] | None = None) -> EvaluationResult:
+        """Run ``seeds[i]`` episodes of ``genomes[i]``; returns in the same order.
+
+        ``should_stop`` is asked about every ``STOP_CHECK_S`` seconds of stepping; when it
+        answers True the evaluation raises ``EvaluationInterrupted`` (a cancelled run's chunk
+        must not hold its worker for the rest of a long Atari chunk)."""
         start = time.perf_counter()
         params = self.decoder.policy_params(genomes)
         decode_s = time.perf_counter() - start
@@ -95,7 +103,7 @@ class Evaluator:
         ep_return = np.zeros(n_queue, dtype=np.float64)
         ep_length = np.zeros(n_queue, dtype=np.int64)
         if n_queue:
-            self._run_queue(params, q_genome, q_seed, ep_return, ep_length)
+            self._run_queue(params, q_genome, q_seed, ep_return, ep_length, should_stop)
         returns = [[] for _ in seeds]
         lengths = [[] for _ in seeds]
         for q in range(n_queue):
@@ -106,8 +114,10 @@ class Evaluator:
                                 time.perf_counter() - start, decode_s, lengths)
 
     def _run_queue(self, params: torch.Tensor, q_genome: np.ndarray, q_seed: list[int],
-                   ep_return: np.ndarray, ep_length: np.ndarray) -> None:
+                   ep_return: np.ndarray, ep_length: np.ndarray,
+                   should_stop: Callable[[], bool] | None = None) -> None:
         """Run every queued episode to its end; accumulate returns and lengths in place."""
+        next_check = time.monotonic() + STOP_CHECK_S
         n_queue = len(q_seed)
         n_slots = min(self.config.eval_slots, n_queue)
         pool = self._pool(n_slots)
@@ -124,6 +134,10 @@ class Evaluator:
         alive = np.ones(n_slots, dtype=bool)
         live = np.arange(n_slots)  # rows whose episode still runs; dead rows wait to be compacted
         while True:
+            if should_stop is not None and time.monotonic() >= next_check:
+                if should_stop():
+                    raise EvaluationInterrupted("the caller asked the evaluation to stop")
+                next_check = time.monotonic() + STOP_CHECK_S
             actions = policy.act(obs)
             all_live = len(live) == len(alive)
             new_obs, rewards, dones = pool.step(row_slot if all_live else row_slot[live],

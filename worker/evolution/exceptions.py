@@ -37,3 +37,7 @@ class AlgorithmStateError(EvolutionError, RuntimeError):
 
 class DeviceUnavailableError(EvolutionError, RuntimeError):
     """The configured device (e.g. CUDA) is not present on this machine."""
+
+
+class EvaluationInterrupted(EvolutionError, RuntimeError):
+    """The caller's ``should_stop`` said stop (a cancelled run): the chunk's work is dropped."""

@@ -27,7 +27,7 @@ POLL_SECONDS = 0.5
 KEEPALIVE_POLLS = 30
 STREAM_FIELDS = ("index", "frames_total", "fitness_max", "fitness_mean", "fitness_median",
                  "elite_validation_mean", "elite_validation_std", "evaluation_wall_s",
-                 "validation_wall_s")
+                 "validation_wall_s", "decode_wall_s", "summary", "layer_scales", "created_at")
 
 
 def _sse(event: str, data: object) -> str:

@@ -1,20 +1,24 @@
 """Replays: decode an elite (uploaded, or one of a run's) and run it on chosen episodes.
 
-Until the job queue takes them over, a replay runs in the API process's thread pool, after
-the response; its status and returns are then read back with GET.
+A replay is a job for a worker (``worker.tasks.replay``); on a server without a queue it runs in
+the API process's thread pool after the response. Its status, returns and video are read back
+with GET.
 """
 
 from __future__ import annotations
 
 from typing import Annotated
 
-from fastapi import APIRouter, BackgroundTasks, Path, Request, status
+from fastapi import APIRouter, BackgroundTasks, Path, Request, Response, status
 from sqlalchemy.orm import Session, sessionmaker
 
 from ... import crud
 from ...deps import MAX_ID, ReadAccess, SessionDep, SettingsDep, WriteAccess
+from ...exceptions import NotFoundError
 from ...models import Replay
+from ...queue import enqueue_replay
 from ...schemas import ReplayCreate, ReplayPublic
+from ...settings import API_PREFIX
 
 router = APIRouter(prefix="/replays", tags=["replays"])
 ReplayId = Annotated[int, Path(ge=1, le=MAX_ID)]
@@ -29,28 +33,16 @@ def _public(replay: Replay) -> ReplayPublic:
         id=replay.id, run_id=replay.run_id, status=replay.status, seeds=replay.seeds,
         returns=returns, recorded_returns=replay.recorded_returns, matches_recorded=matches,
         mean_return=sum(returns) / len(returns) if returns else None, frames=replay.frames,
-        error=replay.error, created_at=replay.created_at, finished_at=replay.finished_at)
+        error=replay.error, created_at=replay.created_at, finished_at=replay.finished_at,
+        video_frames=replay.video_frames,
+        video_url=f"{API_PREFIX}/replays/{replay.id}/video.gif" if replay.video_frames else None)
 
 
 def run_replay(sessions: sessionmaker[Session], replay_id: int) -> None:
-    """Decode and evaluate; the outcome, or the error, is stored on the replay."""
-    from worker.evolution.elite_file import EliteDocument
-    from worker.evolution.evaluation import Evaluator
+    """No queue on this server: the replay runs in the API's thread pool instead."""
+    from worker.replaying import execute_replay
 
-    with sessions() as session:
-        replay = crud.get_replay(session, replay_id)
-        document = EliteDocument.model_validate(replay.document)
-        seeds = list(replay.seeds)
-    try:
-        evaluator = Evaluator(document.config, cache_bytes=0)
-        result = evaluator.evaluate([document.genome_object()], [seeds])
-        evaluator.close()
-    except Exception as exc:  # stored on the replay, where the client reads it
-        with sessions() as session:
-            crud.finish_replay(session, replay_id, error=f"{type(exc).__name__}: {exc}")
-        return
-    with sessions() as session:
-        crud.finish_replay(session, replay_id, returns=result.returns[0], frames=result.frames)
+    execute_replay(sessions, replay_id)
 
 
 @router.post("", response_model=ReplayPublic, status_code=status.HTTP_202_ACCEPTED,
@@ -58,10 +50,22 @@ def run_replay(sessions: sessionmaker[Session], replay_id: int) -> None:
 def create_replay(body: ReplayCreate, request: Request, session: SessionDep,
                   settings: SettingsDep, background: BackgroundTasks) -> ReplayPublic:
     replay = crud.create_replay(session, body, settings)
-    background.add_task(run_replay, request.app.state.sessions, replay.id)
+    if not enqueue_replay(settings, replay.id):
+        background.add_task(run_replay, request.app.state.sessions, replay.id)
     return _public(replay)
 
 
 @router.get("/{replay_id}", response_model=ReplayPublic, dependencies=[ReadAccess])
 def get_replay(replay_id: ReplayId, session: SessionDep) -> ReplayPublic:
     return _public(crud.get_replay(session, replay_id))
+
+
+@router.get("/{replay_id}/video.gif", dependencies=[ReadAccess],
+            responses={200: {"content": {"image/gif": {}}}})
+def replay_video(replay_id: ReplayId, session: SessionDep) -> Response:
+    video = crud.get_replay(session, replay_id).video
+    if video is None:
+        raise NotFoundError(f"replay {replay_id} has no video (not finished, or not rendered)",
+                            field="replay_id")
+    return Response(video, media_type="image/gif",
+                    headers={"Cache-Control": "public, max-age=86400"})

@@ -1,0 +1,103 @@
+"""How fast the dashboard opens a long run: a 10,000-generation run's page in Chromium, against a
+10-generation run's page in the same session (the baseline), served by `hne serve`.
+
+The time is the page's own clock (``performance.now()``, from the start of navigation) when the
+reward curve has been drawn; median of several fresh loads.
+Usage: python bench/bench_dashboard.py [generations]
+"""
+
+from __future__ import annotations
+
+import worker  # noqa: F401  (first: pins torch's CPU kernels, worker/numerics.py)
+
+# isort: split
+
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+import numpy as np
+from fastapi.testclient import TestClient
+
+from backend import crud
+from backend.main import create_app
+from backend.settings import Settings
+from tests.frontend.factories import chromium
+from tests.worker.factories import free_port, wait_healthy
+
+from _markdown import table, write_section
+from bench_api import synthetic_report
+
+LOADS = 7
+GOAL_MS = 1000.0
+POPULATION = 100
+DRAWN = "() => document.getElementById('curve')?.data?.length > 0"
+
+
+def fill(database_url: str, generations: int) -> list[int]:
+    app = create_app(Settings(database_url=database_url))
+    rng = np.random.default_rng(0)
+    with TestClient(app) as client:
+        ids = [client.post("/api/v1/runs", json={"preset": "cartpole-quick"}).json()["id"]
+               for _ in range(2)]
+        with app.state.sessions() as session:
+            for run_id, count in zip(ids, (10, generations), strict=True):
+                for g in range(count):
+                    crud.record_generation(session, run_id,
+                                           synthetic_report(g, POPULATION, rng, 10_000))
+    return ids
+
+
+def open_ms(browser, run_id: int) -> float:
+    times = []
+    for _ in range(LOADS):
+        page = browser.page
+        page.goto("about:blank")
+        page.goto(f"{browser.base}/#/runs/{run_id}")
+        page.wait_for_function(DRAWN, timeout=60_000)
+        times.append(page.evaluate("performance.now()"))
+    return statistics.median(times)
+
+
+def main() -> None:
+    generations = int(sys.argv[1]) if len(sys.argv) > 1 else 10_000
+    with tempfile.TemporaryDirectory() as tmp:
+        database_url = f"sqlite:///{Path(tmp) / 'dash.db'}"
+        short, long = fill(database_url, generations)
+        port = free_port()
+        env = {**os.environ, "DATABASE_URL": database_url}
+        env.pop("REDIS_URL", None)
+        server = subprocess.Popen([sys.executable, "-m", "worker.cli", "serve", "--port",
+                                   str(port)], env=env, stdout=subprocess.DEVNULL,
+                                  stderr=subprocess.DEVNULL)
+        try:
+            wait_healthy(f"http://127.0.0.1:{port}/api/v1")
+            with chromium(f"http://127.0.0.1:{port}") as browser:
+                open_ms(browser, short)  # warm the browser's cache of the static files
+                base = open_ms(browser, short)
+                heavy = open_ms(browser, long)
+                points = browser.page.evaluate(
+                    "() => document.getElementById('curve').data[0].x.length")
+                assert browser.errors == [], browser.errors
+        finally:
+            server.terminate()
+            server.wait(timeout=30)
+    rows = [
+        ["10-generation run (baseline)", f"{base:.0f}", "1.00×", "", ""],
+        [f"{generations:,}-generation run ({points:,} points drawn)", f"{heavy:.0f}",
+         f"{heavy / base:.2f}×", f"< {GOAL_MS:.0f} ms", "yes" if heavy < GOAL_MS else "no"],
+    ]
+    body = table(["run page", "curve drawn after (ms, median)", "ratio", "goal", "met"], rows)
+    body += (f"\n\nFresh loads of `#/runs/<id>` in Debian's Chromium (headless), {LOADS} each, "
+             "against `hne serve` on a SQLite file; the time is `performance.now()` when the "
+             "reward curve exists, i.e. the run, its thinned generations "
+             "(`max_points=1000`) and the Plotly draw of both curve charts are done. Weight "
+             "statistics and elites load after the curve.")
+    write_section("dashboard", "Dashboard: opening a long run", body)
+
+
+if __name__ == "__main__":
+    main()

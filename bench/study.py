@@ -1,0 +1,223 @@
+"""The paper's comparison, with statistics: DNE vs HNE vs random search at equal frame budgets,
+run through the real system (`hne up`: API, embedded Redis, queue workers).
+
+For each environment: every method's runs (one group per method, seeds 0..k-1), the curves and
+the final-score tests from the API's compare endpoint (what the dashboard's compare page shows),
+frames to a threshold, genome sizes, per-generation CSVs and a PNG of the compare page's chart,
+all written under docs/ (docs/RESULTS.md, docs/results/).
+
+The system's data lives in ``--dir`` (default ./study-data): a rerun finds the runs it already
+finished there and only waits for (or submits) the rest.
+
+Usage: python bench/study.py [classic|frostbite|all] [--workers 2] [--dir study-data]
+"""
+
+from __future__ import annotations
+
+import worker  # noqa: F401  (first: pins torch's CPU kernels, worker/numerics.py)
+
+# isort: split
+
+import argparse
+import csv
+import math
+import statistics
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from tests.frontend.factories import chromium, running_system
+from worker.evolution.presets import get_preset
+
+from _markdown import RESULTS, RESULTS_HEADER, table, write_section
+
+ROOT = Path(__file__).resolve().parents[1]
+OUT = ROOT / "docs" / "results"
+METHODS = {"DNE": {"algorithm": "ga", "encoding": "direct"},
+           "HNE": {"algorithm": "ga", "encoding": "hyper"},
+           "RS": {"algorithm": "rs", "encoding": "direct"}}
+CURVE_FIELDS = ["index", "frames_total", "elite_validation_mean", "elite_validation_std",
+                "fitness_max", "fitness_mean", "fitness_median"]
+
+
+@dataclass
+class Study:
+    """One environment's comparison: the shared config, the budget and what counts as solved."""
+
+    name: str
+    config: dict
+    seeds: int
+    threshold: float
+    note: str = ""
+    references: list[str] = field(default_factory=list)
+
+    @property
+    def budget(self) -> int:
+        return self.config["max_frames"]
+
+
+def _classic(env: str, population: int, sigma: float, budget: int, **extra) -> dict:
+    return {"env": {"id": env}, "population_size": population, "truncation": 10,
+            "sigma": sigma, "elite_candidates": 5, "validation_episodes": 10,
+            "test_episodes": 100, "max_generations": 100_000, "max_frames": budget,
+            "chunk_size": 32, **extra}
+
+
+def _frostbite(sticky: bool, budget: int) -> dict:
+    """The paper's Frostbite settings (Table 1: sigma, T, trials, the Nature-DQN, Such et al.'s
+    20k-frame episodes), with a population this machine can afford at this budget."""
+    config = get_preset("frostbite-paper-dne").config.model_dump(mode="json")
+    config.pop("algorithm"), config.pop("encoding")
+    config["env"]["sticky_actions"] = sticky
+    config.update({"population_size": 24, "truncation": 5, "elite_candidates": 3,
+                   "validation_episodes": 2, "test_episodes": 10, "max_frames": budget,
+                   "chunk_size": 8, "validation_chunk_size": 1, "eval_slots": 8})
+    return config
+
+
+STUDIES = {
+    "classic": [
+        Study("CartPole-v1", _classic("CartPole-v1", 64, 0.05, 300_000), 5, 475.0,
+              "CartPole is solved by random 4-64-64-2 tanh MLPs often enough that every method "
+              "finds a 500-step policy within a generation or two."),
+        Study("Acrobot-v1", _classic("Acrobot-v1", 64, 0.05, 1_000_000), 5, -100.0),
+        Study("LunarLander-v3", _classic("LunarLander-v3", 128, 0.02, 3_000_000, truncation=20),
+              5, 200.0, "200 is the score gymnasium calls solved."),
+    ],
+    "frostbite": [
+        Study("Frostbite (deterministic)", _frostbite(False, 500_000), 3, 1000.0,
+              references=["a random agent scores about 65 (the standard Atari tables)",
+                          "Such et al.'s Deep GA reaches about 4.5k–4.8k only after 1B frames"]),
+        Study("Frostbite (sticky actions)", _frostbite(True, 500_000), 3, 1000.0),
+    ],
+}
+
+
+def group_name(study: Study, method: str) -> str:
+    return f"{study.name} {method}"
+
+
+def submit(system, study: Study) -> dict[str, list[int]]:
+    """The runs of each method (submitting those that the data directory does not hold)."""
+    runs: dict[str, list[int]] = {}
+    for method, overrides in METHODS.items():
+        group = group_name(study, method)
+        existing = system.api.get("/runs", params={"group": group, "limit": 500}).json()["items"]
+        usable = sorted((r for r in existing if r["status"] in ("queued", "running", "completed")),
+                        key=lambda r: r["seed"])
+        if len(usable) < study.seeds:
+            created = system.create_run(name=group, group=group, repeats=study.seeds,
+                                        config={**study.config, **overrides, "seed": 0},
+                                        tags=["study"])
+            runs[method] = created["siblings"]
+        else:
+            runs[method] = [r["id"] for r in usable[: study.seeds]]
+    return runs
+
+
+def frames_to(curve: list[dict], threshold: float) -> int | None:
+    for g in curve:
+        if g["elite_validation_mean"] >= threshold:
+            return g["frames_total"]
+    return None
+
+
+def _fmt(value: float | None, digits: int = 1) -> str:
+    return "–" if value is None or (isinstance(value, float) and math.isnan(value)) \
+        else f"{value:,.{digits}f}"
+
+
+def report(system, browser, study: Study, runs: dict[str, list[int]]) -> None:
+    slug = study.name.lower().replace(" ", "-").replace("(", "").replace(")", "")
+    groups = [group_name(study, m) for m in METHODS]
+    welch = system.api.post("/compare", json={"groups": groups}).json()
+    mann = system.api.post("/compare", json={"groups": groups, "test": "mannwhitney"}).json()
+    OUT.mkdir(parents=True, exist_ok=True)
+    rows, curves = [], {}
+    with (OUT / f"{slug}-generations.csv").open("w", newline="") as handle:
+        writer = csv.writer(handle)
+        writer.writerow(["method", "run_id", "seed", *CURVE_FIELDS])
+        for method, ids in runs.items():
+            for run_id in ids:
+                run = system.api.get(f"/runs/{run_id}").json()
+                curve = system.api.get(f"/runs/{run_id}/generations",
+                                       params={"fields": ",".join(CURVE_FIELDS)}).json()["items"]
+                curves[run_id] = (run, curve)
+                for g in curve:
+                    writer.writerow([method, run_id, run["seed"], *(g[f] for f in CURVE_FIELDS)])
+    for method, ids in runs.items():
+        name = group_name(study, method)
+        final = welch["final_scores"]["groups"][name] if welch.get("final_scores") else None
+        reached = [frames_to(curves[i][1], study.threshold) for i in ids]
+        hit = [f for f in reached if f is not None]
+        first = curves[ids[0]][0]
+        rows.append([
+            method, len(ids),
+            f"{_fmt(final['mean'])} [{_fmt(final['ci_low'])}, {_fmt(final['ci_high'])}]"
+            if final else "–",
+            _fmt(final["std"]) if final else "–",
+            f"{len(hit)}/{len(ids)}",
+            _fmt(statistics.median(hit), 0) if hit else "–",
+            f"{statistics.mean(curves[i][0]['frames_total'] for i in ids):,.0f}",
+            f"{statistics.mean(curves[i][0]['generations_done'] for i in ids):.1f}",
+            f"{first['genome_size']:,} / {first['policy_params']:,}",
+        ])
+    pairs = []
+    for w, m in zip(welch["final_scores"]["pairs"], mann["final_scores"]["pairs"], strict=True):
+        pairs.append([f"{w['a'].rsplit(' ', 1)[1]} vs {w['b'].rsplit(' ', 1)[1]}",
+                      _fmt(w["mean_a"]), _fmt(w["mean_b"]),
+                      f"{w['p_value']:.3g}" if w["p_value"] is not None else "–",
+                      _fmt(w["effect_size"], 2),
+                      f"{m['p_value']:.3g}" if m["p_value"] is not None else "–",
+                      _fmt(m["effect_size"], 2), w["note"] or ""])
+    page = browser.open("#/compare?groups=" + ",".join(groups))
+    page.wait_for_function("() => document.getElementById('compare-chart')?.data?.length > 0",
+                           timeout=60_000)
+    page.locator("#compare-chart").screenshot(path=str(OUT / f"{slug}.png"))
+    c = study.config
+    body = (f"Budget: **{study.budget:,} training frames per run** (validation included; the "
+            f"final test episodes are not counted), {study.seeds} seeds per method, "
+            f"N = {c['population_size']}, T = {c.get('truncation')}, sigma = {c['sigma']}, "
+            f"C = {c['elite_candidates']}, E = {c['validation_episodes']}; final score = the "
+            f"final elite's mean over {c['test_episodes']} test episodes.\n\n"
+            + table(["method", "runs", "final score, mean [95% CI]", "std",
+                     f"reached {study.threshold:g}", "median frames to reach it",
+                     "frames used", "generations", "genome / policy parameters"], rows)
+            + "\n\n" + table(["pair", "mean a", "mean b", "Welch p", "Cohen's d",
+                              "Mann-Whitney p", "rank-biserial", "note"], pairs)
+            + f"\n\n![{study.name}: mean and 95% CI of the elite score against frames]"
+              f"(results/{slug}.png)\n\nPer-generation data: "
+              f"[results/{slug}-generations.csv](results/{slug}-generations.csv). "
+              "p-values are not corrected for the three comparisons.")
+    if study.note:
+        body += f"\n\n{study.note}"
+    if study.references:
+        body += "\n\nPublished references: " + "; ".join(study.references) + "."
+    write_section(slug, study.name, body, doc=RESULTS, header=RESULTS_HEADER)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("part", choices=["classic", "frostbite", "all"], nargs="?",
+                        default="classic")
+    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--dir", type=Path, default=ROOT / "study-data")
+    args = parser.parse_args()
+    studies = STUDIES["classic"] + STUDIES["frostbite"] if args.part == "all" \
+        else STUDIES[args.part]
+    args.dir.mkdir(parents=True, exist_ok=True)
+    with running_system(args.dir, workers=args.workers) as system:
+        submitted = [(study, submit(system, study)) for study in studies]
+        with chromium(system.base) as browser:
+            for study, runs in submitted:
+                start = time.monotonic()
+                for ids in runs.values():
+                    for run_id in ids:
+                        done = system.wait_finished(run_id, timeout=6 * 3600)
+                        assert done["status"] == "completed", (run_id, done["error"])
+                print(f"{study.name}: finished ({time.monotonic() - start:.0f} s of waiting)")
+                report(system, browser, study, runs)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,137 @@
+// The one module that knows the API's URLs. Every call returns parsed JSON or throws an
+// ApiError whose `detail` is the API's list of {field, message, type}.
+
+const BASE = "/api/v1";
+const TOKEN_KEY = "hne-token";
+
+export class ApiError extends Error {
+  constructor(status, detail) {
+    const list = Array.isArray(detail) ? detail : [{ field: "request", message: String(detail) }];
+    super(list.map((d) => `${d.field}: ${d.message}`).join("; "));
+    this.status = status;
+    this.detail = list;
+  }
+}
+
+export function token() {
+  return localStorage.getItem(TOKEN_KEY) || "";
+}
+
+export function setToken(value) {
+  if (value) localStorage.setItem(TOKEN_KEY, value);
+  else localStorage.removeItem(TOKEN_KEY);
+}
+
+function query(params) {
+  const entries = Object.entries(params || {}).filter(([, v]) => v !== undefined && v !== null && v !== "");
+  return entries.length ? "?" + new URLSearchParams(entries).toString() : "";
+}
+
+async function request(method, path, body) {
+  const headers = { Accept: "application/json" };
+  if (token()) headers.Authorization = `Bearer ${token()}`;
+  if (body !== undefined) headers["Content-Type"] = "application/json";
+  const response = await fetch(BASE + path, {
+    method, headers, body: body === undefined ? undefined : JSON.stringify(body),
+  });
+  if (response.status === 204) return null;
+  const text = await response.text();
+  let data = null;
+  try { data = text ? JSON.parse(text) : null; } catch { data = text; }
+  if (!response.ok) throw new ApiError(response.status, data && data.detail ? data.detail : text);
+  return data;
+}
+
+const get = (path, params) => request("GET", path + query(params));
+const post = (path, body) => request("POST", path, body ?? {});
+
+export const urls = {
+  elite: (runId, generation) => `${BASE}/runs/${runId}/elites/${generation}`,
+  weights: (runId, generation) => `${BASE}/runs/${runId}/elites/${generation}/weights.safetensors`,
+  csv: (runId) => `${BASE}/runs/${runId}/generations.csv`,
+  docs: () => "/docs",
+};
+
+export const api = {
+  health: () => get("/health"),
+  presets: () => get("/presets"),
+  environments: () => get("/environments"),
+  configSchema: () => get("/schema/config"),
+  queue: () => get("/queue"),
+
+  listRuns: (params) => get("/runs", params),
+  getRun: (id) => get(`/runs/${id}`),
+  createRun: (body) => post("/runs", body),
+  cancelRun: (id) => post(`/runs/${id}/cancel`),
+  pauseRun: (id) => post(`/runs/${id}/pause`),
+  resumeRun: (id) => post(`/runs/${id}/resume`),
+  cloneRun: (id) => post(`/runs/${id}/clone`),
+
+  generations: (id, { since, fields, maxPoints } = {}) =>
+    get(`/runs/${id}/generations`, { since, fields: fields && fields.join(","), max_points: maxPoints }),
+  weightStats: (id, generation) => get(`/runs/${id}/weight-stats`, { generation }),
+  elites: (id) => get(`/runs/${id}/elites`),
+  elite: (id, generation) => get(`/runs/${id}/elites/${generation}`),
+
+  compare: (body) => post("/compare", body),
+  createReplay: (body) => post("/replays", body),
+  getReplay: (id) => get(`/replays/${id}`),
+};
+
+// Live updates. Server-sent events where the browser can open them; where it cannot (a proxy
+// that buffers, or a server that needs a token even for reads, which EventSource cannot send)
+// the same handlers are fed by polling, so a page never silently stops updating.
+const POLL_MS = 2000;
+
+export function runEvents(id, since, handlers) {
+  let closed = false;
+  let last = since;
+  let source = null;
+  let timer = null;
+  const onGeneration = (g) => { last = Math.max(last, g.index); handlers.generation?.(g); };
+  const poll = async () => {
+    if (closed) return;
+    try {
+      const page = await api.generations(id, { since: last });
+      page.items.forEach(onGeneration);
+      const run = await api.getRun(id);
+      handlers.status?.({ id, status: run.status });
+      if (["completed", "failed", "cancelled"].includes(run.status)) { handlers.end?.(run); return; }
+    } catch (error) { handlers.error?.(error); }
+    timer = setTimeout(poll, POLL_MS);
+  };
+  if (!token() && "EventSource" in window) {
+    source = new EventSource(`${BASE}/runs/${id}/events?since=${since}`);
+    source.addEventListener("generation", (e) => onGeneration(JSON.parse(e.data)));
+    source.addEventListener("status", (e) => handlers.status?.(JSON.parse(e.data)));
+    source.addEventListener("end", (e) => { handlers.end?.(JSON.parse(e.data)); source.close(); });
+    source.onerror = () => {
+      if (source.readyState === EventSource.CLOSED && !closed) { source = null; poll(); }
+    };
+  } else {
+    poll();
+  }
+  return () => { closed = true; source?.close(); clearTimeout(timer); };
+}
+
+export function runListEvents(handlers) {
+  let closed = false;
+  let source = null;
+  let timer = null;
+  const poll = async () => {
+    if (closed) return;
+    handlers.refresh?.();
+    timer = setTimeout(poll, POLL_MS * 2);
+  };
+  if (!token() && "EventSource" in window) {
+    source = new EventSource(`${BASE}/runs-events`);
+    source.addEventListener("run", (e) => handlers.run?.(JSON.parse(e.data)));
+    source.addEventListener("deleted", (e) => handlers.deleted?.(JSON.parse(e.data)));
+    source.onerror = () => {
+      if (source.readyState === EventSource.CLOSED && !closed) { source = null; poll(); }
+    };
+  } else {
+    timer = setTimeout(poll, POLL_MS * 2);
+  }
+  return () => { closed = true; source?.close(); clearTimeout(timer); };
+}

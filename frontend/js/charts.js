@@ -1,0 +1,240 @@
+// Chart builders: pure functions from API data to Plotly figures ({data, layout}) or to the
+// updates that Plotly.extendTraces takes. No DOM, no fetching: the pages draw what these return.
+
+export const COLORS = ["#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#17becf",
+  "#8c564b", "#e377c2", "#7f7f7f", "#bcbd22"];
+
+const X_TITLES = { frames: "frames", generations: "generation", wall: "wall time (s)" };
+
+export function baseLayout(title, extra = {}) {
+  return {
+    title: { text: title, font: { size: 14 }, x: 0, xanchor: "left" },
+    margin: { l: 60, r: 20, t: 36, b: 90 },
+    height: 340,
+    legend: { orientation: "h", y: -0.3, yanchor: "top" },
+    hovermode: "x unified",
+    paper_bgcolor: "rgba(0,0,0,0)",
+    plot_bgcolor: "#fff",
+    ...extra,
+  };
+}
+
+function rgba(hex, alpha) {
+  const n = parseInt(hex.slice(1), 16);
+  return `rgba(${(n >> 16) & 255},${(n >> 8) & 255},${n & 255},${alpha})`;
+}
+
+// The x value of a generation: its cumulative frames, its index, or seconds since `start`.
+export function xOf(generation, mode, start) {
+  if (mode === "generations") return generation.index;
+  if (mode === "wall") return (Date.parse(generation.created_at) - start) / 1000;
+  return generation.frames_total;
+}
+
+// Learning curve: elite validation mean with a ±std band, and population max / mean / median.
+// Traces, in order: band upper, band lower (fills to upper), max, mean, median, and the elite
+// last, drawn on top (it often equals the population max on solved tasks).
+export const ELITE_TRACE = 5;
+export function learningCurve(generations, { x = "frames", logY = false, start = 0 } = {}) {
+  const xs = generations.map((g) => xOf(g, x, start));
+  const elite = generations.map((g) => g.elite_validation_mean);
+  const std = generations.map((g) => g.elite_validation_std || 0);
+  const line = (name, ys, color, extra = {}) => ({
+    type: "scatter", mode: "lines", name, x: xs, y: ys, line: { color, width: 1.5 }, ...extra,
+  });
+  return {
+    data: [
+      line("elite + std", elite.map((m, i) => m + std[i]), "rgba(0,0,0,0)",
+        { showlegend: false, hoverinfo: "skip" }),
+      line("elite ± std", elite.map((m, i) => m - std[i]), "rgba(0,0,0,0)",
+        { fill: "tonexty", fillcolor: rgba(COLORS[0], 0.2), hoverinfo: "skip" }),
+      line("population max", generations.map((g) => g.fitness_max), COLORS[1]),
+      line("population mean", generations.map((g) => g.fitness_mean), COLORS[2]),
+      line("population median", generations.map((g) => g.fitness_median), COLORS[3],
+        { line: { color: COLORS[3], width: 1.5, dash: "dot" } }),
+      line("elite (validation mean)", elite, COLORS[0], { line: { color: COLORS[0], width: 3 } }),
+    ],
+    layout: baseLayout("Reward", {
+      xaxis: { title: { text: X_TITLES[x] } },
+      yaxis: { title: { text: "episode return" }, type: logY ? "log" : "linear" },
+    }),
+  };
+}
+
+// What Plotly.extendTraces needs to append new points: build the same figure from only the
+// new generations, and extend every trace of the drawn figure with that figure's x and y.
+export function extension(figureOfNew) {
+  return {
+    update: { x: figureOfNew.data.map((t) => t.x), y: figureOfNew.data.map((t) => t.y) },
+    traces: figureOfNew.data.map((_, i) => i),
+  };
+}
+
+// Spread of the population's fitness per generation: min-max, 5-95% and 25-75% fans, median.
+export function fitnessFan(generations, { x = "generations", start = 0 } = {}) {
+  const xs = generations.map((g) => xOf(g, x, start));
+  const q = (key) => generations.map((g) => (g.summary || {})[key]);
+  const band = (lo, hi, name, alpha) => [
+    { type: "scatter", mode: "lines", x: xs, y: q(hi), line: { width: 0 }, showlegend: false,
+      hoverinfo: "skip", name: `${name} high` },
+    { type: "scatter", mode: "lines", x: xs, y: q(lo), line: { width: 0 }, fill: "tonexty",
+      fillcolor: rgba(COLORS[2], alpha), name, hoverinfo: "skip" },
+  ];
+  return {
+    data: [
+      ...band("min", "max", "min–max", 0.12),
+      ...band("q05", "q95", "5–95%", 0.22),
+      ...band("q25", "q75", "25–75%", 0.35),
+      { type: "scatter", mode: "lines", x: xs, y: q("median"), name: "median",
+        line: { color: COLORS[2], width: 2 } },
+    ],
+    layout: baseLayout("Population fitness spread", {
+      xaxis: { title: { text: X_TITLES[x] } }, yaxis: { title: { text: "fitness" } },
+    }),
+  };
+}
+
+// Seconds per generation spent evaluating, validating and decoding (decoding is part of both).
+export function timingBreakdown(generations) {
+  const xs = generations.map((g) => g.index);
+  const bar = (name, key, color) => ({
+    type: "bar", name, x: xs, y: generations.map((g) => g[key]), marker: { color },
+  });
+  return {
+    data: [bar("evaluation", "evaluation_wall_s", COLORS[0]),
+      bar("validation", "validation_wall_s", COLORS[4]),
+      { ...bar("of which decoding", "decode_wall_s", COLORS[8]), type: "scatter", mode: "lines+markers" }],
+    layout: baseLayout("Time per generation", {
+      barmode: "stack", xaxis: { title: { text: "generation" } },
+      yaxis: { title: { text: "seconds (summed over chunks)" } },
+    }),
+  };
+}
+
+// HNE layer scales per generation (one line per generated layer).
+export function layerScales(generations) {
+  const names = [...new Set(generations.flatMap((g) => Object.keys(g.layer_scales || {})))];
+  return {
+    data: names.map((name, i) => ({
+      type: "scatter", mode: "lines", name, x: generations.map((g) => g.index),
+      y: generations.map((g) => (g.layer_scales || {})[name] ?? null),
+      line: { color: COLORS[i % COLORS.length] },
+    })),
+    layout: baseLayout("Layer scales", {
+      xaxis: { title: { text: "generation" } }, yaxis: { title: { text: "scale" } },
+    }),
+  };
+}
+
+export function parameterCounts(run) {
+  return {
+    data: [{
+      type: "bar", orientation: "h", y: ["genome", "policy"],
+      x: [run.genome_size, run.policy_params], marker: { color: [COLORS[0], COLORS[8]] },
+      text: [run.genome_size.toLocaleString(), run.policy_params.toLocaleString()],
+      textposition: "auto",
+    }],
+    layout: baseLayout(`Parameters (${run.encoding})`, {
+      height: 180, hovermode: "closest", xaxis: { type: "log", title: { text: "count" } },
+    }),
+  };
+}
+
+// One layer's weight statistics over generations: mean ± std, 5–95% quantiles, min and max.
+export function weightsOverTime(stats, name, kind = "policy") {
+  const rows = stats.filter((s) => s.kind === kind && s.name === name)
+    .sort((a, b) => a.generation - b.generation);
+  const xs = rows.map((r) => r.generation);
+  const v = (f) => rows.map((r) => f(r.stats));
+  const trace = (label, ys, color, extra = {}) => ({
+    type: "scatter", mode: "lines", name: label, x: xs, y: ys, line: { color, width: 1.5 }, ...extra,
+  });
+  const quantile = (s, key) => (s.quantiles || {})[key] ?? null;
+  return {
+    data: [
+      trace("max", v((s) => s.max), COLORS[8], { line: { color: COLORS[8], dash: "dot", width: 1 } }),
+      trace("q95", v((s) => quantile(s, "q95")), COLORS[4]),
+      trace("mean", v((s) => s.mean), COLORS[0], { line: { color: COLORS[0], width: 2.5 } }),
+      trace("std", v((s) => s.std), COLORS[1]),
+      trace("q05", v((s) => quantile(s, "q05")), COLORS[4]),
+      trace("min", v((s) => s.min), COLORS[8], { line: { color: COLORS[8], dash: "dot", width: 1 } }),
+    ],
+    layout: baseLayout(`Weights of ${name} over generations`, {
+      xaxis: { title: { text: "generation" } }, yaxis: { title: { text: "value" } },
+    }),
+  };
+}
+
+// Bin centres of a stored histogram (fixed bins from hist_low to hist_high).
+export function binCentres(stat) {
+  const n = stat.hist_counts.length;
+  const width = (stat.hist_high - stat.hist_low) / n;
+  return Array.from({ length: n }, (_, i) => stat.hist_low + (i + 0.5) * width);
+}
+
+// A layer's histogram at one generation, with the direct-init distribution overlaid: the
+// paper's "DNE init vs HNE generated" diagnostic. Both are densities (fractions of weights).
+export function weightHistogram(stat, reference = null, generation = null) {
+  const density = (s) => {
+    const total = s.count || s.hist_counts.reduce((a, b) => a + b, 0) || 1;
+    return s.hist_counts.map((c) => c / total);
+  };
+  const data = [{
+    type: "bar", name: `generation ${generation ?? ""}`.trim(), x: binCentres(stat),
+    y: density(stat), marker: { color: rgba(COLORS[0], 0.7) },
+  }];
+  if (reference) {
+    data.push({
+      type: "scatter", mode: "lines", name: "direct init (DNE)", x: binCentres(reference),
+      y: density(reference), line: { color: COLORS[1], width: 2, shape: "hvh" },
+    });
+  }
+  const outside = stat.underflow + stat.overflow;
+  return {
+    data,
+    layout: baseLayout(`Histogram of ${stat.name}` + (outside ? ` (${outside} outside the bins)` : ""), {
+      bargap: 0.02, hovermode: "closest",
+      xaxis: { title: { text: "weight value" } }, yaxis: { title: { text: "fraction of weights" } },
+    }),
+  };
+}
+
+// The compare endpoint's curves: per group, mean and its 95% CI band against frames.
+export function compareBands(result) {
+  const frames = result.curves.frames;
+  const data = [];
+  Object.entries(result.curves.groups).forEach(([name, group], i) => {
+    const color = COLORS[i % COLORS.length];
+    data.push(
+      { type: "scatter", mode: "lines", x: frames, y: group.ci_high, line: { width: 0 },
+        showlegend: false, hoverinfo: "skip", name: `${name} CI high`, legendgroup: name },
+      { type: "scatter", mode: "lines", x: frames, y: group.ci_low, line: { width: 0 },
+        fill: "tonexty", fillcolor: rgba(color, 0.2), showlegend: false, hoverinfo: "skip",
+        name: `${name} CI low`, legendgroup: name },
+      { type: "scatter", mode: "lines", x: frames, y: group.mean, line: { color, width: 2.5 },
+        name: `${name} (n=${group.runs})`, legendgroup: name },
+    );
+  });
+  const level = Math.round((result.curves.ci_level || 0.95) * 100);
+  return {
+    data,
+    layout: baseLayout(`Elite score, mean and ${level}% CI`, {
+      height: 420, xaxis: { title: { text: "frames" } },
+      yaxis: { title: { text: "elite validation mean" } },
+    }),
+  };
+}
+
+// An inline SVG path for a sparkline: the points scaled into width × height.
+export function sparklinePath(values, width = 100, height = 24) {
+  const ys = values.filter((v) => Number.isFinite(v));
+  if (ys.length < 2) return "";
+  const lo = Math.min(...ys);
+  const hi = Math.max(...ys);
+  const span = hi - lo || 1;
+  return ys.map((v, i) => {
+    const px = (i / (ys.length - 1)) * width;
+    const py = height - ((v - lo) / span) * height;
+    return `${i ? "L" : "M"}${px.toFixed(1)},${py.toFixed(1)}`;
+  }).join("");
+}

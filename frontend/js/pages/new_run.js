@@ -1,0 +1,85 @@
+// New run: a preset picker and a form generated from the config schema; the API validates, and
+// its errors are shown beside the fields they name.
+import { api } from "../api.js";
+import { errorBox, h } from "../dom.js";
+import { schemaForm, showErrors } from "../form.js";
+
+export async function newRunPage(view, params) {
+  const [schema, presets, environments] = await Promise.all([
+    api.configSchema(), api.presets(), api.environments()]);
+  const form = schemaForm(schema, { choices: { "config.env.id": environments.map((e) => e.id) } });
+  const presetSelect = h("select", { id: "preset", name: "preset" },
+    h("option", { value: "" }, "(none: the defaults below)"),
+    presets.map((p) => h("option", { value: p.name }, p.name)));
+  const presetHelp = h("small", { class: "help" });
+  const applyPreset = () => {
+    const preset = presets.find((p) => p.name === presetSelect.value);
+    presetHelp.textContent = preset ? preset.description : "";
+    if (preset) form.write(preset.config);
+  };
+  presetSelect.addEventListener("change", applyPreset);
+
+  const runField = (name, title, input, help) => h("div", { class: "field", dataset: { field: name } },
+    h("label", { for: input.id }, title), input, h("small", { class: "help" }, help),
+    h("small", { class: "field-error", role: "alert" }));
+  const nameInput = h("input", { id: "run-name", name: "name", type: "text", placeholder: "optional" });
+  const groupInput = h("input", { id: "run-group", name: "group", type: "text", placeholder: "e.g. cartpole-dne" });
+  const tagsInput = h("input", { id: "run-tags", name: "tags", type: "text", placeholder: "comma-separated" });
+  const notesInput = h("textarea", { id: "run-notes", name: "notes", rows: 2 });
+  const repeatsInput = h("input", { id: "run-repeats", name: "repeats", type: "number", min: 1, value: 1 });
+  const message = h("div", { class: "form-message" });
+  const submit = h("button", { type: "submit", id: "submit-run" }, "Start run");
+
+  const element = h("form", { class: "new-run", novalidate: true, onsubmit: async (e) => {
+    e.preventDefault();
+    submit.disabled = true;
+    message.replaceChildren();
+    const body = {
+      name: nameInput.value.trim() || null,
+      group: groupInput.value.trim() || null,
+      tags: tagsInput.value.split(",").map((t) => t.trim()).filter(Boolean),
+      notes: notesInput.value,
+      repeats: repeatsInput.value === "" ? 1 : Number(repeatsInput.value),
+      preset: presetSelect.value || null,
+      config: form.read(),
+    };
+    try {
+      const created = await api.createRun(body);
+      showErrors(element, []);
+      location.hash = created.siblings.length > 1 && created.group
+        ? `#/runs?group=${encodeURIComponent(created.group)}` : `#/runs/${created.id}`;
+    } catch (error) {
+      const rest = error.detail ? showErrors(element, error.detail) : [error];
+      message.append(errorBox(rest.length ? rest.map((d) => d.message ? `${d.field}: ${d.message}` : String(d)).join("; ")
+        : "The run was not created: see the fields marked below."));
+      element.querySelector(".invalid input, .invalid select, .invalid textarea")?.focus();
+    } finally {
+      submit.disabled = false;
+    }
+  } },
+  h("div", { class: "page-head" }, h("h1", {}, "New run"), submit),
+  message,
+  h("fieldset", {}, h("legend", {}, "Run"),
+    runField("preset", "Preset", presetSelect, "Fills the form with a preset's settings (the paper's Table 1 for Frostbite)."),
+    presetHelp,
+    runField("name", "Name", nameInput, "Shown in the run list."),
+    runField("group", "Group", groupInput, "Runs compared together share a group."),
+    runField("tags", "Tags", tagsInput, "Free labels to filter by."),
+    runField("notes", "Notes", notesInput, ""),
+    runField("repeats", "Repeat with k seeds", repeatsInput,
+      "Creates k runs with seeds seed, seed+1, … in one group.")),
+  h("fieldset", {}, h("legend", {}, "Configuration"), form.element));
+  view.append(element);
+
+  const wanted = params.get("preset") || (presets.some((p) => p.name === "cartpole-quick") ? "cartpole-quick" : "");
+  presetSelect.value = wanted;
+  applyPreset();
+  if (params.get("from")) {
+    try {
+      const run = await api.getRun(Number(params.get("from")));
+      presetSelect.value = "";
+      form.write(run.config);
+      groupInput.value = run.group || "";
+    } catch (error) { message.append(errorBox(error)); }
+  }
+}

@@ -1,0 +1,147 @@
+// Runs: the table of every run, filtered and sorted through the URL, updated live over SSE.
+import { api, runListEvents } from "../api.js";
+import { sparklinePath } from "../charts.js";
+import { clear, errorBox, fmtAge, fmtFrames, fmtNumber, h, statusBadge } from "../dom.js";
+
+const FILTERS = ["status", "env", "algorithm", "encoding", "group", "tag"];
+const STATUSES = ["", "queued", "running", "paused", "completed", "failed", "cancelled"];
+const COLUMNS = [
+  ["", null], ["id", "id"], ["name", "name"], ["status", "status"], ["env", "env"],
+  ["method", null], ["group", null], ["best elite", "best_score"], ["frames", "frames_total"],
+  ["gens", null], ["curve", null], ["age", "created_at"],
+];
+const SPARK_POINTS = 40;
+
+function hashWith(params) {
+  const entries = [...params.entries()].filter(([, v]) => v);
+  return "#/runs" + (entries.length ? "?" + new URLSearchParams(entries).toString() : "");
+}
+
+export async function runsPage(view, params) {
+  const sort = params.get("sort") || "id";
+  const order = params.get("order") || "desc";
+  const selected = new Set();
+  const rows = new Map(); // run id -> <tr>
+  const sparkDone = new Map(); // run id -> generations_done drawn
+
+  const filterBar = h("form", { class: "filters", onsubmit: (e) => {
+    e.preventDefault();
+    const next = new URLSearchParams();
+    for (const name of FILTERS) next.set(name, filterBar.elements[name].value.trim());
+    next.set("sort", sort); next.set("order", order);
+    location.hash = hashWith(next);
+  } },
+  h("label", {}, "status ", h("select", { name: "status" },
+    STATUSES.map((s) => h("option", { value: s, selected: params.get("status") === s }, s || "any")))),
+  h("label", {}, "env ", h("input", { name: "env", value: params.get("env") || "", size: 14, placeholder: "CartPole-v1" })),
+  h("label", {}, "algorithm ", h("select", { name: "algorithm" },
+    ["", "ga", "rs"].map((s) => h("option", { value: s, selected: params.get("algorithm") === s }, s || "any")))),
+  h("label", {}, "encoding ", h("select", { name: "encoding" },
+    ["", "direct", "hyper"].map((s) => h("option", { value: s, selected: params.get("encoding") === s }, s || "any")))),
+  h("label", {}, "group ", h("input", { name: "group", value: params.get("group") || "", size: 12 })),
+  h("label", {}, "tag ", h("input", { name: "tag", value: params.get("tag") || "", size: 10 })),
+  h("button", { type: "submit" }, "Filter"));
+
+  const compareButton = h("button", { type: "button", disabled: true, id: "compare-selected", onclick: () => {
+    location.hash = `#/compare?runs=${[...selected].join(",")}`;
+  } }, "Compare selected");
+  const tbody = h("tbody");
+  const header = h("tr", {}, COLUMNS.map(([label, key]) => {
+    if (!key) return h("th", {}, label);
+    const active = key === sort;
+    const next = new URLSearchParams(params);
+    next.set("sort", key);
+    next.set("order", active && order === "desc" ? "asc" : "desc");
+    return h("th", { class: active ? `sorted ${order}` : "" },
+      h("a", { href: hashWith(next) }, label, active ? (order === "desc" ? " ▼" : " ▲") : ""));
+  }));
+  const summary = h("p", { class: "muted" });
+  view.append(h("section", {},
+    h("div", { class: "page-head" }, h("h1", {}, "Runs"),
+      h("div", {}, compareButton, " ", h("a", { class: "button", href: "#/new" }, "New run"))),
+    filterBar, h("table", { class: "runs" }, h("thead", {}, header), tbody), summary));
+
+  const query = { sort, order, limit: 100 };
+  for (const name of FILTERS) if (params.get(name)) query[name] = params.get(name);
+
+  const paths = new Map(); // run id -> the sparkline drawn last (rows are re-made on updates)
+  function drawSpark(cell, path) {
+    const svg = document.createElementNS("http://www.w3.org/2000/svg", "svg");
+    svg.setAttribute("viewBox", "0 -1 100 24");
+    svg.setAttribute("class", "spark");
+    const line = document.createElementNS("http://www.w3.org/2000/svg", "path");
+    line.setAttribute("d", path);
+    svg.append(line);
+    clear(cell).append(svg);
+  }
+  async function sparkline(run, cell) {
+    if (paths.has(run.id)) drawSpark(cell, paths.get(run.id));
+    if (sparkDone.get(run.id) === run.generations_done || run.generations_done < 2) return;
+    sparkDone.set(run.id, run.generations_done);
+    try {
+      const page = await api.generations(run.id, { fields: ["index", "elite_validation_mean"], maxPoints: SPARK_POINTS });
+      paths.set(run.id, sparklinePath(page.items.map((g) => g.elite_validation_mean), 100, 22));
+      const current = rows.get(run.id)?.querySelector(".spark-cell") || cell;
+      drawSpark(current, paths.get(run.id));
+    } catch { sparkDone.delete(run.id); } // the row stays without a curve; the next update tries again
+  }
+
+  function rowOf(run) {
+    const check = h("input", { type: "checkbox", "aria-label": `select run ${run.id}`, checked: selected.has(run.id),
+      onchange: (e) => {
+        if (e.target.checked) selected.add(run.id); else selected.delete(run.id);
+        compareButton.disabled = selected.size < 1;
+      } });
+    const spark = h("td", { class: "spark-cell" });
+    const tr = h("tr", { dataset: { runId: run.id, status: run.status } },
+      h("td", {}, check),
+      h("td", {}, h("a", { href: `#/runs/${run.id}` }, run.id)),
+      h("td", {}, h("a", { href: `#/runs/${run.id}` }, run.name)),
+      h("td", {}, statusBadge(run.pause_requested && run.status === "running" ? "pausing" : run.status)),
+      h("td", {}, run.env_id),
+      h("td", {}, `${run.algorithm.toUpperCase()} · ${run.encoding === "hyper" ? "HNE" : "DNE"}`),
+      h("td", {}, run.group ? h("a", { href: `#/runs?group=${encodeURIComponent(run.group)}` }, run.group) : "–"),
+      h("td", { class: "num" }, fmtNumber(run.best_score)),
+      h("td", { class: "num" }, fmtFrames(run.frames_total)),
+      h("td", { class: "num" }, run.generations_done),
+      spark,
+      h("td", { class: "num", title: run.created_at }, fmtAge(run.created_at)));
+    sparkline(run, spark);
+    return tr;
+  }
+
+  function put(run) {
+    const tr = rowOf(run);
+    const old = rows.get(run.id);
+    if (old) old.replaceWith(tr); else tbody.prepend(tr);
+    rows.set(run.id, tr);
+  }
+
+  async function load() {
+    try {
+      const page = await api.listRuns(query);
+      clear(tbody);
+      rows.clear();
+      page.items.forEach((run) => { const tr = rowOf(run); rows.set(run.id, tr); tbody.append(tr); });
+      summary.textContent = `${page.items.length} of ${page.total} runs`;
+      if (!page.items.length) tbody.append(h("tr", {}, h("td", { colspan: COLUMNS.length, class: "muted" },
+        "No runs yet: start one from “New run”.")));
+    } catch (error) {
+      view.append(errorBox(error));
+    }
+  }
+  await load();
+
+  const matches = (run) => FILTERS.every((name) => {
+    const want = query[name];
+    if (!want) return true;
+    const have = { status: run.status, env: run.env_id, algorithm: run.algorithm, encoding: run.encoding,
+      group: run.group, tag: null }[name];
+    return name === "tag" ? (run.tags || []).includes(want) : have === want;
+  });
+  return runListEvents({
+    run: (run) => { if (rows.has(run.id) || matches(run)) put(run); },
+    deleted: ({ id }) => { rows.get(id)?.remove(); rows.delete(id); },
+    refresh: load,
+  });
+}

@@ -1,0 +1,49 @@
+// Workers: who is working on what, queue lengths, and failed jobs with their tracebacks.
+import { api } from "../api.js";
+import { clear, errorBox, fmtAge, h } from "../dom.js";
+
+const REFRESH_MS = 2000;
+
+export async function workersPage(view) {
+  const body = h("div", { id: "queue" });
+  view.append(h("div", { class: "page-head" }, h("h1", {}, "Workers and queue")), body);
+  let timer = null;
+  async function refresh() {
+    let status;
+    try {
+      status = await api.queue();
+    } catch (error) {
+      clear(body).append(errorBox(error));
+      timer = setTimeout(refresh, REFRESH_MS);
+      return;
+    }
+    clear(body);
+    if (!status.available) {
+      body.append(h("p", { class: "error" }, `The queue is not reachable: ${status.reason}. `
+        + "Runs wait in the database until a worker's reconciler enqueues them."));
+    }
+    body.append(
+      h("h2", {}, `Workers (${status.workers.length})`),
+      h("table", { class: "workers" },
+        h("thead", {}, h("tr", {}, ["name", "host", "pid", "state", "current job", "last heartbeat", "alive"].map((t) => h("th", {}, t)))),
+        h("tbody", {}, status.workers.length ? status.workers.map((w) => h("tr", {},
+          h("td", {}, w.name), h("td", {}, w.hostname), h("td", { class: "num" }, w.pid), h("td", {}, w.state),
+          h("td", {}, w.current_job || "–"), h("td", { title: w.last_heartbeat || "" }, w.last_heartbeat ? `${fmtAge(w.last_heartbeat)} ago` : "–"),
+          h("td", {}, w.alive ? "yes" : "no")))
+          : h("tr", {}, h("td", { colspan: 7, class: "muted" }, "No worker is registered: start one with `hne worker`."))),
+      ),
+      h("h2", {}, "Queues"),
+      h("table", { class: "queues" },
+        h("thead", {}, h("tr", {}, ["queue", "queued", "started", "deferred", "failed"].map((t) => h("th", {}, t)))),
+        h("tbody", {}, Object.entries(status.queues || {}).map(([name, q]) => h("tr", {}, h("td", {}, name),
+          ["queued", "started", "deferred", "failed"].map((k) => h("td", { class: "num" }, q[k] ?? "–")))))),
+      h("h2", {}, `Failed jobs (${(status.failed_jobs || []).length})`),
+      (status.failed_jobs || []).length ? h("div", { class: "failed" }, status.failed_jobs.map((job) => h("details", {},
+        h("summary", {}, `${job.id} — ${job.function}(${(job.args || []).join(", ")}) `, job.ended_at ? h("span", { class: "muted" }, fmtAge(job.ended_at) + " ago") : ""),
+        h("pre", {}, job.traceback || job.exc_info || "(no traceback)"))))
+        : h("p", { class: "muted" }, "None."));
+    timer = setTimeout(refresh, REFRESH_MS);
+  }
+  await refresh();
+  return () => clearTimeout(timer);
+}

@@ -1,0 +1,19 @@
+// Evaluated in the page by test_chart_builders_are_pure_data_to_figure_functions.
+async () => {
+  const charts = await import("/js/charts.js");
+  const gens = [0, 1, 2].map((i) => ({
+    index: i, frames_total: 100 * (i + 1), fitness_max: 10 + i, fitness_mean: 5 + i,
+    fitness_median: 4 + i, elite_validation_mean: 8 + i, elite_validation_std: 1,
+    created_at: `2026-01-01T00:00:0${i}Z`, evaluation_wall_s: 1, validation_wall_s: 0.5,
+    decode_wall_s: 0.1, summary: { min: 0, q05: 1, q25: 2, median: 4, q75: 6, q95: 9, max: 10 },
+    layer_scales: {},
+  }));
+  const curve = charts.learningCurve(gens, { x: "generations" });
+  const ext = charts.extension(charts.learningCurve(gens.slice(2), { x: "generations" }));
+  const wall = charts.learningCurve(gens, { x: "wall", start: Date.parse("2026-01-01T00:00:00Z") });
+  return {
+    traces: curve.data.length, elite: curve.data[charts.ELITE_TRACE].y, upper: curve.data[0].y,
+    extX: ext.update.x, extTraces: ext.traces, wallX: wall.data[charts.ELITE_TRACE].x,
+    spark: charts.sparklinePath([1, 2, 3], 10, 10), fan: charts.fitnessFan(gens).data.length,
+  };
+}

@@ -1,0 +1,163 @@
+"""The dashboard in a real Chromium against the real system (`hne up`: API, Redis, a worker).
+
+Each test saves a screenshot of its page under docs/screenshots/ (the README shows them) and
+ends by checking that the page logged no console error."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from tests.frontend.factories import SCREENSHOTS, chromium, running_system
+from worker.evolution.elite_file import load_elite
+
+HERE = Path(__file__).parent
+QUICK = {"population_size": 16, "truncation": 4, "elite_candidates": 3,
+         "validation_episodes": 5, "max_generations": 3}
+
+
+@pytest.fixture(scope="module")
+def system(tmp_path_factory):
+    with running_system(tmp_path_factory.mktemp("dashboard")) as running:
+        yield running
+
+
+@pytest.fixture(scope="module")
+def finished_runs(system):
+    """Three short runs in two groups (two DNE seeds, one HNE), run to completion."""
+    dne = system.create_run(preset="cartpole-quick", group="dne", repeats=2, config=QUICK)
+    hne = system.create_run(preset="cartpole-hne", group="hne", config=QUICK)
+    ids = [*dne["siblings"], hne["id"]]
+    for run_id in ids:
+        assert system.wait_finished(run_id)["status"] == "completed"
+    return ids
+
+
+@pytest.fixture
+def browser(system):
+    with chromium(system.base) as session:
+        yield session
+
+
+def _points(page) -> int:
+    return page.evaluate("() => (document.getElementById('curve').data || [])[5]?.x.length ?? 0")
+
+
+def test_a_run_submitted_through_the_form_gains_points_live(browser, system):
+    page = browser.open("#/new")
+    page.select_option("#preset", "cartpole-quick")
+    page.fill("[data-field='config.max_generations'] input", "12")
+    page.fill("#run-name", "from the form")
+    browser.screenshot("new-run")
+    page.click("#submit-run")
+    page.wait_for_url("**/#/runs/*")
+    run_id = int(page.url.rsplit("/", 1)[1])
+    page.wait_for_function("() => document.getElementById('curve')?.data?.[5]?.x.length >= 1",
+                           timeout=120_000)
+    first = _points(page)
+    page.wait_for_function(f"() => document.getElementById('curve').data[5].x.length > {first}",
+                           timeout=120_000)
+    assert system.api.get(f"/runs/{run_id}").json()["name"] == "from the form"
+    system.api.post(f"/runs/{run_id}/cancel")  # the rest of the run is not needed
+    browser.assert_no_console_errors()
+
+
+def test_a_bad_value_in_the_form_shows_the_fields_error(browser):
+    page = browser.open("#/new")
+    page.wait_for_selector("[data-field='config.sigma'] input")
+    page.fill("[data-field='config.sigma'] input", "-1")
+    page.fill("[data-field='config.policy.hidden_sizes'] input", "64, 0")
+    page.click("#submit-run")
+    sigma = page.locator(".field[data-field='config.sigma'] .field-error")
+    sigma.wait_for()
+    assert "greater than 0" in sigma.inner_text()
+    hidden = page.locator(".field[data-field='config.policy.hidden_sizes'] .field-error")
+    assert "greater than or equal to 1" in hidden.inner_text()
+    assert page.url.endswith("#/new")
+    browser.screenshot("new-run-error")
+    # A 422 is the expected answer; Chromium logs every failed fetch as a console error.
+    assert [e for e in browser.errors if "422" not in e] == []
+
+
+def test_the_runs_table_lists_runs_with_status_and_curves(browser, finished_runs):
+    page = browser.open("#/runs")
+    for run_id in finished_runs:
+        page.wait_for_selector(f"tr[data-run-id='{run_id}'] .badge:text('completed')")
+    page.wait_for_selector(f"tr[data-run-id='{finished_runs[0]}'] .spark path")
+    browser.screenshot("runs")
+    page = browser.open("#/runs?group=hne")
+    page.wait_for_selector(f"tr[data-run-id='{finished_runs[2]}']")
+    assert page.locator("tbody tr").count() == 1
+    browser.assert_no_console_errors()
+
+
+def test_an_elite_downloads_as_valid_genome_json(browser, finished_runs):
+    run_id = finished_runs[0]
+    page = browser.open(f"#/runs/{run_id}")
+    link = page.locator("a.download-json").first
+    link.wait_for()
+    with page.expect_download() as info:
+        link.click()
+    text = Path(info.value.path()).read_text()
+    document = load_elite(text)
+    assert document.config.seed == 0 and document.genome["init_seed"] >= 0
+    assert json.loads(text)["format"] == document.format == "hne-elite"
+    browser.assert_no_console_errors()
+
+
+def test_the_weight_statistics_view_overlays_the_direct_init(browser, finished_runs):
+    page = browser.open(f"#/runs/{finished_runs[2]}")  # the HNE run
+    page.wait_for_function("() => document.getElementById('weights-histogram')?.data?.length == 2")
+    names = page.evaluate("() => document.getElementById('weights-histogram').data"
+                          ".map(t => t.name)")
+    assert names[1] == "direct init (DNE)"
+    assert page.evaluate("() => document.getElementById('scales').data.length") >= 1
+    page.select_option("#layer", index=1)
+    page.wait_for_function("() => document.getElementById('weights-over-time').data.length === 6")
+    browser.screenshot("run")
+    browser.assert_no_console_errors()
+
+
+def test_a_replay_shows_its_returns_and_video(browser, finished_runs):
+    page = browser.open(f"#/runs/{finished_runs[1]}")
+    page.fill("#replay-episodes", "3")
+    page.locator("#replay-button").wait_for()
+    page.wait_for_selector("#replay-button:not([disabled])")
+    page.click("#replay-button")
+    page.wait_for_selector("img.replay-video", timeout=120_000)
+    assert "identical to the recorded" in page.inner_text("#replay")
+    page.wait_for_function("() => document.querySelector('img.replay-video').naturalWidth > 0")
+    page.locator("#elites").screenshot(path=str(SCREENSHOTS / "replay.png"))
+    browser.assert_no_console_errors()
+
+
+def test_compare_draws_bands_for_three_runs_in_two_groups(browser, finished_runs):
+    page = browser.open("#/compare?groups=dne,hne")
+    page.wait_for_function("() => document.getElementById('compare-chart')?.data?.length === 6")
+    fills = page.evaluate("() => document.getElementById('compare-chart').data.map(t => t.fill)")
+    assert fills.count("tonexty") == 2  # one CI band per group
+    assert page.inner_text("#compare-tables").count("#") == 3
+    assert page.locator("#share-link").get_attribute("href").endswith("#/compare?groups=dne,hne")
+    browser.screenshot("compare")
+    browser.assert_no_console_errors()
+
+
+def test_the_workers_page_shows_the_worker_and_the_queue(browser, system):
+    page = browser.open("#/workers")
+    page.wait_for_selector("table.workers tbody td")
+    assert "yes" in page.inner_text("table.workers")
+    assert page.locator("table.queues tbody tr").count() == 1
+    browser.screenshot("workers")
+    browser.assert_no_console_errors()
+
+
+def test_chart_builders_are_pure_data_to_figure_functions(browser):
+    browser.open("#/workers")
+    result = browser.page.evaluate((HERE / "chart_builders.js").read_text())
+    assert result["traces"] == 6 and result["elite"] == [8, 9, 10]
+    assert result["upper"] == [9, 10, 11]
+    assert result["extX"] == [[2]] * 6 and result["extTraces"] == [0, 1, 2, 3, 4, 5]
+    assert result["wallX"] == [0, 1, 2]
+    assert result["spark"] == "M0.0,10.0L5.0,5.0L10.0,0.0" and result["fan"] == 7

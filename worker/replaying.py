@@ -1,0 +1,53 @@
+"""A replay, done: decode the elite, run its episodes, render the first one to a GIF.
+
+Run by the ``worker.tasks.replay`` job on a worker, or, on a server with no queue configured,
+in the API's thread pool. Either way the outcome (or the error) is stored on the replay row,
+where the API reads it back.
+"""
+
+from __future__ import annotations
+
+import logging
+
+from sqlalchemy.orm import Session, sessionmaker
+
+from backend import crud
+
+log = logging.getLogger("hne.replay")
+
+
+def execute_replay(sessions: sessionmaker[Session], replay_id: int, render: bool = True) -> str:
+    from worker.evolution.elite_file import EliteDocument
+    from worker.evolution.evaluation import Evaluator
+    from worker.evolution.recording import record_episode
+    from worker.video import encode_gif
+
+    with sessions() as session:
+        replay = crud.start_replay(session, replay_id)
+        if replay is None:
+            return f"skipped: replay {replay_id} is not queued"
+        document = EliteDocument.model_validate(replay.document)
+        seeds = list(replay.seeds)
+    evaluator = None
+    try:
+        evaluator = Evaluator(document.config, cache_bytes=0)
+        genome = document.genome_object()
+        result = evaluator.evaluate([genome], [seeds])
+        video = video_frames = None
+        if render:
+            try:
+                recording = record_episode(evaluator, genome, seeds[0])
+                video, video_frames = encode_gif(recording.frames), len(recording.frames)
+            except Exception as exc:  # returns are the result; a preview is a bonus
+                log.warning("replay %s: no video (%s: %s)", replay_id, type(exc).__name__, exc)
+    except Exception as exc:  # stored on the replay, where the client reads it
+        with sessions() as session:
+            crud.finish_replay(session, replay_id, error=f"{type(exc).__name__}: {exc}")
+        return "failed"
+    finally:
+        if evaluator is not None:
+            evaluator.close()
+    with sessions() as session:
+        crud.finish_replay(session, replay_id, returns=result.returns[0], frames=result.frames,
+                           video=video, video_frames=video_frames)
+    return "completed"
