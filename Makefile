@@ -10,7 +10,7 @@ STAMP  := $(VENV)/.installed-stamp
 TORCH  := torch==2.13.0
 PORT   ?= 8000
 
-.PHONY: venv up test lint bench clean
+.PHONY: venv up test lint bench study clean
 
 venv: $(STAMP)
 
@@ -31,6 +31,7 @@ lint: venv
 	$(VENV)/bin/ruff check .
 
 bench: venv
+	$(PY) -m pip install --quiet --disable-pip-version-check -e ".[dev,bench]"
 	PYTHONPATH=.:bench $(PY) bench/bench_decode.py
 	PYTHONPATH=.:bench $(PY) bench/bench_cartpole_eval.py
 	PYTHONPATH=.:bench $(PY) bench/bench_atari_eval.py
@@ -38,6 +39,12 @@ bench: venv
 	PYTHONPATH=.:bench $(PY) bench/bench_api.py
 	PYTHONPATH=.:bench $(PY) bench/bench_queue.py
 	PYTHONPATH=.:bench $(PY) bench/bench_dashboard.py
+	PYTHONPATH=.:bench $(PY) bench/bench_evotorch.py
+	PYTHONPATH=.:bench $(PY) bench/bench_summary.py
+
+# The DNE / HNE / RS study through the real system (docs/RESULTS.md); about an hour here.
+study: venv
+	PYTHONPATH=.:bench $(PY) bench/study.py all
 
 clean:
 	rm -rf $(VENV) .pytest_cache .ruff_cache

@@ -18,7 +18,7 @@ orientation only.
 """
 
 
-def machine() -> str:
+def describe_machine() -> str:
     cpu = platform.processor() or platform.machine()
     try:
         for line in Path("/proc/cpuinfo").read_text().splitlines():
@@ -50,7 +50,7 @@ page shows (`POST /api/v1/compare`). Rerun the command above a section to refres
 
 
 def write_section(name: str, title: str, body: str, doc: Path = DOC,
-                  header: str = HEADER) -> None:
+                  header: str = HEADER, machine: bool = True) -> None:
     """Replace (or append) the section ``name`` of ``doc`` (docs/BENCHMARKS.md by default)."""
     command = "python " + " ".join([Path(sys.argv[0]).as_posix(), *sys.argv[1:]])
     try:
@@ -59,7 +59,8 @@ def write_section(name: str, title: str, body: str, doc: Path = DOC,
     except OSError:
         commit = "?"
     start, end = f"<!-- bench:{name} -->", f"<!-- /bench:{name} -->"
-    section = (f"{start}\n## {title}\n\n`{command}` (commit {commit or '?'}) on {machine()}.\n\n"
+    where = f" on {describe_machine()}" if machine else ""
+    section = (f"{start}\n## {title}\n\n`{command}` (commit {commit or '?'}){where}.\n\n"
                f"{body.strip()}\n{end}")
     text = doc.read_text() if doc.exists() else header
     if start in text and end in text:

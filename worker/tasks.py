@@ -75,7 +75,8 @@ class WorkerContext:
     sessions: sessionmaker[Session]
     name: str = "local"
     evaluators: OrderedDict[str, Evaluator] = field(default_factory=OrderedDict)
-    phases: OrderedDict[tuple[int, int, str], ParsedPhase] = field(default_factory=OrderedDict)
+    phases: OrderedDict[tuple[int, str, int, str], ParsedPhase] = field(
+        default_factory=OrderedDict)
 
     @property
     def queue(self) -> Queue:
@@ -227,8 +228,9 @@ def _current(ctx: WorkerContext, run_id: int, generation: int, phase: str
     """The run's config, algorithm, state and task, if it is still active and in this phase.
 
     The parsed phase is kept per worker: every chunk job of a phase would otherwise validate
-    the whole population's state and rebuild its task again. A (run, generation, phase) names
-    one state only (the run is deterministic), so the cached copy can never be out of date."""
+    the whole population's state and rebuild its task again. A run (its id and creation time)
+    with a generation and phase names one state only (the run is deterministic, its config
+    cannot change), so the cached copy can never be out of date."""
     with ctx.sessions() as session:
         try:
             run = crud.get_run(session, run_id)
@@ -236,11 +238,12 @@ def _current(ctx: WorkerContext, run_id: int, generation: int, phase: str
             return f"skipped: run {run_id} was deleted"
         if run.status not in ACTIVE:
             return f"skipped: run {run_id} is {run.status}"
-        state_data, config_data = run.state, run.config
+        state_data, config_data, created = run.state, run.config, run.created_at
     if state_data is None or (state_data["generation"], state_data["phase"]) != (generation,
                                                                                   phase):
         return "stale: the run has moved on"
-    key = (run_id, generation, phase)
+    # created_at tells apart a new run that reuses a deleted run's id (SQLite may reuse it).
+    key = (run_id, created.isoformat(), generation, phase)
     cached = ctx.phases.get(key)
     if cached is None:
         config = RunConfig.model_validate(config_data)

@@ -1,0 +1,154 @@
+"""HNE Lab against a peer, EvoTorch, on CartPole-v1: the same MLP (4-64-64-2, tanh), the same
+population (64) and mutation power (0.05), in one script on one machine, one process each.
+
+Two figures per system: the wall time and the environment interactions until the elite's mean
+over 30 validation episodes reaches 475 (the validation episodes are counted as interactions
+for both), and env-steps/s over a fixed number of generations.
+
+EvoTorch is an optional extra: pip install -e ".[bench]" (it pulls in Ray).
+Usage: python bench/bench_evotorch.py [generations]
+"""
+
+from __future__ import annotations
+
+import worker  # noqa: F401  (first: pins torch's CPU kernels, worker/numerics.py)
+
+# isort: split
+
+import sys
+import time
+
+import gymnasium as gym
+import numpy as np
+import torch
+
+from worker.evolution import loop
+from worker.evolution.config import RunConfig
+
+from _markdown import table, write_section
+
+SOLVED = 475.0
+VALIDATION_EPISODES = 30
+POPULATION = 64
+SIGMA = 0.05
+MAX_SOLVE_S = 300.0
+NETWORK = "Linear(obs_length, 64) >> Tanh() >> Linear(64, 64) >> Tanh() >> Linear(64, act_length)"
+
+
+def hne_config(generations: int) -> RunConfig:
+    return RunConfig.model_validate({
+        "env": {"id": "CartPole-v1"}, "population_size": POPULATION, "truncation": 10,
+        "sigma": SIGMA, "elite_candidates": 10, "validation_episodes": VALIDATION_EPISODES,
+        "max_generations": generations, "chunk_size": POPULATION, "eval_slots": POPULATION,
+        "seed": 1})
+
+
+def hne_solve() -> tuple[float, int, int]:
+    """Seconds, interactions and generations until the elite's validation mean reaches 475."""
+    start = time.perf_counter()
+    for report in loop.run(hne_config(1000)):
+        if report.kind == "generation" and report.elite_validation_mean >= SOLVED:
+            return time.perf_counter() - start, report.frames_total, report.generation + 1
+        if time.perf_counter() - start > MAX_SOLVE_S:
+            break
+    return float("nan"), 0, 0
+
+
+def hne_throughput(generations: int) -> float:
+    start = time.perf_counter()
+    frames = 0
+    for report in loop.run(hne_config(generations)):
+        if report.kind == "generation":
+            frames = report.frames_total
+    return frames / (time.perf_counter() - start)
+
+
+def _validate(policy: torch.nn.Module, seed: int) -> tuple[float, int]:
+    """Mean return of one policy over 30 episodes, and the steps they took."""
+    envs = gym.make_vec("CartPole-v1", num_envs=VALIDATION_EPISODES, vectorization_mode="sync")
+    obs, _ = envs.reset(seed=seed)
+    returns = np.zeros(VALIDATION_EPISODES)
+    alive = np.ones(VALIDATION_EPISODES, dtype=bool)
+    steps = 0
+    with torch.no_grad():
+        while alive.any():
+            actions = policy(torch.as_tensor(obs, dtype=torch.float32)).argmax(-1).numpy()
+            obs, reward, terminated, truncated, _ = envs.step(actions)
+            steps += int(alive.sum())
+            returns += reward * alive
+            alive &= ~(terminated | truncated)
+    envs.close()
+    return float(returns.mean()), steps
+
+
+def _evotorch():
+    from evotorch.algorithms import GeneticAlgorithm
+    from evotorch.neuroevolution import VecGymNE
+    from evotorch.operators import GaussianMutation
+
+    problem = VecGymNE("CartPole-v1", NETWORK, num_episodes=1, num_actors=None)
+    searcher = GeneticAlgorithm(problem, operators=[GaussianMutation(problem, stdev=SIGMA)],
+                                popsize=POPULATION)
+    return problem, searcher
+
+
+def evotorch_solve() -> tuple[float, int, int]:
+    torch.manual_seed(1)
+    start = time.perf_counter()
+    problem, searcher = _evotorch()
+    extra = 0
+    for generation in range(1, 100_000):
+        searcher.step()
+        best = searcher.status["pop_best"]
+        score, steps = _validate(problem.to_policy(best), seed=generation)
+        extra += steps
+        if score >= SOLVED:
+            return time.perf_counter() - start, problem.interaction_count + extra, generation
+        if time.perf_counter() - start > MAX_SOLVE_S:
+            break
+    return float("nan"), 0, 0
+
+
+def evotorch_throughput(generations: int) -> float:
+    torch.manual_seed(1)
+    start = time.perf_counter()
+    problem, searcher = _evotorch()
+    for _ in range(generations):
+        searcher.step()
+    return problem.interaction_count / (time.perf_counter() - start)
+
+
+def main() -> None:
+    generations = int(sys.argv[1]) if len(sys.argv) > 1 else 10
+    torch.set_num_threads(1)
+    ours_solve, theirs_solve = hne_solve(), evotorch_solve()
+    ours_rate, theirs_rate = hne_throughput(generations), evotorch_throughput(generations)
+    import evotorch
+
+    rows = [
+        ["HNE Lab (in-process loop)", f"{ours_solve[0]:.1f}", f"{ours_solve[1]:,}",
+         ours_solve[2], f"{ours_rate:,.0f}"],
+        [f"EvoTorch {evotorch.__version__} (GeneticAlgorithm + VecGymNE)",
+         f"{theirs_solve[0]:.1f}", f"{theirs_solve[1]:,}", theirs_solve[2],
+         f"{theirs_rate:,.0f}"],
+        ["ratio (HNE Lab ÷ EvoTorch)", f"{ours_solve[0] / theirs_solve[0]:.2f}× the time",
+         f"{ours_solve[1] / max(theirs_solve[1], 1):.2f}× the interactions", "",
+         f"**{ours_rate / theirs_rate:.1f}×** the throughput (goal ≥ 10×)"],
+    ]
+    body = table(["system", "wall s to elite ≥ 475", "interactions to elite ≥ 475",
+                  "generations", f"env-steps/s over {generations} generations"], rows)
+    body += (f"\n\nCartPole-v1, the same 4-64-64-2 tanh MLP, N = {POPULATION}, sigma = "
+             f"{SIGMA}, one process and one torch thread each, seed 1. The elite score is the "
+             f"mean over {VALIDATION_EPISODES} validation episodes of the generation's elite "
+             "for both (for EvoTorch: its population best, validated by this script on "
+             f"{VALIDATION_EPISODES} vectorised episodes whose steps are added to its count). "
+             "The systems differ in what they start from: the Deep GA initialises every "
+             "genome at the policy's init distribution (and so often starts with a solver on "
+             "CartPole), EvoTorch's neuro-evolution problems start all weights in ±1e-5 and "
+             "must grow them by mutation; its GA is elitist over parents and children and "
+             "re-evaluates every solution each generation.")
+    write_section("evotorch", "Against a peer: EvoTorch on CartPole-v1", body)
+
+
+if __name__ == "__main__":
+    main()
