@@ -50,8 +50,12 @@ CHUNK_TASK = "worker.tasks.evaluate_chunk"
 GATHER_TASK = "worker.tasks.gather"
 JOB_TIMEOUT_S = 24 * 3600  # Atari chunks can take long; lost ones are found by heartbeats
 RESULT_TTL_S = 600
-EVALUATORS_KEPT = 4  # configs whose envs and decode caches a worker keeps warm
-PHASES_KEPT = 8  # parsed phases (state + task) a worker keeps, for runs that interleave
+EVALUATORS_KEPT = 8  # evaluation setups whose envs and decode caches a worker keeps warm
+CACHE_BYTES = 256 * 1024 * 1024  # each one's decode cache: ~38 Nature-DQN parents
+PHASES_KEPT = 64  # parsed phases (state + task) a worker keeps, for runs that interleave
+# The config fields an Evaluator depends on (worker/evolution/evaluation.py): all else (seed,
+# population, sigma, budgets) changes which genomes and seeds it is given, never how it plays.
+EVALUATION_FIELDS = {"env", "policy", "encoding", "hyper", "eval_slots", "device"}
 HEALTHY = {JobStatus.QUEUED, JobStatus.DEFERRED, JobStatus.SCHEDULED}
 ACTIVE = (RunStatus.QUEUED, RunStatus.RUNNING)
 REPLAY_GRACE_S = 5  # a replay queued this long without a live job was lost with Redis
@@ -83,10 +87,16 @@ class WorkerContext:
         return Queue(QUEUE_NAME, connection=self.connection)
 
     def evaluator(self, config: RunConfig) -> Evaluator:
-        key = config.model_dump_json()
+        """A warm evaluator for this config, shared by every run that evaluates the same way.
+
+        Keyed by what evaluation depends on (env, policy, encoding, slots, device), not the
+        whole config: runs that differ only in seed, population or sigma (a study's seeds and
+        methods, interleaved on the queue) reuse one set of envs and one decode cache. Sharing
+        the cache is safe: a decoded genome depends only on its seed list and the encoding."""
+        key = config.model_dump_json(include=EVALUATION_FIELDS)
         evaluator = self.evaluators.get(key)
         if evaluator is None:
-            evaluator = self.evaluators[key] = Evaluator(config)
+            evaluator = self.evaluators[key] = Evaluator(config, cache_bytes=CACHE_BYTES)
             while len(self.evaluators) > EVALUATORS_KEPT:
                 self.evaluators.popitem(last=False)[1].close()
         self.evaluators.move_to_end(key)

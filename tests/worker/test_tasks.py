@@ -48,3 +48,44 @@ def test_a_new_run_reusing_a_deleted_runs_id_is_not_served_the_old_runs_phase(tm
             assert new["id"] == old["id"]  # SQLite hands the id out again
             new_returns = _first_chunk(ctx, new["id"])
     assert new_returns == _expected_first_chunk(new["config"]) != old_returns
+
+
+DERIVED = {"policy_kind"}  # RunConfig.policy_kind: from policy.kind and env.id
+
+
+class _Recording:
+    """A config stand-in that records which fields are read."""
+
+    def __init__(self, config: RunConfig, read: set[str]) -> None:
+        self._config, self._read = config, read
+
+    def __getattr__(self, name: str):
+        self._read.add(name)
+        return getattr(self._config, name)
+
+
+def test_evaluators_read_only_the_fields_their_sharing_key_holds():
+    from tests.factories import make_config, make_genome
+
+    for config, target in ((make_config(), "theta"), (make_config(encoding="hyper"), "z")):
+        read: set[str] = set()
+        evaluator = Evaluator(_Recording(config, read))
+        genome = make_genome(3, mutations=2, target=target)
+        evaluator.evaluate([genome], [[1, 2]])
+        evaluator.diagnostics(genome, with_direct_init=True)
+        read -= DERIVED  # properties computed from fields the key holds
+        assert read <= tasks.EVALUATION_FIELDS, read - tasks.EVALUATION_FIELDS
+
+
+def test_runs_that_differ_only_in_seed_or_budget_share_one_evaluator(tmp_path):
+    from tests.factories import make_config
+
+    with redis_server(tmp_path) as redis_url:
+        ctx = tasks.configure(Settings(database_url=f"sqlite:///{tmp_path / 'x.db'}",
+                                       redis_url=redis_url), Redis.from_url(redis_url))
+        base = make_config()
+        shared = ctx.evaluator(base)
+        assert ctx.evaluator(base.with_overrides({"seed": 9, "population_size": 40,
+                                                  "sigma": 0.2})) is shared
+        assert ctx.evaluator(base.with_overrides({"encoding": "hyper"})) is not shared
+        assert ctx.evaluator(base.with_overrides({"env": {"id": "Acrobot-v1"}})) is not shared
