@@ -81,14 +81,14 @@ STUDIES = {
               "CartPole is solved by random 4-64-64-2 tanh MLPs often enough that every method "
               "finds a 500-step policy within a generation or two."),
         Study("Acrobot-v1", _classic("Acrobot-v1", 64, 0.05, 1_000_000), 5, -100.0),
-        Study("LunarLander-v3", _classic("LunarLander-v3", 128, 0.02, 3_000_000, truncation=20),
+        Study("LunarLander-v3", _classic("LunarLander-v3", 128, 0.02, 1_000_000, truncation=20),
               5, 200.0, "200 is the score gymnasium calls solved."),
     ],
     "frostbite": [
-        Study("Frostbite (deterministic)", _frostbite(False, 500_000), 3, 1000.0,
+        Study("Frostbite (deterministic)", _frostbite(False, 200_000), 3, 1000.0,
               references=["a random agent scores about 65 (the standard Atari tables)",
                           "Such et al.'s Deep GA reaches about 4.5k–4.8k only after 1B frames"]),
-        Study("Frostbite (sticky actions)", _frostbite(True, 500_000), 3, 1000.0),
+        Study("Frostbite (sticky actions)", _frostbite(True, 200_000), 3, 1000.0),
     ],
 }
 
