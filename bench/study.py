@@ -75,6 +75,21 @@ def _frostbite(sticky: bool, budget: int) -> dict:
     return config
 
 
+FROSTBITE_NOTE = (
+    "What this budget can and cannot show. 200,000 frames are a few generations of 24 "
+    "individuals on 2 CPU cores (~25 minutes for all 18 runs). That is enough to run the paper's "
+    "network, preprocessing and three methods end to end through the real system, and to see "
+    "where the elites stand against a random agent. It is five thousand times less than the "
+    "billion frames of the published runs, so it cannot show the learning they report; "
+    "differences between methods here are differences between a few lucky initial "
+    "genomes, whatever the tests say.")
+FROSTBITE_REFERENCES = [
+    "a random agent scores about 65 (the standard Atari tables)",
+    "Such et al.'s Deep GA reaches about 4.5k–4.8k only after 1B frames",
+    "the paper (../shared/seed/) came close to the DNE paper's peak after ~365M frames over three "
+    "days on 3–8 machines; its HNE runs with the z bug plateaued near random search, and a fixed "
+    "run was still in progress at the time of writing"]
+
 STUDIES = {
     "classic": [
         Study("CartPole-v1", _classic("CartPole-v1", 64, 0.05, 300_000), 5, 475.0,
@@ -86,9 +101,9 @@ STUDIES = {
     ],
     "frostbite": [
         Study("Frostbite (deterministic)", _frostbite(False, 200_000), 3, 1000.0,
-              references=["a random agent scores about 65 (the standard Atari tables)",
-                          "Such et al.'s Deep GA reaches about 4.5k–4.8k only after 1B frames"]),
-        Study("Frostbite (sticky actions)", _frostbite(True, 200_000), 3, 1000.0),
+              FROSTBITE_NOTE, FROSTBITE_REFERENCES),
+        Study("Frostbite (sticky actions)", _frostbite(True, 200_000), 3, 1000.0,
+              FROSTBITE_NOTE, FROSTBITE_REFERENCES),
     ],
 }
 
@@ -127,7 +142,7 @@ def _fmt(value: float | None, digits: int = 1) -> str:
         else f"{value:,.{digits}f}"
 
 
-def report(system, browser, study: Study, runs: dict[str, list[int]]) -> None:
+def report(system, browser, study: Study, runs: dict[str, list[int]], workers: int) -> None:
     slug = study.name.lower().replace(" ", "-").replace("(", "").replace(")", "")
     groups = [group_name(study, m) for m in METHODS]
     welch = system.api.post("/compare", json={"groups": groups}).json()
@@ -175,7 +190,9 @@ def report(system, browser, study: Study, runs: dict[str, list[int]]) -> None:
                            timeout=60_000)
     page.locator("#compare-chart").screenshot(path=str(OUT / f"{slug}.png"))
     c = study.config
-    body = (f"Budget: **{study.budget:,} training frames per run** (validation included; the "
+    body = (f"Through `hne up` with {workers} queue workers (one torch thread each), all runs "
+            "of a part submitted together and interleaved on the queue. "
+            f"Budget: **{study.budget:,} training frames per run** (validation included; the "
             f"final test episodes are not counted), {study.seeds} seeds per method, "
             f"N = {c['population_size']}, T = {c.get('truncation')}, sigma = {c['sigma']}, "
             f"C = {c['elite_candidates']}, E = {c['validation_episodes']}; final score = the "
@@ -216,7 +233,7 @@ def main() -> None:
                         done = system.wait_finished(run_id, timeout=6 * 3600)
                         assert done["status"] == "completed", (run_id, done["error"])
                 print(f"{study.name}: finished ({time.monotonic() - start:.0f} s of waiting)")
-                report(system, browser, study, runs)
+                report(system, browser, study, runs, args.workers)
 
 
 if __name__ == "__main__":
