@@ -42,7 +42,7 @@ bench: venv
 	PYTHONPATH=.:bench $(PY) bench/bench_evotorch.py
 	PYTHONPATH=.:bench $(PY) bench/bench_summary.py
 
-# The DNE / HNE / RS study through the real system (docs/RESULTS.md); about an hour here.
+# The DNE / HNE / RS study through the real system (docs/RESULTS.md); over an hour on 2 cores.
 study: venv
 	PYTHONPATH=.:bench $(PY) bench/study.py all
 

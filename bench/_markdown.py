@@ -59,7 +59,8 @@ def write_section(name: str, title: str, body: str, doc: Path = DOC,
     except OSError:
         commit = "?"
     start, end = f"<!-- bench:{name} -->", f"<!-- /bench:{name} -->"
-    where = f" on {describe_machine()}" if machine else ""
+    where = (f" on {describe_machine()}; 1-minute load average {os.getloadavg()[0]:.1f} when "
+             "written" if machine else "")
     section = (f"{start}\n## {title}\n\n`{command}` (commit {commit or '?'}){where}.\n\n"
                f"{body.strip()}\n{end}")
     text = doc.read_text() if doc.exists() else header

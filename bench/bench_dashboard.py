@@ -87,15 +87,15 @@ def main() -> None:
             server.wait(timeout=30)
     rows = [
         ["10-generation run (baseline)", f"{base:.0f}", "1.00×", "", ""],
-        [f"{generations:,}-generation run ({points:,} points drawn)", f"{heavy:.0f}",
+        [f"{generations:,}-generation run ({points:,} points drawn)", f"**{heavy:.0f} ms**",
          f"{heavy / base:.2f}×", f"< {GOAL_MS:.0f} ms", "yes" if heavy < GOAL_MS else "no"],
     ]
     body = table(["run page", "curve drawn after (ms, median)", "ratio", "goal", "met"], rows)
     body += (f"\n\nFresh loads of `#/runs/<id>` in Debian's Chromium (headless), {LOADS} each, "
              "against `hne serve` on a SQLite file; the time is `performance.now()` when the "
              "reward curve exists, i.e. the run, its thinned generations "
-             "(`max_points=1000`) and the Plotly draw of both curve charts are done. Weight "
-             "statistics and elites load after the curve.")
+             "(`max_points=1000`) and the Plotly draw of the reward curve are done; the other "
+             "charts, the weight statistics and the elites follow.")
     write_section("dashboard", "Dashboard: opening a long run", body)
 
 

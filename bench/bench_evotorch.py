@@ -125,18 +125,22 @@ def main() -> None:
     ours_rate, theirs_rate = hne_throughput(generations), evotorch_throughput(generations)
     import evotorch
 
+    throughput, time_ratio = ours_rate / theirs_rate, ours_solve[0] / theirs_solve[0]
     rows = [
         ["HNE Lab (in-process loop)", f"{ours_solve[0]:.1f}", f"{ours_solve[1]:,}",
-         ours_solve[2], f"{ours_rate:,.0f}"],
+         ours_solve[2], f"{ours_rate:,.0f}", "", ""],
         [f"EvoTorch {evotorch.__version__} (GeneticAlgorithm + VecGymNE)",
          f"{theirs_solve[0]:.1f}", f"{theirs_solve[1]:,}", theirs_solve[2],
-         f"{theirs_rate:,.0f}"],
-        ["ratio (HNE Lab ÷ EvoTorch)", f"{ours_solve[0] / theirs_solve[0]:.2f}× the time",
-         f"{ours_solve[1] / max(theirs_solve[1], 1):.2f}× the interactions", "",
-         f"**{ours_rate / theirs_rate:.1f}×** the throughput (goal ≥ 10×)"],
+         f"{theirs_rate:,.0f}", "", ""],
+        ["HNE Lab ÷ EvoTorch, throughput", "", "", "", f"**{throughput:.1f}×**", "≥ 10×",
+         "yes" if throughput >= 10 else "no"],
+        ["HNE Lab ÷ EvoTorch, wall time to solve", f"**{time_ratio:.2f}×**",
+         f"{ours_solve[1] / max(theirs_solve[1], 1):.2f}× the interactions", "", "", "< 1×",
+         "yes" if time_ratio < 1 else "no"],
     ]
     body = table(["system", "wall s to elite ≥ 475", "interactions to elite ≥ 475",
-                  "generations", f"env-steps/s over {generations} generations"], rows)
+                  "generations", f"env-steps/s over {generations} generations", "goal", "met"],
+                 rows)
     body += (f"\n\nCartPole-v1, the same 4-64-64-2 tanh MLP, N = {POPULATION}, sigma = "
              f"{SIGMA}, one process and one torch thread each, seed 1. The elite score is the "
              f"mean over {VALIDATION_EPISODES} validation episodes of the generation's elite "
@@ -146,7 +150,11 @@ def main() -> None:
              "genome at the policy's init distribution (and so often starts with a solver on "
              "CartPole), EvoTorch's neuro-evolution problems start all weights in ±1e-5 and "
              "must grow them by mutation; its GA is elitist over parents and children and "
-             "re-evaluates every solution each generation.")
+             "re-evaluates every solution each generation. The throughput also depends on "
+             "episode lengths: EvoTorch's early near-zero networks end their episodes within a "
+             "few dozen steps, where per-episode costs weigh most, while the GA's population "
+             "here plays mostly long episodes. EvoTorch ran with `num_actors=None` (in the main "
+             "process, no Ray actors), so both systems used one process.")
     write_section("evotorch", "Against a peer: EvoTorch on CartPole-v1", body)
 
 

@@ -69,20 +69,24 @@ def _frostbite(sticky: bool, budget: int) -> dict:
     config = get_preset("frostbite-paper-dne").config.model_dump(mode="json")
     config.pop("algorithm"), config.pop("encoding")
     config["env"]["sticky_actions"] = sticky
-    config.update({"population_size": 24, "truncation": 5, "elite_candidates": 3,
-                   "validation_episodes": 2, "test_episodes": 10, "max_frames": budget,
-                   "chunk_size": 8, "validation_chunk_size": 1, "eval_slots": 8})
+    config.update({"population_size": 12, "truncation": 3, "elite_candidates": 2,
+                   "validation_episodes": 1, "test_episodes": 3, "max_frames": budget,
+                   "chunk_size": 6, "validation_chunk_size": 1, "eval_slots": 6})
     return config
 
 
 FROSTBITE_NOTE = (
-    "What this budget can and cannot show. 200,000 frames are a few generations of 24 "
-    "individuals on 2 CPU cores (~25 minutes for all 18 runs). That is enough to run the paper's "
-    "network, preprocessing and three methods end to end through the real system, and to see "
-    "where the elites stand against a random agent. It is five thousand times less than the "
-    "billion frames of the published runs, so it cannot show the learning they report; "
-    "differences between methods here are differences between a few lucky initial "
-    "genomes, whatever the tests say.")
+    "What this budget can and cannot show. An untrained Nature-DQN plays Frostbite for "
+    "roughly 4,000–8,000 frames an episode (it often stands until each life freezes). The two "
+    "workers evaluated ~550–750 frames/s each while other work shared the machine, so 200,000 "
+    "frames are 2–4 generations of 12 individuals, and the nine runs took ~30 minutes. That is "
+    "enough to run the paper's network, preprocessing and three methods end to end through the "
+    "real system, and to see how DNE-initialised and HNE-generated networks score against a "
+    "random agent at the start of evolution. It is five thousand times less than the billion "
+    "frames of the published runs, so it cannot show the learning they report. Differences "
+    "between methods here are differences between a few initial genomes, whatever the tests "
+    "say. The sticky-action setting (`python bench/study.py frostbite-sticky`) was not run in "
+    "this session.")
 FROSTBITE_REFERENCES = [
     "a random agent scores about 65 (the standard Atari tables)",
     "Such et al.'s Deep GA reaches about 4.5k–4.8k only after 1B frames",
@@ -102,6 +106,8 @@ STUDIES = {
     "frostbite": [
         Study("Frostbite (deterministic)", _frostbite(False, 200_000), 3, 1000.0,
               FROSTBITE_NOTE, FROSTBITE_REFERENCES),
+    ],
+    "frostbite-sticky": [
         Study("Frostbite (sticky actions)", _frostbite(True, 200_000), 3, 1000.0,
               FROSTBITE_NOTE, FROSTBITE_REFERENCES),
     ],
@@ -140,6 +146,33 @@ def frames_to(curve: list[dict], threshold: float) -> int | None:
 def _fmt(value: float | None, digits: int = 1) -> str:
     return "–" if value is None or (isinstance(value, float) and math.isnan(value)) \
         else f"{value:,.{digits}f}"
+
+
+ALPHA = 0.05
+
+
+def reading(welch_pairs: list[dict], sizes: dict[str, tuple[int, int]]) -> str:
+    """The section's findings in words, from its own numbers (so a rerun rewrites them)."""
+    sentences = []
+    for pair in welch_pairs:
+        a, b = pair["a"].rsplit(" ", 1)[1], pair["b"].rsplit(" ", 1)[1]
+        p = pair["p_value"]
+        if p is None:
+            sentences.append(f"{a} and {b} cannot be told apart ({pair['note']}).")
+        elif p < ALPHA:
+            hi, lo = (a, b) if pair["mean_a"] > pair["mean_b"] else (b, a)
+            sentences.append(f"{hi} scores higher than {lo} (Welch p = {p:.3g}, "
+                             f"Cohen's d = {abs(pair['effect_size']):.2f}).")
+        else:
+            sentences.append(f"No significant difference between {a} and {b} at {ALPHA} "
+                             f"(Welch p = {p:.3g}).")
+    genome, policy = sizes["HNE"]
+    ratio = genome / policy
+    sentences.append(
+        f"HNE's genome ({genome:,} parameters) is {ratio:.1f}× the policy it generates "
+        f"({policy:,})" + (": on a policy this small the hypernetwork compresses nothing."
+                           if ratio > 1 else "."))
+    return " ".join(sentences)
 
 
 def report(system, browser, study: Study, runs: dict[str, list[int]], workers: int) -> None:
@@ -186,9 +219,14 @@ def report(system, browser, study: Study, runs: dict[str, list[int]], workers: i
                       f"{m['p_value']:.3g}" if m["p_value"] is not None else "–",
                       _fmt(m["effect_size"], 2), w["note"] or ""])
     page = browser.open("#/compare?groups=" + ",".join(groups))
-    page.wait_for_function("() => document.getElementById('compare-chart')?.data?.length > 0",
-                           timeout=60_000)
-    page.locator("#compare-chart").screenshot(path=str(OUT / f"{slug}.png"))
+    page.wait_for_selector("#compare-tables table, #no-curves", timeout=60_000)
+    if welch["curves"] is not None:
+        page.wait_for_function("() => document.getElementById('compare-chart')?.data?.length")
+        page.locator("#compare-chart").screenshot(path=str(OUT / f"{slug}.png"))
+        figure = (f"![{study.name}: mean and 95% CI of the elite score against frames]"
+                  f"(results/{slug}.png)")
+    else:
+        figure = f"No common curve: {welch['curves_note']} (too few generations per run)."
     c = study.config
     body = (f"Through `hne up` with {workers} queue workers (one torch thread each), all runs "
             "of a part submitted together and interleaved on the queue. "
@@ -202,10 +240,12 @@ def report(system, browser, study: Study, runs: dict[str, list[int]], workers: i
                      "frames used", "generations", "genome / policy parameters"], rows)
             + "\n\n" + table(["pair", "mean a", "mean b", "Welch p", "Cohen's d",
                               "Mann-Whitney p", "rank-biserial", "note"], pairs)
-            + f"\n\n![{study.name}: mean and 95% CI of the elite score against frames]"
-              f"(results/{slug}.png)\n\nPer-generation data: "
+            + f"\n\n{figure}\n\nPer-generation data: "
               f"[results/{slug}-generations.csv](results/{slug}-generations.csv). "
               "p-values are not corrected for the three comparisons.")
+    sizes = {m: (curves[ids[0]][0]["genome_size"], curves[ids[0]][0]["policy_params"])
+             for m, ids in runs.items()}
+    body += "\n\n**Reading.** " + reading(welch["final_scores"]["pairs"], sizes)
     if study.note:
         body += f"\n\n{study.note}"
     if study.references:
@@ -215,12 +255,12 @@ def report(system, browser, study: Study, runs: dict[str, list[int]], workers: i
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("part", choices=["classic", "frostbite", "all"], nargs="?",
+    parser.add_argument("part", choices=[*STUDIES, "all"], nargs="?",
                         default="classic")
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--dir", type=Path, default=ROOT / "study-data")
     args = parser.parse_args()
-    studies = STUDIES["classic"] + STUDIES["frostbite"] if args.part == "all" \
+    studies = [s for part in STUDIES.values() for s in part] if args.part == "all" \
         else STUDIES[args.part]
     args.dir.mkdir(parents=True, exist_ok=True)
     with running_system(args.dir, workers=args.workers) as system:

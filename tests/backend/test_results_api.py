@@ -136,6 +136,18 @@ def test_compare_two_groups_gives_bands_and_a_significance_test(database_url):
     assert empty.status_code == 422
 
 
+def test_runs_whose_curves_share_no_frames_still_get_their_final_scores_compared(
+        database_url):
+    with make_client(database_url) as client:
+        for group, seeds in (("a", (1, 2)), ("b", (3, 4))):
+            for seed in seeds:  # one generation each: single points at different frames
+                _run_with_results(client, tiny_config(seed=seed, max_generations=1),
+                                  group=group)
+        body = client.post("/api/v1/compare", json={"groups": ["a", "b"]}).json()
+    assert body["curves"] is None and "range" in body["curves_note"]
+    assert body["final_scores"]["pairs"][0]["a"] == "a"
+
+
 def test_run_stream_delivers_every_generation_in_order_as_it_is_stored(database_url):
     with make_client(database_url) as client:
         run_id = client.post("/api/v1/runs", json={"config": tiny_config(max_generations=5)}

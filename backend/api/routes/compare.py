@@ -57,13 +57,19 @@ def compare(body: CompareRequest, session: SessionDep) -> dict[str, Any]:
             curves.setdefault(name, []).append((frames, scores))
             final = run.test_score if run.test_score is not None else float(scores[-1])
             finals.setdefault(name, []).append(final)
+    # Runs whose curves share no frame range (a few long Atari generations each) still have
+    # final scores to test: the curves are then null, with the reason beside them.
+    result: dict[str, Any] = {"curves": None, "curves_note": None, "final_scores": None}
     try:
-        result: dict[str, Any] = {"curves": stats.group_curves(curves, points=body.points)}
+        result["curves"] = stats.group_curves(curves, points=body.points)
+    except stats.ComparisonError as exc:
+        result["curves_note"] = str(exc)
+    try:
         if len(finals) >= 2 and all(len(v) >= 2 for v in finals.values()):
             result["final_scores"] = stats.final_score_table(finals, test=body.test)
-        else:
-            result["final_scores"] = None
     except stats.ComparisonError as exc:
         raise InvalidRequestError(str(exc), field="runs") from None
+    if result["curves"] is None and result["final_scores"] is None:
+        raise InvalidRequestError(result["curves_note"], field="runs")
     result["groups"] = {name: [r.id for r in runs] for name, runs in members.items()}
     return result

@@ -55,8 +55,13 @@ export async function comparePage(view, params) {
     chart.replaceChildren(errorBox(error));
     return null;
   }
-  plot(chart, compareBands(result));
-  chart.dataset.groups = String(Object.keys(result.curves.groups).length);
+  if (result.curves) {
+    plot(chart, compareBands(result));
+    chart.dataset.groups = String(Object.keys(result.curves.groups).length);
+  } else {
+    chart.replaceChildren(h("p", { class: "muted", id: "no-curves" },
+      `No common curve: ${result.curves_note}. The final scores below are still compared.`));
+  }
 
   const members = h("p", { class: "muted" }, Object.entries(result.groups).map(([name, ids]) =>
     h("span", { class: "member" }, `${name}: `, ids.map((id, i) => [i ? ", " : "", h("a", { href: `#/runs/${id}` }, `#${id}`)]), "  ")));

@@ -87,11 +87,16 @@ export async function runPage(view, runId) {
     h("div", { class: "chart-controls" }, h("label", {}, "x axis ", xSelect), " ",
       h("label", {}, logBox, " log y"), downsampled),
     h("div", { class: "grid-2" }, curve, fan)));
-  function redrawCurves() {
-    plot(curve, learningCurve(generations, { x: xMode, logY, start }));
+  function drawFan() {
     plot(fan, fitnessFan(generations, { x: xMode === "frames" ? "generations" : xMode, start }));
   }
-  if (generations.length) redrawCurves();
+  function redrawCurves() {
+    plot(curve, learningCurve(generations, { x: xMode, logY, start }));
+    drawFan();
+  }
+  // The reward curve first; the other charts follow in the next task, so a long run's page
+  // shows its curve without waiting for 1,000-bar timing charts.
+  if (generations.length) plot(curve, learningCurve(generations, { x: xMode, logY, start }));
   else curve.append(h("p", { class: "muted", id: "no-generations" }, "No generation yet: the curve appears with the first one."));
 
   // -- timing, sizes, layer scales -----------------------------------------------------------
@@ -101,12 +106,14 @@ export async function runPage(view, runId) {
   view.append(h("section", {}, h("div", { class: "grid-2" }, timing,
     h("div", {}, sizes, run.encoding === "hyper" ? scales : h("p", { class: "muted" },
       "Layer scales apply to HNE runs (encoding 'hyper').")))));
-  plot(sizes, parameterCounts(run));
   function drawSide() {
     if (!generations.length) return;
     plot(timing, timingBreakdown(generations));
     if (run.encoding === "hyper") plot(scales, layerScales(generations));
   }
+  await new Promise((resolve) => setTimeout(resolve, 0));
+  if (generations.length) drawFan();
+  plot(sizes, parameterCounts(run));
   drawSide();
 
   // -- live ---------------------------------------------------------------------------------
