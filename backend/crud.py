@@ -110,6 +110,11 @@ def get_run(session: Session, run_id: int) -> Run:
     return run
 
 
+def run_status(session: Session, run_id: int) -> str | None:
+    """The run's status alone (None if it was deleted): a poll that never loads the state."""
+    return session.scalar(select(Run.status).where(Run.id == run_id))
+
+
 def list_runs(session: Session, *, status: str | None = None, env: str | None = None,
               algorithm: str | None = None, encoding: str | None = None,
               group: str | None = None, tag: str | None = None, sort: str = "id",

@@ -30,19 +30,24 @@ def _queue(settings: Settings):
     return Queue(QUEUE_NAME, connection=Redis.from_url(settings.redis_url))
 
 
-def enqueue_start(settings: Settings, run_id: int) -> bool:
-    """Ask a worker to start (or continue) a run; False when no queue is reachable."""
+def _enqueue(settings: Settings, task: str, args: tuple, job_id: str, **options) -> bool:
+    """Enqueue ``task`` by dotted name; False when no queue is set or Redis is unreachable."""
     if not settings.redis_url:
         return False
     from redis.exceptions import RedisError
 
     try:
-        _queue(settings).enqueue_call(START_TASK, args=(run_id,),
-                                      job_id=f"{run_job_prefix(run_id)}start", result_ttl=60)
+        _queue(settings).enqueue_call(task, args=args, job_id=job_id, **options)
     except RedisError as exc:
-        log.warning("run %s stays queued: %s", run_id, exc)
+        log.warning("%s not queued (the reconciler enqueues it later): %s", job_id, exc)
         return False
     return True
+
+
+def enqueue_start(settings: Settings, run_id: int) -> bool:
+    """Ask a worker to start (or continue) a run; False when no queue is reachable."""
+    return _enqueue(settings, START_TASK, (run_id,), f"{run_job_prefix(run_id)}start",
+                    result_ttl=60)
 
 
 def replay_job_id(replay_id: int) -> str:
@@ -51,18 +56,8 @@ def replay_job_id(replay_id: int) -> str:
 
 def enqueue_replay(settings: Settings, replay_id: int) -> bool:
     """Ask a worker to play a replay; False when no queue is reachable (the caller runs it)."""
-    if not settings.redis_url:
-        return False
-    from redis.exceptions import RedisError
-
-    try:
-        _queue(settings).enqueue_call(REPLAY_TASK, args=(replay_id,),
-                                      job_id=replay_job_id(replay_id), result_ttl=600,
-                                      timeout=REPLAY_TIMEOUT_S)
-    except RedisError as exc:
-        log.warning("replay %s not queued: %s", replay_id, exc)
-        return False
-    return True
+    return _enqueue(settings, REPLAY_TASK, (replay_id,), replay_job_id(replay_id),
+                    result_ttl=600, timeout=REPLAY_TIMEOUT_S)
 
 
 def drop_jobs(settings: Settings, run_id: int) -> int:

@@ -267,12 +267,10 @@ def _current(ctx: WorkerContext, run_id: int, generation: int, phase: str
 
 def _stopped(ctx: WorkerContext, run_id: int) -> bool:
     """Asked by a running chunk every few tenths of a second: was its run cancelled (or
-    deleted)? The database is asked, not Redis, so a cancel is seen even after a flush."""
+    deleted)? The database is asked, not Redis, so a cancel is seen even after a flush; only
+    the status column is read, never the (possibly large) state."""
     with ctx.sessions() as session:
-        try:
-            return crud.get_run(session, run_id).status not in ACTIVE
-        except crud.NotFoundError:
-            return True
+        return crud.run_status(session, run_id) not in ACTIVE
 
 
 def _fail(ctx: WorkerContext, run_id: int, where: str) -> None:

@@ -83,10 +83,29 @@ export const api = {
 // the same handlers are fed by polling, so a page never silently stops updating.
 const POLL_MS = 2000;
 
+// An EventSource on `path` with a JSON listener per event name; when it cannot be opened, or
+// the server closes it for good, `fallback()` (polling) takes over. Returns a close function.
+function eventStream(path, listeners, fallback) {
+  let closed = false;
+  let source = null;
+  const close = () => { closed = true; source?.close(); };
+  if (token() || !("EventSource" in window)) {
+    fallback();
+    return close;
+  }
+  source = new EventSource(BASE + path);
+  for (const [name, listener] of Object.entries(listeners)) {
+    source.addEventListener(name, (e) => listener(JSON.parse(e.data), close));
+  }
+  source.onerror = () => {
+    if (source && source.readyState === EventSource.CLOSED && !closed) { source = null; fallback(); }
+  };
+  return close;
+}
+
 export function runEvents(id, since, handlers) {
   let closed = false;
   let last = since;
-  let source = null;
   let timer = null;
   const onGeneration = (g) => { last = Math.max(last, g.index); handlers.generation?.(g); };
   const poll = async () => {
@@ -100,38 +119,24 @@ export function runEvents(id, since, handlers) {
     } catch (error) { handlers.error?.(error); }
     timer = setTimeout(poll, POLL_MS);
   };
-  if (!token() && "EventSource" in window) {
-    source = new EventSource(`${BASE}/runs/${id}/events?since=${since}`);
-    source.addEventListener("generation", (e) => onGeneration(JSON.parse(e.data)));
-    source.addEventListener("status", (e) => handlers.status?.(JSON.parse(e.data)));
-    source.addEventListener("end", (e) => { handlers.end?.(JSON.parse(e.data)); source.close(); });
-    source.onerror = () => {
-      if (source.readyState === EventSource.CLOSED && !closed) { source = null; poll(); }
-    };
-  } else {
-    poll();
-  }
-  return () => { closed = true; source?.close(); clearTimeout(timer); };
+  const closeStream = eventStream(`/runs/${id}/events?since=${since}`, {
+    generation: onGeneration,
+    status: (data) => handlers.status?.(data),
+    end: (data, close) => { close(); handlers.end?.(data); },
+  }, poll);
+  return () => { closed = true; closeStream(); clearTimeout(timer); };
 }
 
 export function runListEvents(handlers) {
   let closed = false;
-  let source = null;
   let timer = null;
-  const poll = async () => {
+  const poll = () => {
     if (closed) return;
-    handlers.refresh?.();
-    timer = setTimeout(poll, POLL_MS * 2);
+    timer = setTimeout(() => { handlers.refresh?.(); poll(); }, POLL_MS * 2);
   };
-  if (!token() && "EventSource" in window) {
-    source = new EventSource(`${BASE}/runs-events`);
-    source.addEventListener("run", (e) => handlers.run?.(JSON.parse(e.data)));
-    source.addEventListener("deleted", (e) => handlers.deleted?.(JSON.parse(e.data)));
-    source.onerror = () => {
-      if (source.readyState === EventSource.CLOSED && !closed) { source = null; poll(); }
-    };
-  } else {
-    timer = setTimeout(poll, POLL_MS * 2);
-  }
-  return () => { closed = true; source?.close(); clearTimeout(timer); };
+  const closeStream = eventStream("/runs-events", {
+    run: (data) => handlers.run?.(data),
+    deleted: (data) => handlers.deleted?.(data),
+  }, poll);
+  return () => { closed = true; closeStream(); clearTimeout(timer); };
 }

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import os
 import shutil
-import signal
 import subprocess
 import sys
 from collections.abc import Iterator
@@ -15,7 +14,7 @@ from pathlib import Path
 
 import httpx
 
-from tests.worker.factories import free_port, wait_for, wait_healthy
+from tests.worker.factories import free_port, stop, wait_for, wait_healthy
 
 CHROMIUM = os.environ.get("HNE_CHROMIUM", "/usr/bin/chromium")
 CHROMIUM_ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking"]
@@ -54,12 +53,7 @@ def running_system(directory: Path, workers: int = 1) -> Iterator[System]:
         with httpx.Client(base_url=f"{base}/api/v1", timeout=30) as client:
             yield System(base, client)
     finally:
-        process.send_signal(signal.SIGTERM)
-        try:
-            process.wait(timeout=60)
-        except subprocess.TimeoutExpired:
-            process.kill()
-            process.wait()
+        stop(process, timeout=60)  # `hne up` waits for its workers' jobs
         log.close()
 
 
