@@ -45,6 +45,7 @@ bench: venv
 # The DNE / HNE / RS study through the real system (docs/RESULTS.md); over an hour on 2 cores.
 study: venv
 	PYTHONPATH=.:bench $(PY) bench/study.py all
+	PYTHONPATH=.:bench $(PY) bench/hne_initial_policies.py
 
 clean:
 	rm -rf $(VENV) .pytest_cache .ruff_cache

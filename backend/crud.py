@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from datetime import UTC, datetime, timedelta
 from typing import Any
 
@@ -348,13 +348,10 @@ def active_runs(session: Session) -> Sequence[Run]:
         [RunStatus.QUEUED, RunStatus.RUNNING])).order_by(Run.id)).all()
 
 
-def _generation_dict(row: Generation, fields: Sequence[str]) -> dict[str, Any]:
-    out: dict[str, Any] = {}
-    for name in fields:
-        if name == "fitness":
-            out[name] = np.frombuffer(row.fitness, dtype="<f8").tolist()
-        else:
-            out[name] = getattr(row, name)
+def _generation_dict(row: Mapping[str, Any], fields: Sequence[str]) -> dict[str, Any]:
+    out = {name: row[name] for name in fields}
+    if "fitness" in out:
+        out["fitness"] = np.frombuffer(out["fitness"], dtype="<f8").tolist()
     return out
 
 
@@ -373,8 +370,10 @@ def list_generations(session: Session, run_id: int, *, since: int | None = None,
     if since is not None:
         where.append(Generation.index > since)
     total = int(session.scalar(select(func.count()).where(*where)) or 0)
-    columns = [getattr(Generation, f) for f in {*chosen, "index"}]
-    query = select(Generation).options(load_only(*columns)).where(*where)
+    # Plain column rows, not ORM objects: a long run's page reads 1,000-2,000 of them, and
+    # building and tracking an object per row cost about a third of the request.
+    query = select(*(getattr(Generation, f) for f in dict.fromkeys([*chosen, "index"])))
+    query = query.where(*where)
     downsampled = max_points is not None and total > max_points
     if downsampled:
         assert max_points is not None
@@ -383,7 +382,7 @@ def list_generations(session: Session, run_id: int, *, since: int | None = None,
         first = session.scalar(select(func.min(Generation.index)).where(*where))
         query = query.where(or_((Generation.index - first) % step == 0,
                                 Generation.index == last))
-    rows = session.scalars(query.order_by(Generation.index)).all()
+    rows = session.execute(query.order_by(Generation.index)).mappings().all()
     return [_generation_dict(r, chosen) for r in rows], total, downsampled
 
 

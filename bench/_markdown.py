@@ -45,23 +45,35 @@ RESULTS_HEADER = """# Results: DNE vs HNE vs random search
 
 Written by `bench/study.py`: every run below went through the real system (`hne up`: the API,
 an embedded Redis, the queue workers), and the statistics are the ones the dashboard's compare
-page shows (`POST /api/v1/compare`). Rerun the command above a section to refresh it.
+page shows (`POST /api/v1/compare`). The last section, by `bench/hne_initial_policies.py`, looks
+inside the policies that evolution starts from. Rerun the command above a section to refresh it.
 """
+
+
+def source_commit() -> str:
+    """The commit measured, ``-dirty`` when tracked files outside docs/ (which the benchmarks
+    write themselves) differ from it, as ``git describe --dirty`` marks it; ``?`` outside git."""
+    def git(*args: str) -> str:
+        return subprocess.run(["git", *args], capture_output=True, text=True, check=False,
+                              cwd=DOC.parent).stdout.strip()
+    try:
+        commit = git("rev-parse", "--short", "HEAD")
+        changed = git("status", "--porcelain", "--untracked-files=no", "--", ":/",
+                      ":(exclude,top)docs")
+    except OSError:
+        return "?"
+    return f"{commit}-dirty" if commit and changed else commit or "?"
 
 
 def write_section(name: str, title: str, body: str, doc: Path = DOC,
                   header: str = HEADER, machine: bool = True) -> None:
     """Replace (or append) the section ``name`` of ``doc`` (docs/BENCHMARKS.md by default)."""
     command = "python " + " ".join([Path(sys.argv[0]).as_posix(), *sys.argv[1:]])
-    try:
-        commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
-                                text=True, check=False).stdout.strip()
-    except OSError:
-        commit = "?"
+    commit = source_commit()
     start, end = f"<!-- bench:{name} -->", f"<!-- /bench:{name} -->"
     where = (f" on {describe_machine()}; 1-minute load average {os.getloadavg()[0]:.1f} when "
              "written" if machine else "")
-    section = (f"{start}\n## {title}\n\n`{command}` (commit {commit or '?'}){where}.\n\n"
+    section = (f"{start}\n## {title}\n\n`{command}` (commit {commit}){where}.\n\n"
                f"{body.strip()}\n{end}")
     text = doc.read_text() if doc.exists() else header
     if start in text and end in text:

@@ -1,8 +1,9 @@
 """How fast the dashboard opens a long run: a 10,000-generation run's page in Chromium, against a
 10-generation run's page in the same session (the baseline), served by `hne serve`.
 
-The time is the page's own clock (``performance.now()``, from the start of navigation) when the
-reward curve has been drawn; median of several fresh loads.
+The times are the page's own clock (``performance.now()``, from the start of navigation), which
+the run page stamps on each chart when its first draw is done: the reward curve, and the timing
+chart, the last chart drawn from the generations; median of several fresh loads.
 Usage: python bench/bench_dashboard.py [generations]
 """
 
@@ -34,7 +35,9 @@ from bench_api import synthetic_report
 LOADS = 7
 GOAL_MS = 1000.0
 POPULATION = 100
-DRAWN = "() => document.getElementById('curve')?.data?.length > 0"
+DRAWN = "() => document.getElementById('timing')?.dataset.drawnMs"
+STAMPS = ("() => ['curve', 'timing']"
+          ".map((id) => Number(document.getElementById(id).dataset.drawnMs))")
 
 
 def fill(database_url: str, generations: int) -> list[int]:
@@ -51,15 +54,18 @@ def fill(database_url: str, generations: int) -> list[int]:
     return ids
 
 
-def open_ms(browser, run_id: int) -> float:
-    times = []
+def open_ms(browser, run_id: int) -> tuple[float, float]:
+    """Median ms until the reward curve, and until the timing chart, were drawn."""
+    curve, timing = [], []
     for _ in range(LOADS):
         page = browser.page
         page.goto("about:blank")
         page.goto(f"{browser.base}/#/runs/{run_id}")
         page.wait_for_function(DRAWN, timeout=60_000)
-        times.append(page.evaluate("performance.now()"))
-    return statistics.median(times)
+        drawn = page.evaluate(STAMPS)
+        curve.append(drawn[0])
+        timing.append(drawn[1])
+    return statistics.median(curve), statistics.median(timing)
 
 
 def main() -> None:
@@ -86,16 +92,20 @@ def main() -> None:
             server.terminate()
             server.wait(timeout=30)
     rows = [
-        ["10-generation run (baseline)", f"{base:.0f}", "1.00×", "", ""],
-        [f"{generations:,}-generation run ({points:,} points drawn)", f"**{heavy:.0f} ms**",
-         f"{heavy / base:.2f}×", f"< {GOAL_MS:.0f} ms", "yes" if heavy < GOAL_MS else "no"],
+        ["10-generation run (baseline)", f"{base[0]:.0f}", "1.00×", f"{base[1]:.0f}", "", ""],
+        [f"{generations:,}-generation run ({points:,} points drawn)", f"**{heavy[0]:.0f} ms**",
+         f"{heavy[0] / base[0]:.2f}×", f"{heavy[1]:.0f}", f"< {GOAL_MS:.0f} ms",
+         "yes" if heavy[0] < GOAL_MS else "no"],
     ]
-    body = table(["run page", "curve drawn after (ms, median)", "ratio", "goal", "met"], rows)
+    body = table(["run page", "curve drawn after (ms, median)", "ratio",
+                  "all generation charts drawn after (ms)", "goal", "met"], rows)
     body += (f"\n\nFresh loads of `#/runs/<id>` in Debian's Chromium (headless), {LOADS} each, "
-             "against `hne serve` on a SQLite file; the time is `performance.now()` when the "
-             "reward curve exists, i.e. the run, its thinned generations "
-             "(`max_points=1000`) and the Plotly draw of the reward curve are done; the other "
-             "charts, the weight statistics and the elites follow.")
+             "against `hne serve` on a SQLite file. The times are the page's own clock "
+             "(`performance.now()` from the start of navigation) as the run page stamps it on "
+             "a chart when its first draw is done: the reward curve (the run, its thinned "
+             "generations, `max_points=1000`, and the curve's Plotly draw), then the fitness "
+             "spread, sizes and time-per-generation charts; the weight statistics and the "
+             "elites follow.")
     write_section("dashboard", "Dashboard: opening a long run", body)
 
 

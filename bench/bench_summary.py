@@ -14,7 +14,7 @@ import re
 from _markdown import DOC, table, write_section
 
 SECTION = re.compile(r"<!-- bench:(?P<name>[\w-]+) -->\n## (?P<title>[^\n]+)\n\n"
-                     r"`(?P<command>[^`]+)` \(commit (?P<commit>\w+|\?)\)"
+                     r"`(?P<command>[^`]+)` \(commit (?P<commit>[\w-]+|\?)\)"
                      r"(?P<body>.*?)<!-- /bench:(?P=name) -->", re.S)
 BOLD = re.compile(r"\*\*([^*]+)\*\*")
 

@@ -9,7 +9,8 @@ all written under docs/ (docs/RESULTS.md, docs/results/).
 The system's data lives in ``--dir`` (default ./study-data): a rerun finds the runs it already
 finished there and only waits for (or submits) the rest.
 
-Usage: python bench/study.py [classic|frostbite|all] [--workers 2] [--dir study-data]
+Usage: python bench/study.py [classic|frostbite|frostbite-sticky|all] [--workers 2]
+       [--dir study-data]
 """
 
 from __future__ import annotations
@@ -24,6 +25,7 @@ import math
 import statistics
 import time
 from dataclasses import dataclass, field
+from datetime import datetime
 from pathlib import Path
 
 from tests.frontend.factories import chromium, running_system
@@ -36,8 +38,8 @@ OUT = ROOT / "docs" / "results"
 METHODS = {"DNE": {"algorithm": "ga", "encoding": "direct"},
            "HNE": {"algorithm": "ga", "encoding": "hyper"},
            "RS": {"algorithm": "rs", "encoding": "direct"}}
-CURVE_FIELDS = ["index", "frames_total", "elite_validation_mean", "elite_validation_std",
-                "fitness_max", "fitness_mean", "fitness_median"]
+CURVE_FIELDS = ["index", "frames_total", "frames_evaluation", "elite_validation_mean",
+                "elite_validation_std", "fitness_max", "fitness_mean", "fitness_median"]
 
 
 @dataclass
@@ -50,6 +52,11 @@ class Study:
     threshold: float
     note: str = ""
     references: list[str] = field(default_factory=list)
+    twin: str | None = None  # a study run the same way but for one setting, to compare with
+
+    @property
+    def slug(self) -> str:
+        return self.name.lower().replace(" ", "-").replace("(", "").replace(")", "")
 
     @property
     def budget(self) -> int:
@@ -76,17 +83,12 @@ def _frostbite(sticky: bool, budget: int) -> dict:
 
 
 FROSTBITE_NOTE = (
-    "What this budget can and cannot show. An untrained Nature-DQN plays Frostbite for "
-    "roughly 4,000–8,000 frames an episode (it often stands until each life freezes). The two "
-    "workers evaluated ~550–750 frames/s each while other work shared the machine, so 200,000 "
-    "frames are 2–4 generations of 12 individuals, and the nine runs took ~30 minutes. That is "
-    "enough to run the paper's network, preprocessing and three methods end to end through the "
-    "real system, and to see how DNE-initialised and HNE-generated networks score against a "
-    "random agent at the start of evolution. It is five thousand times less than the billion "
-    "frames of the published runs, so it cannot show the learning they report. Differences "
-    "between methods here are differences between a few initial genomes, whatever the tests "
-    "say. The sticky-action setting (`python bench/study.py frostbite-sticky`) was not run in "
-    "this session.")
+    "What this budget can and cannot show. It is enough to run the paper's network, "
+    "preprocessing and three methods end to end through the real system, and to see how "
+    "DNE-initialised and HNE-generated networks score against a random agent at the start of "
+    "evolution. It is five thousand times less than the billion frames of the published runs, "
+    "so it cannot show the learning they report. Differences between methods here are "
+    "differences between a few initial genomes, whatever the tests say.")
 FROSTBITE_REFERENCES = [
     "a random agent scores about 65 (the standard Atari tables)",
     "Such et al.'s Deep GA reaches about 4.5k–4.8k only after 1B frames",
@@ -109,7 +111,7 @@ STUDIES = {
     ],
     "frostbite-sticky": [
         Study("Frostbite (sticky actions)", _frostbite(True, 200_000), 3, 1000.0,
-              FROSTBITE_NOTE, FROSTBITE_REFERENCES),
+              FROSTBITE_NOTE, FROSTBITE_REFERENCES, twin="Frostbite (deterministic)"),
     ],
 }
 
@@ -175,8 +177,59 @@ def reading(welch_pairs: list[dict], sizes: dict[str, tuple[int, int]]) -> str:
     return " ".join(sentences)
 
 
+SAME_CURVE = ["seed", "index", "frames_total", "elite_validation_mean", "fitness_max",
+              "fitness_mean", "fitness_median"]
+
+
+def against_twin(study: Study) -> str:
+    """Which methods' curves are the same, generation for generation, in the twin study (from
+    both CSVs; empty when the twin has not been run)."""
+    if study.twin is None:
+        return ""
+    twin = next(s for part in STUDIES.values() for s in part if s.name == study.twin)
+    paths = [OUT / f"{s.slug}-generations.csv" for s in (study, twin)]
+    if not all(p.exists() for p in paths):
+        return ""
+    curves = []
+    for path in paths:
+        with path.open() as handle:
+            rows = list(csv.DictReader(handle))
+        curves.append({m: [[r[f] for f in SAME_CURVE] for r in rows if r["method"] == m]
+                       for m in METHODS})
+    same = [m for m in METHODS if curves[0][m] == curves[1][m]]
+    differ = [m for m in METHODS if m not in same]
+    words = []
+    if same:
+        words.append(f"{' and '.join(same)}: the same curves as in {twin.name}, generation "
+                     "for generation (frames, elite and population scores of every seed)")
+    if differ:
+        words.append(f"{' and '.join(differ)}: different curves")
+    why = (" A policy that presses the same button whatever the screen plays the same with "
+           "and without sticky actions: see 'What the initial policies do with their inputs'."
+           if same else "")
+    return f"Against {twin.name}: " + "; ".join(words) + "." + why
+
+
+def cost(study: Study, curves: dict[int, tuple[dict, list[dict]]], workers: int) -> str:
+    """What the part cost on this machine, from its runs' own clocks and frame counts."""
+    runs = [run for run, _ in curves.values()]
+    start = min(datetime.fromisoformat(r["started_at"]) for r in runs)
+    end = max(datetime.fromisoformat(r["finished_at"]) for r in runs)
+    wall = (end - start).total_seconds()
+    frames = sum(r["frames_total"] for r in runs)
+    per_individual = study.config["population_size"] * study.config.get(
+        "episodes_per_individual", 1)
+    lengths = [sum(g["frames_evaluation"] for g in curve) / (len(curve) * per_individual)
+               for _, curve in curves.values() if curve]
+    return (f"What it cost here: the {len(runs)} runs took {wall / 60:.0f} minutes from the "
+            f"first start to the last finish (final test episodes included), "
+            f"{frames / wall / workers:,.0f} training frames/s per worker. A training episode "
+            f"lasted {min(lengths):,.0f}–{max(lengths):,.0f} frames on average (the range is "
+            "over runs).")
+
+
 def report(system, browser, study: Study, runs: dict[str, list[int]], workers: int) -> None:
-    slug = study.name.lower().replace(" ", "-").replace("(", "").replace(")", "")
+    slug = study.slug
     groups = [group_name(study, m) for m in METHODS]
     welch = system.api.post("/compare", json={"groups": groups}).json()
     mann = system.api.post("/compare", json={"groups": groups, "test": "mannwhitney"}).json()
@@ -246,6 +299,10 @@ def report(system, browser, study: Study, runs: dict[str, list[int]], workers: i
     sizes = {m: (curves[ids[0]][0]["genome_size"], curves[ids[0]][0]["policy_params"])
              for m, ids in runs.items()}
     body += "\n\n**Reading.** " + reading(welch["final_scores"]["pairs"], sizes)
+    body += "\n\n" + cost(study, curves, workers)
+    twin = against_twin(study)
+    if twin:
+        body += " " + twin
     if study.note:
         body += f"\n\n{study.note}"
     if study.references:

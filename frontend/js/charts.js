@@ -95,15 +95,22 @@ export function fitnessFan(generations, { x = "generations", start = 0 } = {}) {
 }
 
 // Seconds per generation spent evaluating, validating and decoding (decoding is part of both).
+// Stacked bars while a run is short; past BAR_LIMIT generations stacked areas, which say the
+// same and which Plotly draws in a fraction of the time of a thousand SVG bars.
+export const BAR_LIMIT = 200;
 export function timingBreakdown(generations) {
   const xs = generations.map((g) => g.index);
-  const bar = (name, key, color) => ({
-    type: "bar", name, x: xs, y: generations.map((g) => g[key]), marker: { color },
+  const bars = generations.length <= BAR_LIMIT;
+  const part = (name, key, color) => ({
+    name, x: xs, y: generations.map((g) => g[key]),
+    ...(bars ? { type: "bar", marker: { color } }
+      : { type: "scatter", mode: "lines", stackgroup: "time", line: { color, width: 1 } }),
   });
   return {
-    data: [bar("evaluation", "evaluation_wall_s", COLORS[0]),
-      bar("validation", "validation_wall_s", COLORS[4]),
-      { ...bar("of which decoding", "decode_wall_s", COLORS[8]), type: "scatter", mode: "lines+markers" }],
+    data: [part("evaluation", "evaluation_wall_s", COLORS[0]),
+      part("validation", "validation_wall_s", COLORS[4]),
+      { type: "scatter", mode: bars ? "lines+markers" : "lines", name: "of which decoding",
+        x: xs, y: generations.map((g) => g.decode_wall_s), line: { color: COLORS[8] } }],
     layout: baseLayout("Time per generation", {
       barmode: "stack", xaxis: { title: { text: "generation" } },
       yaxis: { title: { text: "seconds (summed over chunks)" } },

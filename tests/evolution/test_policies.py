@@ -82,3 +82,25 @@ def test_compacting_rows_keeps_each_remaining_policy():
     full = batch.act(obs)
     batch.keep_rows(np.array([1, 4]))
     assert batch.act(obs[[1, 4]]).tolist() == full[[1, 4]].tolist()
+
+
+def test_forward_reports_each_layers_pre_activation_and_act_takes_its_argmax():
+    config = make_config()
+    arch = build_architecture(config)
+    gen = torch.Generator().manual_seed(4)
+    params = torch.randn(3, arch.num_params, generator=gen)
+    obs = torch.randn(3, 4, generator=gen)
+    batch = PolicyBatch(arch, 3, torch.device("cpu"))
+    for row in range(3):
+        batch.set_row(row, params[row])
+    pre: list[torch.Tensor] = []
+    out = batch.forward(obs.numpy(), pre)
+    assert [p.shape[1] for p in pre] == [layer.n_out for layer in arch.layers]
+    assert torch.equal(pre[-1], out)
+    # The first layer's pre-activation is the plain affine map of the observation.
+    w0, b0, end = arch.offsets()[0]
+    shape = arch.layers[0].weight_shape
+    first = torch.stack([obs[r] @ params[r, w0:b0].view(shape) + params[r, b0:end]
+                         for r in range(3)])
+    assert torch.allclose(pre[0], first, atol=1e-6)
+    assert batch.act(obs.numpy()).tolist() == out.argmax(dim=1).tolist()

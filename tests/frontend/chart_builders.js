@@ -11,7 +11,11 @@ async () => {
   const curve = charts.learningCurve(gens, { x: "generations" });
   const ext = charts.extension(charts.learningCurve(gens.slice(2), { x: "generations" }));
   const wall = charts.learningCurve(gens, { x: "wall", start: Date.parse("2026-01-01T00:00:00Z") });
+  const long = Array.from({ length: charts.BAR_LIMIT + 1 }, (_, i) => ({ ...gens[0], index: i }));
+  const types = (figure) => figure.data.map((t) => `${t.type}:${t.stackgroup || ""}`);
   return {
+    timingShort: types(charts.timingBreakdown(gens)),
+    timingLong: types(charts.timingBreakdown(long)),
     traces: curve.data.length, elite: curve.data[charts.ELITE_TRACE].y, upper: curve.data[0].y,
     extX: ext.update.x, extTraces: ext.traces, wallX: wall.data[charts.ELITE_TRACE].x,
     spark: charts.sparklinePath([1, 2, 3], 10, 10), fan: charts.fitnessFan(gens).data.length,

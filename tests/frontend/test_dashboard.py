@@ -161,3 +161,6 @@ def test_chart_builders_are_pure_data_to_figure_functions(browser):
     assert result["extX"] == [[2]] * 6 and result["extTraces"] == [0, 1, 2, 3, 4, 5]
     assert result["wallX"] == [0, 1, 2]
     assert result["spark"] == "M0.0,10.0L5.0,5.0L10.0,0.0" and result["fan"] == 7
+    # A long run's time per generation is stacked areas: a thousand SVG bars take ~0.3 s.
+    assert result["timingShort"] == ["bar:", "bar:", "scatter:"]
+    assert result["timingLong"] == ["scatter:time", "scatter:time", "scatter:"]

@@ -56,6 +56,14 @@ class PolicyBatch:
     @torch.no_grad()
     def act(self, observations: np.ndarray) -> np.ndarray:
         """Actions of every row for its own observation (row i reads observations[i])."""
+        return self._head(self.forward(observations))
+
+    @torch.no_grad()
+    def forward(self, observations: np.ndarray,
+                pre_activations: list[torch.Tensor] | None = None) -> torch.Tensor:
+        """The last layer's outputs of every row; with ``pre_activations`` given, each layer's
+        output before its nonlinearity is appended to it (for diagnostics of what a policy's
+        layers do, e.g. bench/hne_initial_policies.py)."""
         x = torch.from_numpy(np.ascontiguousarray(observations)).to(self.device)
         x = x.float() / 255.0 if x.dtype == torch.uint8 else x.float()
         k = x.shape[0]
@@ -70,9 +78,11 @@ class PolicyBatch:
                 x = y.view(k, layer.n_out, *y.shape[2:])
             else:
                 x = _dense(x.reshape(k, -1), w, b)
+            if pre_activations is not None:
+                pre_activations.append(x)
             if i < n_layers - 1:
                 x = torch.tanh(x) if self.arch.activation == "tanh" else torch.relu(x)
-        return self._head(x)
+        return x
 
     def _head(self, out: torch.Tensor) -> np.ndarray:
         if self.arch.discrete:

@@ -28,8 +28,10 @@ function card(title, value, id) {
 }
 
 export async function runPage(view, runId) {
-  let run = await api.getRun(runId);
-  const page = await api.generations(runId, { fields: FIELDS, maxPoints: CURVE_POINTS });
+  // Both at once: a long run's generations are the slow part of opening its page.
+  const [loaded, page] = await Promise.all([api.getRun(runId),
+    api.generations(runId, { fields: FIELDS, maxPoints: CURVE_POINTS })]);
+  let run = loaded;
   const generations = page.items;
   const start = Date.parse(run.started_at || run.created_at);
   let xMode = "frames";
@@ -96,7 +98,9 @@ export async function runPage(view, runId) {
   }
   // The reward curve first; the other charts follow in the next task, so a long run's page
   // shows its curve without waiting for 1,000-bar timing charts.
-  if (generations.length) plot(curve, learningCurve(generations, { x: xMode, logY, start }));
+  // Each first draw stamps the page's clock on its chart (read by bench/bench_dashboard.py).
+  const stamp = (el) => () => { el.dataset.drawnMs ??= String(Math.round(performance.now())); };
+  if (generations.length) plot(curve, learningCurve(generations, { x: xMode, logY, start })).then(stamp(curve));
   else curve.append(h("p", { class: "muted", id: "no-generations" }, "No generation yet: the curve appears with the first one."));
 
   // -- timing, sizes, layer scales -----------------------------------------------------------
@@ -108,7 +112,7 @@ export async function runPage(view, runId) {
       "Layer scales apply to HNE runs (encoding 'hyper').")))));
   function drawSide() {
     if (!generations.length) return;
-    plot(timing, timingBreakdown(generations));
+    plot(timing, timingBreakdown(generations)).then(stamp(timing));
     if (run.encoding === "hyper") plot(scales, layerScales(generations));
   }
   await new Promise((resolve) => setTimeout(resolve, 0));
