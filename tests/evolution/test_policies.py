@@ -32,15 +32,25 @@ def _reference_mlp(params: torch.Tensor, arch, x: torch.Tensor) -> torch.Tensor:
     return x
 
 
-def test_batched_mlp_forward_gives_each_row_its_own_policy():
-    config = make_config()
-    arch = build_architecture(config)
-    gen = torch.Generator().manual_seed(0)
-    params = torch.randn(5, arch.num_params, generator=gen)
-    obs = torch.randn(5, 4, generator=gen)
-    batch = PolicyBatch(arch, 5, torch.device("cpu"))
-    for row in range(5):
+def _batch_of(arch, params: torch.Tensor) -> PolicyBatch:
+    """A batch holding one policy per row of ``params``."""
+    batch = PolicyBatch(arch, params.shape[0], torch.device("cpu"))
+    for row in range(params.shape[0]):
         batch.set_row(row, params[row])
+    return batch
+
+
+def _random_mlps(rows: int, seed: int):
+    """CartPole MLPs with random parameters, a batch holding them, and an observation each."""
+    arch = build_architecture(make_config())
+    gen = torch.Generator().manual_seed(seed)
+    params = torch.randn(rows, arch.num_params, generator=gen)
+    obs = torch.randn(rows, 4, generator=gen)
+    return arch, params, obs, _batch_of(arch, params)
+
+
+def test_batched_mlp_forward_gives_each_row_its_own_policy():
+    arch, params, obs, batch = _random_mlps(5, seed=0)
     actions = batch.act(obs.numpy())
     expected = [int(_reference_mlp(params[r], arch, obs[r]).argmax()) for r in range(5)]
     assert actions.tolist() == expected
@@ -52,9 +62,7 @@ def test_batched_cnn_forward_matches_separate_convolutions():
     params = torch.stack([encoding.init_vector(torch.Generator().manual_seed(s))
                           for s in range(3)])
     obs = np.random.default_rng(0).integers(0, 255, (3, 4, 84, 84), dtype=np.uint8)
-    batch = PolicyBatch(arch, 3, torch.device("cpu"))
-    for row in range(3):
-        batch.set_row(row, params[row])
+    batch = _batch_of(arch, params)
     batched = batch.act(obs)
     for row in range(3):
         single = PolicyBatch(arch, 1, torch.device("cpu"))
@@ -76,23 +84,14 @@ def test_compacting_rows_keeps_each_remaining_policy():
     arch = build_architecture(make_config())
     params = torch.randn(6, arch.num_params, generator=torch.Generator().manual_seed(3))
     obs = np.random.default_rng(2).normal(size=(6, 4)).astype(np.float32)
-    batch = PolicyBatch(arch, 6, torch.device("cpu"))
-    for row in range(6):
-        batch.set_row(row, params[row])
+    batch = _batch_of(arch, params)
     full = batch.act(obs)
     batch.keep_rows(np.array([1, 4]))
     assert batch.act(obs[[1, 4]]).tolist() == full[[1, 4]].tolist()
 
 
 def test_forward_reports_each_layers_pre_activation_and_act_takes_its_argmax():
-    config = make_config()
-    arch = build_architecture(config)
-    gen = torch.Generator().manual_seed(4)
-    params = torch.randn(3, arch.num_params, generator=gen)
-    obs = torch.randn(3, 4, generator=gen)
-    batch = PolicyBatch(arch, 3, torch.device("cpu"))
-    for row in range(3):
-        batch.set_row(row, params[row])
+    arch, params, obs, batch = _random_mlps(3, seed=4)
     pre: list[torch.Tensor] = []
     out = batch.forward(obs.numpy(), pre)
     assert [p.shape[1] for p in pre] == [layer.n_out for layer in arch.layers]
