@@ -62,10 +62,12 @@ def probe(evaluator: Evaluator, genome: Genome, screens: np.ndarray,
     """One policy on every observation: its actions and per-layer statistics. ``shuffle``
     permutes the weights within each layer first: the same values without their pattern (the
     counterfactual that tests whether the pattern is the cause)."""
-    params = evaluator.decoder.policy_params([genome])[0].clone()
+    params = evaluator.decoder.policy_params([genome])[0]
+    offsets = evaluator.architecture.offsets()
     if shuffle:
+        params = params.clone()  # the decoder's cache may hold this very tensor
         g = torch.Generator().manual_seed(genome.init_seed)
-        for w0, b0, _ in evaluator.architecture.offsets():
+        for w0, b0, _ in offsets:
             params[w0:b0] = params[w0:b0][torch.randperm(b0 - w0, generator=g)]
     chunk = evaluator.config.hyper.chunk_size
     policy = PolicyBatch(evaluator.architecture, 1, evaluator.device)
@@ -78,7 +80,6 @@ def probe(evaluator: Evaluator, genome: Genome, screens: np.ndarray,
         layers.append([p.reshape(-1) for p in pre])
     per_layer = [torch.stack([obs[i] for obs in layers]) for i in range(len(layers[0]))]
     output = per_layer[-1]  # (screens, actions)
-    offsets = evaluator.architecture.offsets()
     return {
         "distinct": len(set(actions)),
         "chunk_correlation": [_chunk_correlation(params[w0:b0], chunk)

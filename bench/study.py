@@ -53,6 +53,7 @@ class Study:
     note: str = ""
     references: list[str] = field(default_factory=list)
     twin: str | None = None  # a study run the same way but for one setting, to compare with
+    twin_note: str = ""  # said when some method's curves are the same in both
 
     @property
     def slug(self) -> str:
@@ -111,7 +112,10 @@ STUDIES = {
     ],
     "frostbite-sticky": [
         Study("Frostbite (sticky actions)", _frostbite(True, 200_000), 3, 1000.0,
-              FROSTBITE_NOTE, FROSTBITE_REFERENCES, twin="Frostbite (deterministic)"),
+              FROSTBITE_NOTE, FROSTBITE_REFERENCES, twin="Frostbite (deterministic)",
+              twin_note="A policy that presses the same button whatever the screen plays the "
+                        "same with and without sticky actions: see 'What the initial policies "
+                        "do with their inputs'."),
     ],
 }
 
@@ -204,9 +208,7 @@ def against_twin(study: Study) -> str:
                      "for generation (frames, elite and population scores of every seed)")
     if differ:
         words.append(f"{' and '.join(differ)}: different curves")
-    why = (" A policy that presses the same button whatever the screen plays the same with "
-           "and without sticky actions: see 'What the initial policies do with their inputs'."
-           if same else "")
+    why = f" {study.twin_note}" if same and study.twin_note else ""
     return f"Against {twin.name}: " + "; ".join(words) + "." + why
 
 
