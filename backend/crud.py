@@ -24,6 +24,7 @@ from .exceptions import (
     InvalidTransitionError,
     LimitExceededError,
     NotFoundError,
+    NotReadyError,
 )
 from .models import ChunkResult, Elite, Generation, Replay, Run, WeightStat
 from .schemas import GENERATION_FIELDS, ReplayCreate, RunCreate, RunUpdate
@@ -33,7 +34,6 @@ from .status import FINISHED, RunStatus, check_transition
 SORTABLE = {"id": Run.id, "created_at": Run.created_at, "name": Run.name,
             "best_score": Run.best_score, "frames_total": Run.frames_total,
             "status": Run.status, "env": Run.env_id}
-DEFAULT_MAX_POINTS = 2000
 
 
 # -- runs ---------------------------------------------------------------------------------
@@ -182,19 +182,6 @@ def clone_run(session: Session, run_id: int) -> Run:
 
 # -- results ------------------------------------------------------------------------------
 
-def record_generation(session: Session, run_id: int, report: GenerationReport,
-                      numerics: dict[str, str] | None = None) -> Generation:
-    """Store one generation's report; idempotent, so a retried job never counts it twice."""
-    run = get_run(session, run_id)
-    existing = session.scalar(select(Generation).where(Generation.run_id == run_id,
-                                                       Generation.index == report.generation))
-    if existing is not None:
-        return existing
-    generation = _add_generation(session, run, report, numerics)
-    session.commit()
-    return generation
-
-
 def _add_generation(session: Session, run: Run, report: GenerationReport,
                     numerics: dict[str, str] | None) -> Generation:
     s = report.summary
@@ -232,13 +219,6 @@ def _add_generation(session: Session, run: Run, report: GenerationReport,
         run.status = check_transition(run.status, RunStatus.COMPLETED)
         run.finished_at = datetime.now(UTC)
     return generation
-
-
-def record_test(session: Session, run_id: int, report: TestReport) -> Run:
-    run = get_run(session, run_id)
-    _add_test(run, report)
-    session.commit()
-    return run
 
 
 def _add_test(run: Run, report: TestReport) -> None:
@@ -348,6 +328,33 @@ def active_runs(session: Session) -> Sequence[Run]:
         [RunStatus.QUEUED, RunStatus.RUNNING])).order_by(Run.id)).all()
 
 
+def active_progress(session: Session) -> list[dict[str, Any]]:
+    """For each queued or running run: when it last stored anything (a chunk, a generation,
+    a status) and how long its slowest stored phase took (None before any is measured)."""
+    runs = session.execute(select(Run.id, Run.status, Run.updated_at, Run.started_at).where(
+        Run.status.in_([RunStatus.QUEUED, RunStatus.RUNNING])).order_by(Run.id)).all()
+    if not runs:
+        return []
+    ids = [r.id for r in runs]
+    chunks = {row[0]: (row[1], row[2]) for row in session.execute(
+        select(ChunkResult.run_id, func.max(ChunkResult.created_at), func.max(ChunkResult.wall_s))
+        .where(ChunkResult.run_id.in_(ids)).group_by(ChunkResult.run_id))}
+    latest = select(Generation.run_id, func.max(Generation.index).label("index")).where(
+        Generation.run_id.in_(ids)).group_by(Generation.run_id).subquery()
+    phases = {row[0]: max(row[1], row[2]) for row in session.execute(
+        select(Generation.run_id, Generation.evaluation_wall_s, Generation.validation_wall_s)
+        .join(latest, (Generation.run_id == latest.c.run_id)
+              & (Generation.index == latest.c.index)))}
+    rows = []
+    for run in runs:
+        chunk_at, chunk_s = chunks.get(run.id, (None, None))
+        stamps = [t for t in (run.updated_at, run.started_at, chunk_at) if t is not None]
+        slowest = max([s for s in (phases.get(run.id), chunk_s) if s is not None], default=None)
+        rows.append({"run_id": run.id, "status": run.status,
+                     "last_progress_at": max(stamps), "slowest_phase_s": slowest})
+    return rows
+
+
 def _generation_dict(row: Mapping[str, Any], fields: Sequence[str]) -> dict[str, Any]:
     out = {name: row[name] for name in fields}
     if "fitness" in out:
@@ -400,9 +407,12 @@ def get_elite(session: Session, run_id: int, generation: int | None) -> Elite:
     else:
         query = query.where(Elite.generation == generation)
     elite = session.scalar(query)
+    if elite is None and generation is None:  # the run exists; it has stored nothing yet
+        raise NotReadyError(f"run {run_id} has no elite yet: no generation is stored",
+                            field="generation")
     if elite is None:
-        which = "any generation" if generation is None else f"generation {generation}"
-        raise NotFoundError(f"run {run_id} has no elite for {which}", field="generation")
+        raise NotFoundError(f"run {run_id} has no elite for generation {generation}",
+                            field="generation")
     return elite
 
 

@@ -33,24 +33,29 @@ SessionDep = Annotated[Session, Depends(get_session)]
 Credentials = Annotated[HTTPAuthorizationCredentials | None, Depends(_bearer)]
 
 
-def _check(settings: Settings, credentials: HTTPAuthorizationCredentials | None) -> None:
+def _check(settings: Settings, presented: str | None) -> None:
     token = settings.api_token
     if not token:  # unset or empty (as compose passes an unset variable): no auth
         return
-    if credentials is None or not secrets.compare_digest(credentials.credentials, token):
+    if presented is None or not secrets.compare_digest(presented, token):
         raise HTTPException(status.HTTP_401_UNAUTHORIZED,
                             detail=[{"field": "Authorization", "message":
-                                     "a valid 'Bearer <token>' header is required"}],
+                                     "a valid 'Bearer <token>' header is required",
+                                     "type": "unauthorized"}],
                             headers={"WWW-Authenticate": "Bearer"})
 
 
 def require_write(settings: SettingsDep, credentials: Credentials) -> None:
-    _check(settings, credentials)
+    _check(settings, credentials.credentials if credentials else None)
 
 
-def require_read(settings: SettingsDep, credentials: Credentials) -> None:
+def require_read(settings: SettingsDep, request: Request) -> None:
+    """Reads need the token only with ``HNE_READ_TOKEN_REQUIRED``. The header is read here
+    rather than through ``HTTPBearer``, so that the OpenAPI document declares bearer
+    security only on the writes (backend/api/responses.py adds it to reads when required)."""
     if settings.read_token_required:
-        _check(settings, credentials)
+        scheme, _, presented = request.headers.get("authorization", "").partition(" ")
+        _check(settings, presented if scheme.lower() == "bearer" and presented else None)
 
 
 WriteAccess = Depends(require_write)

@@ -22,6 +22,13 @@ class InvalidTransitionError(BackendError):
     status_code = 409
 
 
+class NotReadyError(BackendError):
+    """The request is well formed but the runs' results do not (yet) permit it: a run with no
+    stored generation has no latest elite, and runs without curves cannot be compared."""
+
+    status_code = 409
+
+
 class LimitExceededError(BackendError):
     status_code = 422
 

@@ -10,11 +10,12 @@ from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
 from fastapi.middleware.cors import CORSMiddleware
 from fastapi.responses import JSONResponse
+from starlette.exceptions import HTTPException as StarletteHTTPException
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
 from worker.evolution.exceptions import EvolutionError
 
-from .api import api_router
+from .api import api_router, responses
 from .db import make_engine, session_factory
 from .exceptions import BackendError, ConfigValidationError
 from .frontend import mount_dashboard
@@ -32,6 +33,20 @@ def _location(loc: tuple | list) -> str:
 def _errors(errors: list[dict]) -> list[dict]:
     return [{"field": _location(e.get("loc", ())), "message": e.get("msg", "invalid"),
              "type": e.get("type", "")} for e in errors]
+
+
+# Where an HTTP error of Starlette's or FastAPI's own (not ours) is, by its status code.
+HTTP_ERROR_FIELDS = {400: "body", 404: "path", 405: "method", 415: "body"}
+
+
+def _http_errors(exc: StarletteHTTPException) -> list[dict]:
+    """An HTTPException's detail in the API's one shape (a parse error is a plain string)."""
+    detail = exc.detail
+    if isinstance(detail, list) and all(isinstance(d, dict) and "field" in d for d in detail):
+        return [{"field": d["field"], "message": str(d.get("message", "")),
+                 "type": d.get("type", f"http_{exc.status_code}")} for d in detail]
+    return [{"field": HTTP_ERROR_FIELDS.get(exc.status_code, "request"),
+             "message": str(detail), "type": f"http_{exc.status_code}"}]
 
 
 class ServerTiming:
@@ -124,6 +139,14 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.add_middleware(BodySizeLimit, max_bytes=settings.max_request_bytes)
     app.add_middleware(ServerTiming)
 
+    @app.exception_handler(StarletteHTTPException)
+    async def _http_error(request: Request, exc: StarletteHTTPException) -> JSONResponse:
+        headers = dict(exc.headers or {})
+        if exc.status_code == 405:  # Starlette names one route's methods; the path has more
+            headers["Allow"] = ", ".join(responses.allowed_methods(app, request.url.path))
+        return JSONResponse(status_code=exc.status_code, headers=headers or None,
+                            content={"detail": _http_errors(exc)})
+
     @app.exception_handler(RequestValidationError)
     async def _invalid_request(_request: Request, exc: RequestValidationError) -> JSONResponse:
         return JSONResponse(status_code=422, content={"detail": _errors(list(exc.errors()))})
@@ -145,4 +168,5 @@ def create_app(settings: Settings | None = None) -> FastAPI:
 
     if settings.frontend_dir is not None and (settings.frontend_dir / "index.html").is_file():
         mount_dashboard(app, settings.frontend_dir)
+    responses.install(app, settings)
     return app

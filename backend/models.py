@@ -19,10 +19,32 @@ from sqlalchemy import (
     UniqueConstraint,
 )
 from sqlalchemy.orm import DeclarativeBase, Mapped, mapped_column, relationship
+from sqlalchemy.types import TypeDecorator
 
 
 def utcnow() -> datetime:
     return datetime.now(UTC)
+
+
+class UTCDateTime(TypeDecorator):
+    """A timestamp that is always read back as UTC, with its offset, from every database.
+
+    SQLite has no time zones: it gives back a naive datetime, which the API would send
+    without an offset and a browser would then read as *local* time. Values are stored in
+    UTC and read back aware, so SQLite and Postgres answer the same RFC 3339 string."""
+
+    impl = DateTime(timezone=True)
+    cache_ok = True
+
+    def process_bind_param(self, value: datetime | None, dialect) -> datetime | None:
+        if value is not None and value.tzinfo is not None:
+            value = value.astimezone(UTC)
+        return value
+
+    def process_result_value(self, value: datetime | None, dialect) -> datetime | None:
+        if value is None:
+            return None
+        return value.replace(tzinfo=UTC) if value.tzinfo is None else value.astimezone(UTC)
 
 
 class Base(DeclarativeBase):
@@ -44,11 +66,11 @@ class Run(Base):
     tags: Mapped[list[Any]]
     notes: Mapped[str] = mapped_column(Text, default="")
     error: Mapped[str | None] = mapped_column(Text)
-    created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
-    updated_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow,
+    created_at: Mapped[datetime] = mapped_column(UTCDateTime(), default=utcnow)
+    updated_at: Mapped[datetime] = mapped_column(UTCDateTime(), default=utcnow,
                                                  onupdate=utcnow)
-    started_at: Mapped[datetime | None] = mapped_column(DateTime(timezone=True))
-    finished_at: Mapped[datetime | None] = mapped_column(DateTime(timezone=True))
+    started_at: Mapped[datetime | None] = mapped_column(UTCDateTime())
+    finished_at: Mapped[datetime | None] = mapped_column(UTCDateTime())
     generations_done: Mapped[int] = mapped_column(Integer, default=0)
     frames_total: Mapped[int] = mapped_column(BigInteger, default=0)
     best_score: Mapped[float | None] = mapped_column(Float)
@@ -89,7 +111,7 @@ class Generation(Base):
     evaluation_wall_s: Mapped[float] = mapped_column(Float)
     validation_wall_s: Mapped[float] = mapped_column(Float)
     decode_wall_s: Mapped[float] = mapped_column(Float)
-    created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
+    created_at: Mapped[datetime] = mapped_column(UTCDateTime(), default=utcnow)
 
     run: Mapped[Run] = relationship(back_populates="generations")
 
@@ -107,7 +129,7 @@ class Elite(Base):
     validation_seeds: Mapped[list[Any]]
     validation_returns: Mapped[list[Any]]
     numerics: Mapped[dict[str, Any]]
-    created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
+    created_at: Mapped[datetime] = mapped_column(UTCDateTime(), default=utcnow)
 
 
 class WeightStat(Base):
@@ -138,8 +160,8 @@ class Replay(Base):
     recorded_returns: Mapped[list[Any] | None] = mapped_column(JSON)
     frames: Mapped[int | None] = mapped_column(BigInteger)
     error: Mapped[str | None] = mapped_column(Text)
-    created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
-    finished_at: Mapped[datetime | None] = mapped_column(DateTime(timezone=True))
+    created_at: Mapped[datetime] = mapped_column(UTCDateTime(), default=utcnow)
+    finished_at: Mapped[datetime | None] = mapped_column(UTCDateTime())
     # The first episode rendered to an animated GIF by the worker (None: not rendered).
     video: Mapped[bytes | None] = mapped_column(LargeBinary, deferred=True)
     video_frames: Mapped[int | None] = mapped_column(Integer)
@@ -164,4 +186,4 @@ class ChunkResult(Base):
     wall_s: Mapped[float] = mapped_column(Float)
     decode_s: Mapped[float] = mapped_column(Float)
     worker: Mapped[str] = mapped_column(String(200))
-    created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
+    created_at: Mapped[datetime] = mapped_column(UTCDateTime(), default=utcnow)

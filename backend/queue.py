@@ -19,6 +19,12 @@ JOB_PREFIX = "hne"
 log = logging.getLogger(__name__)
 
 
+def alive_key(worker_name: str) -> str:
+    """Set by each worker incarnation's heartbeat thread with a short TTL: gone soon after a
+    kill, and never renewed by a restarted process (it is another incarnation, another name)."""
+    return f"{JOB_PREFIX}:alive:{worker_name}"
+
+
 def run_job_prefix(run_id: int) -> str:
     return f"{JOB_PREFIX}-{run_id}-"  # RQ ids allow letters, digits, _ and -
 
@@ -65,6 +71,7 @@ def drop_jobs(settings: Settings, run_id: int) -> int:
     if not settings.redis_url:
         return 0
     from redis.exceptions import RedisError
+    from rq.exceptions import InvalidJobOperation, NoSuchJobError
     from rq.job import Job
 
     try:
@@ -73,8 +80,10 @@ def drop_jobs(settings: Settings, run_id: int) -> int:
         dropped = 0
         for job_id in queue.get_job_ids():
             if job_id.startswith(prefix):
-                job = Job.fetch(job_id, connection=queue.connection)
-                job.cancel()
+                try:
+                    Job.fetch(job_id, connection=queue.connection).cancel()
+                except (NoSuchJobError, InvalidJobOperation):
+                    continue  # gone meanwhile, or cancelled already (a repeated cancel)
                 dropped += 1
         return dropped
     except RedisError as exc:
@@ -107,7 +116,7 @@ def status(settings: Settings) -> dict:
                 "state": worker.get_state(), "current_job": job.id if job else None,
                 "last_heartbeat": worker.last_heartbeat.isoformat()
                 if worker.last_heartbeat else None,
-                "alive": bool(connection.exists(f"{JOB_PREFIX}:alive:{worker.name}")),
+                "alive": bool(connection.exists(alive_key(worker.name))),
             })
         failed_registry = FailedJobRegistry(queue=queue)
         failed = []

@@ -9,6 +9,7 @@ from typing import Annotated, Any, Literal
 from pydantic import AliasChoices, BaseModel, ConfigDict, Field
 
 from worker.evolution.config import RunConfig
+from worker.evolution.presets import PRESETS
 
 NAME_MAX = 200
 TAG_MAX = 64
@@ -26,7 +27,9 @@ class RunCreate(_Body):
     tags: list[str] = Field(default_factory=list, max_length=TAGS_MAX,
                             description="Free labels to filter by.")
     notes: str = Field("", max_length=10_000, description="Free text.")
-    preset: str | None = Field(None, description="Start from this preset (GET /presets).")
+    preset: str | None = Field(None, description="Start from this preset (GET /presets).",
+                               json_schema_extra={"anyOf": [{"enum": list(PRESETS)},
+                                                            {"type": "null"}]})
     config: dict[str, Any] | None = Field(
         None, description="A full run config, or overrides on the preset (see GET "
         "/schema/config).")
@@ -160,6 +163,11 @@ class CompareRequest(_Body):
     points: int = Field(200, ge=2, le=2000, description="Points of the common frames grid.")
     test: Literal["welch", "mannwhitney"] = Field("welch", description="Significance test.")
 
+    # At least one run id or group: the document says so, so a client knows before sending.
+    model_config = ConfigDict(extra="forbid", json_schema_extra={"anyOf": [
+        {"required": ["runs"], "properties": {"runs": {"minItems": 1}}},
+        {"required": ["groups"], "properties": {"groups": {"minItems": 1}}}]})
+
 
 class HealthPublic(BaseModel):
     status: str
@@ -177,7 +185,15 @@ class ReplayCreate(_Body):
     episodes: int | None = Field(None, ge=1, description="Episodes to run (default: the "
                                  "recorded validation episodes).")
     seeds: list[Annotated[int, Field(ge=0, le=2**31 - 1)]] | None = Field(
-        None, max_length=10_000, description="Episode seeds to use instead of the recorded.")
+        None, min_length=1, max_length=10_000,
+        description="Episode seeds to use instead of the recorded.")
+
+    # Exactly one of an uploaded elite and a run: the document says so too.
+    model_config = ConfigDict(extra="forbid", json_schema_extra={"oneOf": [
+        {"required": ["elite"], "properties": {"elite": {"type": "object"}},
+         "not": {"required": ["run_id"], "properties": {"run_id": {"type": "integer"}}}},
+        {"required": ["run_id"], "properties": {"run_id": {"type": "integer"}},
+         "not": {"required": ["elite"], "properties": {"elite": {"type": "object"}}}}]})
 
 
 class ReplayPublic(BaseModel):
@@ -197,3 +213,17 @@ class ReplayPublic(BaseModel):
     video_frames: int | None = None
     created_at: datetime
     finished_at: datetime | None
+
+
+class ErrorItem(BaseModel):
+    field: str = Field(description="Where the problem is: a body or query field ('config.sigma'"
+                       "), 'body', 'path', 'Authorization' or 'request'.")
+    message: str = Field(description="What is wrong, in words.")
+    type: str = Field(description="A machine-readable kind, e.g. 'greater_than' or "
+                      "'NotFoundError'.")
+
+
+class ErrorPublic(BaseModel):
+    """Every 4xx answer of the API has this one shape."""
+
+    detail: list[ErrorItem]

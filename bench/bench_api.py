@@ -51,6 +51,16 @@ def synthetic_report(index: int, population: int, rng: np.random.Generator,
         decode_wall_s=0.01, genome_size=4610, policy_params=4610, done=False)
 
 
+def store_synthetic(session, run_id: int, report: GenerationReport) -> None:
+    """Store a synthetic generation the way a gather does (``crud.advance_run``), with a
+    minimal state: production also writes the population's state, which this leaves out."""
+    if report.generation == 0:
+        crud.init_state(session, run_id, {"generation": 0, "phase": "validate"})
+    assert crud.advance_run(session, run_id, report.generation, "validate",
+                            {"generation": report.generation + 1, "phase": "validate"},
+                            report)
+
+
 def server_ms(client: TestClient, method: str, path: str, **kwargs) -> float:
     times = []
     for _ in range(REPEATS):
@@ -71,16 +81,16 @@ def run_backend(url: str, generations: int, population: int) -> list[list[str]]:
         start = time.perf_counter()
         with app.state.sessions() as session:
             for g in range(generations):
-                crud.record_generation(session, run_ids[0],
-                                       synthetic_report(g, population, rng, 10_000))
+                store_synthetic(session, run_ids[0],
+                                synthetic_report(g, population, rng, 10_000))
         ingest_s = time.perf_counter() - start
         rows.append([f"ingest {generations:,} generations (N={population:,})",
                      f"{ingest_s * 1e3 / generations:.2f} ms each", "", ""])
         with app.state.sessions() as session:
             for run_id in run_ids[1:]:
                 for g in range(100):
-                    crud.record_generation(session, run_id,
-                                           synthetic_report(g, 16, rng, 10_000 + run_id))
+                    store_synthetic(session, run_id,
+                                    synthetic_report(g, 16, rng, 10_000 + run_id))
             for i in range(LIST_RUNS - COMPARE_RUNS):
                 session.add(crud._new_run(crud.resolve_config(None, {"seed": i}), f"x{i}",
                                           None, [], ""))
@@ -116,8 +126,8 @@ def main() -> None:
         body += f"**{name}**\n\n" + table(["operation", "server time (median)", "goal",
                                             "met"], rows) + "\n\n"
     body += (f"Median of {REPEATS} calls each, timed by the app itself (`Server-Timing`). "
-             "Ingest goes through `crud.record_generation` (one transaction per generation, "
-             "as the queue stores them), including the fitness array and the elite.")
+             "Ingest goes through `crud.advance_run`, as a gather does (one transaction per "
+             "generation), including the fitness array and the elite, with a minimal state.")
     write_section("api", "REST API: ingest and reads", body)
 
 

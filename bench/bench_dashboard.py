@@ -23,14 +23,13 @@ from pathlib import Path
 import numpy as np
 from fastapi.testclient import TestClient
 
-from backend import crud
 from backend.main import create_app
 from backend.settings import Settings
 from tests.frontend.factories import chromium
 from tests.worker.factories import free_port, wait_healthy
 
 from _markdown import table, write_section
-from bench_api import synthetic_report
+from bench_api import store_synthetic, synthetic_report
 
 LOADS = 7
 GOAL_MS = 1000.0
@@ -49,8 +48,8 @@ def fill(database_url: str, generations: int) -> list[int]:
         with app.state.sessions() as session:
             for run_id, count in zip(ids, (10, generations), strict=True):
                 for g in range(count):
-                    crud.record_generation(session, run_id,
-                                           synthetic_report(g, POPULATION, rng, 10_000))
+                    store_synthetic(session, run_id,
+                                    synthetic_report(g, POPULATION, rng, 10_000))
     return ids
 
 

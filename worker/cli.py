@@ -301,12 +301,17 @@ def _worker(args: argparse.Namespace) -> int:
     return 0
 
 
+SERVE_GRACE_S = 3
+
+
 def _serve(args: argparse.Namespace) -> int:
     import uvicorn
 
     from backend.main import create_app
 
-    uvicorn.run(create_app(), host=args.host, port=args.port, log_level="info")
+    # Open event streams never end by themselves: give them a moment, not the whole stop.
+    uvicorn.run(create_app(), host=args.host, port=args.port, log_level="info",
+                timeout_graceful_shutdown=SERVE_GRACE_S)
     return 0
 
 

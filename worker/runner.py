@@ -6,30 +6,45 @@ own: a heartbeat (a key with a ``ALIVE_TTL_S`` expiry, renewed every ``HEARTBEAT
 worker killed in the middle of a long chunk is known dead within seconds (RQ's own worker key
 is given the job's whole timeout when a job starts), and the reconciler, which re-enqueues
 whatever an active run is missing.
+
+Every process is its own **incarnation**: its RQ name is the name it was given (a stable slot
+such as ``host-local-1``) plus its pid and a random suffix. A worker restarted after a kill is
+therefore never mistaken for its dead predecessor: RQ accepts its registration (the dead one's
+key lives on for the job's whole timeout), and the dead one's heartbeat key, by which its jobs
+are judged, stays gone. On SIGTERM a worker abandons the chunk in progress (it is re-run later,
+exactly as after a kill) instead of finishing it, so that stopping takes seconds, not a chunk.
 """
 
 from __future__ import annotations
 
 import logging
 import os
+import secrets
 import socket
 import threading
-import uuid
+import time
 
 from redis import Redis
-from rq import SimpleWorker
+from rq import SimpleWorker, worker_registration
 
-from backend.queue import QUEUE_NAME
+from backend.queue import QUEUE_NAME, alive_key
 from backend.settings import Settings
 
 WORKER_TTL_S = 15
-ALIVE_TTL_S = 10
+ALIVE_TTL_S = 6
 HEARTBEAT_S = 2
-RECONCILE_S = 10  # with ALIVE_TTL_S: a killed worker's chunk runs again within ~20 s
+RECONCILE_S = 5  # with ALIVE_TTL_S: a killed worker's chunk runs again within ~11 s
 RECONCILE_LOCK = "hne:reconciler-lock"
 PARENT_ENV = "HNE_SUPERVISOR_PID"  # set by `hne up`: exit when that process is gone
 
 log = logging.getLogger("hne.worker")
+
+
+def incarnation_name(slot: str | None) -> str:
+    """This process's worker name: the slot (default: the host) plus its pid and a random tag.
+
+    Unique to the process, so that liveness and job ownership are judged per incarnation."""
+    return f"{slot or socket.gethostname()}-{os.getpid()}-{secrets.token_hex(3)}"
 
 
 class HNEWorker(SimpleWorker):
@@ -39,25 +54,61 @@ class HNEWorker(SimpleWorker):
         kwargs.setdefault("worker_ttl", WORKER_TTL_S)
         super().__init__(*args, **kwargs)
         self._stop = threading.Event()
+        self._born = False
+
+    def register_birth(self) -> None:
+        super().register_birth()
+        self._born = True
+
+    def register_death(self) -> None:
+        self._born = False
+        super().register_death()
+
+    def request_stop(self, signum, frame) -> None:
+        """Warm shutdown, made quick: the chunk in progress is abandoned (see worker.tasks)."""
+        from worker import tasks
+
+        tasks.context().stopping.set()
+        super().request_stop(signum, frame)
 
     def start_background(self) -> None:
         threading.Thread(target=self._beat, name="hne-heartbeat", daemon=True).start()
         threading.Thread(target=self._reconcile, name="hne-reconciler", daemon=True).start()
 
-    def _beat(self) -> None:
-        from worker.tasks import alive_key
+    def beat_once(self) -> None:
+        """Renew this incarnation's liveness key (before RQ's registration, and then often).
 
-        key = alive_key(self.name)
+        After a FLUSHALL or a restart of Redis the worker still works, but RQ no longer lists
+        it (its registration is gone and RQ writes it only at birth): registered again here,
+        so that the queue page and the reconciler see every worker that is alive."""
+        with self.connection.pipeline() as pipeline:
+            pipeline.set(alive_key(self.name), "1", ex=ALIVE_TTL_S)
+            pipeline.sismember(self.redis_workers_keys, self.key)
+            listed = pipeline.execute()[1]
+        if self._born and not listed:
+            with self.connection.pipeline() as pipeline:
+                pipeline.hset(self.key, mapping=self.serialize())
+                worker_registration.register(self, pipeline)
+                pipeline.expire(self.key, self.worker_ttl + 60)
+                pipeline.execute()
+
+    def _beat(self) -> None:
         parent = os.environ.get(PARENT_ENV)
+        failing = False
         while True:
             if parent is not None and os.getppid() != int(parent):
                 # The supervisor (`hne up`) is gone: leave now. Work in flight is lost, and
                 # the reconciler of whichever worker runs next re-enqueues it.
                 os._exit(0)
             try:
-                self.connection.set(key, "1", ex=ALIVE_TTL_S)
-            except Exception as exc:  # Redis away: the worker retries; the loop must not die
-                log.warning("heartbeat failed: %s", exc)
+                self.beat_once()
+                if failing:
+                    log.warning("heartbeat restored")
+                failing = False
+            except Exception as exc:  # Redis away: retried quietly; the loop must not die
+                if not failing:
+                    log.warning("heartbeat failed (retrying every %s s): %s", HEARTBEAT_S, exc)
+                failing = True
             if self._stop.wait(HEARTBEAT_S):
                 return
 
@@ -68,7 +119,9 @@ class HNEWorker(SimpleWorker):
             try:
                 if self.connection.set(RECONCILE_LOCK, self.name, nx=True,
                                        px=RECONCILE_S * 1000):
-                    for action in tasks.reconcile():
+                    # Redis alone first: a database that is down must not keep dead
+                    # incarnations listed as busy workers.
+                    for action in [*tasks.bury_dead_workers(), *tasks.reconcile()]:
                         log.debug("reconcile: %s", action)
             except Exception as exc:  # logged; the next round tries again
                 log.warning("reconcile failed: %s", exc)
@@ -82,17 +135,44 @@ def run_worker(settings: Settings, name: str | None = None, burst: bool = False)
 
     torch.set_num_threads(1)
     import gymnasium  # noqa: F401  (loaded once, not in the first job)
+    from redis.exceptions import ConnectionError as RedisConnectionError
 
     from worker import tasks
 
     if not settings.redis_url:
         raise SystemExit("hne worker: set REDIS_URL (or --redis-url)")
     connection = Redis.from_url(settings.redis_url)
-    name = name or f"{socket.gethostname()}-{os.getpid()}-{uuid.uuid4().hex[:6]}"
-    tasks.configure(settings, connection, name=name)
-    worker = HNEWorker([QUEUE_NAME], connection=connection, name=name)
-    worker.start_background()
-    try:
-        worker.work(burst=burst, logging_level="WARNING")
-    finally:
-        worker.stop_background()
+    ctx = tasks.configure(settings, connection, name=incarnation_name(name))
+    while True:
+        worker = HNEWorker([QUEUE_NAME], connection=connection, name=ctx.name)
+        try:
+            worker.beat_once()  # alive before RQ lists it: a reconciler never judges it dead
+        except Exception as exc:
+            log.warning("first heartbeat failed (Redis not up yet?): %s", exc)
+        worker.start_background()
+        try:
+            worker.work(burst=burst, logging_level="WARNING")
+            return
+        except RedisConnectionError as exc:
+            # Redis went away while RQ was finishing a job. The job's work is in the
+            # database or will be re-run; this process lives on (its envs and caches stay
+            # warm) as a new incarnation once Redis answers again.
+            log.warning("lost Redis while finishing a job (%s); starting again as a new "
+                        "incarnation when it is back", exc)
+        finally:
+            worker.stop_background()
+        if ctx.stopping.is_set():
+            return
+        _wait_for_redis(connection)
+        ctx.name = incarnation_name(name)
+
+
+def _wait_for_redis(connection: Redis, most_s: float = 30.0) -> None:
+    delay = 0.25
+    while True:
+        try:
+            connection.ping()
+            return
+        except Exception:
+            time.sleep(delay)
+            delay = min(most_s, delay * 2)

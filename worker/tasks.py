@@ -15,6 +15,7 @@ is deterministic, a retried chunk gives the same numbers, so the end result is t
 from __future__ import annotations
 
 import functools
+import threading
 import traceback
 from collections import OrderedDict
 from collections.abc import Callable
@@ -22,17 +23,18 @@ from dataclasses import dataclass, field
 from typing import Any, NamedTuple
 
 from redis import Redis
-from rq import Queue
+from rq import Queue, Worker
 from rq.job import Job, JobStatus
+from rq.worker_registration import clean_worker_registry
 from sqlalchemy.orm import Session, sessionmaker
 
 from backend import crud
 from backend.db import make_engine, session_factory
 from backend.queue import (
-    JOB_PREFIX,
     QUEUE_NAME,
     REPLAY_TASK,
     START_TASK,
+    alive_key,
     replay_job_id,
     run_job_prefix,
 )
@@ -43,7 +45,7 @@ from worker.evolution.evaluation import EvaluationResult, Evaluator
 from worker.evolution.exceptions import EvaluationInterrupted
 from worker.evolution.ga import DeepGA, EvaluationTask, GAState
 from worker.evolution.loop import with_diagnostics
-from worker.evolution.reports import GenerationReport
+from worker.evolution.reports import GenerationReport, TestReport
 from worker.numerics import numerics_profile
 
 CHUNK_TASK = "worker.tasks.evaluate_chunk"
@@ -81,6 +83,9 @@ class WorkerContext:
     evaluators: OrderedDict[str, Evaluator] = field(default_factory=OrderedDict)
     phases: OrderedDict[tuple[int, str, int, str], ParsedPhase] = field(
         default_factory=OrderedDict)
+    # Set on SIGTERM: the chunk in progress stops within tenths of a second, unstored, and is
+    # run again later by whichever worker takes it (as after a kill), so stopping is quick.
+    stopping: threading.Event = field(default_factory=threading.Event)
 
     @property
     def queue(self) -> Queue:
@@ -178,9 +183,12 @@ def evaluate_chunk(run_id: int, generation: int, phase: str, chunk: int) -> str:
     config = loaded.config
     part = loaded.task.chunks(config.chunk_size_for(phase))[chunk]
     try:
-        result = ctx.evaluator(config).evaluate(part.genomes, part.seeds,
-                                                should_stop=lambda: _stopped(ctx, run_id))
+        result = ctx.evaluator(config).evaluate(
+            part.genomes, part.seeds,
+            should_stop=lambda: ctx.stopping.is_set() or _stopped(ctx, run_id))
     except EvaluationInterrupted:
+        if ctx.stopping.is_set():
+            return "interrupted: the worker is stopping (the chunk runs again elsewhere)"
         return f"interrupted: run {run_id} is no longer active"
     with ctx.sessions() as session:
         stored = crud.store_chunk(session, run_id, generation, phase, chunk,
@@ -207,13 +215,8 @@ def gather(run_id: int, generation: int, phase: str) -> str:
         EvaluationResult(returns=c.returns, frames=c.frames, steps=c.steps, wall_s=c.wall_s,
                          decode_s=c.decode_s, lengths=c.lengths)
         for c in (chunks[k] for k in range(n_chunks))])
-    new_state, report = algorithm.tell(state, task, result)
-    if isinstance(report, GenerationReport):
-        report = with_diagnostics(ctx.evaluator(config), report)
-    with ctx.sessions() as session:
-        advanced = crud.advance_run(session, run_id, generation, phase,
-                                    new_state.model_dump(mode="json"), report,
-                                    numerics_profile())
+    new_state, _, advanced = tell_and_store(ctx.sessions, ctx.evaluator(config), run_id,
+                                            algorithm, state, task, result)
     if not advanced:
         return "duplicate dropped"
     if new_state.done:
@@ -224,6 +227,26 @@ def gather(run_id: int, generation: int, phase: str) -> str:
         if not _is_infrastructure(error):
             raise
         return f"advanced; the reconciler enqueues the next phase ({type(error).__name__})"
+
+
+def tell_and_store(sessions: sessionmaker[Session], evaluator: Evaluator, run_id: int,
+                   algorithm: DeepGA, state: GAState, task: EvaluationTask,
+                   result: EvaluationResult
+                   ) -> tuple[GAState, GenerationReport | TestReport | None, bool]:
+    """Tell the algorithm a phase's result and store the outcome in one transaction.
+
+    The one path by which generations reach the database: the gather job takes it, and so
+    do the tests' factories, so that a test of stored results says something about
+    production. The new state, the phase's report, and False when the run had moved past
+    that phase (a duplicate gather: nothing stored)."""
+    new_state, report = algorithm.tell(state, task, result)
+    if isinstance(report, GenerationReport):
+        report = with_diagnostics(evaluator, report)
+    with sessions() as session:
+        advanced = crud.advance_run(session, run_id, state.generation, state.phase.value,
+                                    new_state.model_dump(mode="json"), report,
+                                    numerics_profile())
+    return new_state, report, advanced
 
 
 def replay(replay_id: int) -> str:
@@ -286,11 +309,6 @@ def _fail(ctx: WorkerContext, run_id: int, where: str) -> None:
 
 # -- enqueueing and reconciling ----------------------------------------------------------
 
-def alive_key(worker_name: str) -> str:
-    """Set by each worker's heartbeat thread with a short TTL: gone soon after a kill."""
-    return f"{JOB_PREFIX}:alive:{worker_name}"
-
-
 def _live(job: Job | None, connection: Redis) -> bool:
     """A job that will still run: waiting, or started on a worker that is alive."""
     if job is None:
@@ -343,12 +361,41 @@ def enqueue_phase(run_id: int) -> str:
                for k in range(n_chunks) if k not in done]
     chunk_jobs = [job for job, _ in ensured]
     renewed = sum(new for _, new in ensured)
+    gather_id = job_id(run_id, g, phase, "gather")
     # A re-created chunk job loses the old one's dependents: the gather must be renewed too.
-    _, gather_new = _ensure(ctx, job_id(run_id, g, phase, "gather"), GATHER_TASK,
-                            (run_id, g, phase), depends_on=chunk_jobs, renew=renewed > 0)
+    # So must a gather still deferred when every chunk is stored: RQ releases a dependent
+    # only when each dependency *job* finishes, and a chunk whose worker was killed between
+    # storing its result and reporting to RQ never does (or its job hash is gone).
+    stuck = not chunk_jobs and _deferred(gather_id, ctx.connection)
+    _, gather_new = _ensure(ctx, gather_id, GATHER_TASK, (run_id, g, phase),
+                            depends_on=chunk_jobs, renew=renewed > 0 or stuck)
     if not renewed and not gather_new:
         return f"{phase} {g}: all {len(chunk_jobs)} pending job(s) alive"
+    if stuck and not renewed:
+        return f"enqueued {phase} {g}: the gather (all chunks stored, it was still deferred)"
     return f"enqueued {phase} {g}: {renewed} chunk(s) and the gather"
+
+
+def _deferred(job_id_: str, connection: Redis) -> bool:
+    job = _fetch(job_id_, connection)
+    return job is not None and job.get_status(refresh=True) == JobStatus.DEFERRED
+
+
+def bury_dead_workers() -> list[str]:
+    """Register the death of every listed worker whose incarnation has no heartbeat.
+
+    A SIGKILLed worker never unregisters: RQ keeps its key for the job's whole timeout (24 h
+    here) and lists it as busy. Its jobs are judged dead by the heartbeat already; this
+    clears the listing with RQ's own helpers (``register_death``, ``clean_worker_registry``).
+    Each worker sets its heartbeat before it registers with RQ, so a new one is never buried."""
+    ctx = context()
+    buried = []
+    for worker in Worker.all(connection=ctx.connection):
+        if worker.name != ctx.name and not ctx.connection.exists(alive_key(worker.name)):
+            worker.register_death()
+            buried.append(f"worker {worker.name}: no heartbeat, registered dead")
+    clean_worker_registry(ctx.queue)
+    return buried
 
 
 def reconcile() -> list[str]:
@@ -373,5 +420,5 @@ def reconcile() -> list[str]:
     return actions
 
 
-__all__ = ["alive_key", "configure", "enqueue_phase", "evaluate_chunk", "gather", "reconcile",
-           "replay", "start_run"]
+__all__ = ["bury_dead_workers", "configure", "enqueue_phase", "evaluate_chunk", "gather",
+           "reconcile", "replay", "start_run", "tell_and_store"]

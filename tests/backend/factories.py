@@ -2,17 +2,21 @@
 
 from __future__ import annotations
 
+import time
 import uuid
 from collections.abc import Iterator
 from contextlib import contextmanager
 
 import psycopg
 from fastapi.testclient import TestClient
+from sqlalchemy.orm import Session, sessionmaker
 
 from backend.main import create_app
 from backend.settings import Settings
 from worker.evolution import loop
 from worker.evolution.config import RunConfig
+from worker.evolution.evaluation import Evaluator
+from worker.evolution.ga import DeepGA
 from worker.evolution.reports import GenerationReport
 
 POSTGRES_ADMIN = "postgresql://root@127.0.0.1:5432/test"
@@ -53,15 +57,36 @@ def tiny_config(**overrides) -> dict:
 
 
 def evolve_reports(config: dict) -> list[GenerationReport]:
-    """Real generation reports of the engine for a config (as a worker would store them)."""
+    """Real generation reports of the engine for a config (what the in-process loop yields)."""
     return [r for r in loop.run(RunConfig.model_validate(config))
             if isinstance(r, GenerationReport)]
 
 
-def ingest(client: TestClient, run_id: int, reports: list[GenerationReport]) -> None:
-    """Store reports the way the queue's gather job will: through the crud layer."""
-    from backend import crud
+def evolve_into(sessions: sessionmaker[Session], run_id: int, pace_s: float = 0.0
+                ) -> list[GenerationReport]:
+    """Evolve a stored run to its end in this process, storing every phase through the path
+    the queue's gather job takes (``worker.tasks.tell_and_store``); the reports it stored.
 
-    with client.app.state.sessions() as session:
-        for report in reports:
-            crud.record_generation(session, run_id, report, numerics={"torch": "test"})
+    ``pace_s``: a pause before each phase is stored, for tests of live streams."""
+    from backend import crud
+    from worker.tasks import tell_and_store
+
+    with sessions() as session:
+        config = RunConfig.model_validate(crud.get_run(session, run_id).config)
+    algorithm, evaluator = DeepGA(config), Evaluator(config)
+    state = algorithm.init()
+    with sessions() as session:
+        crud.init_state(session, run_id, state.model_dump(mode="json"))
+    stored = []
+    while not state.done:
+        task = algorithm.ask(state)
+        result = loop.evaluate_task(evaluator, task, config.chunk_size_for(task.phase))
+        time.sleep(pace_s)
+        new_state, report, advanced = tell_and_store(sessions, evaluator, run_id, algorithm,
+                                                     state, task, result)
+        assert advanced, f"run {run_id} was not in phase {state.phase} {state.generation}"
+        if isinstance(report, GenerationReport):
+            stored.append(report)
+        state = new_state
+    evaluator.close()
+    return stored

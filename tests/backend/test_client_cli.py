@@ -12,10 +12,9 @@ from pathlib import Path
 import httpx
 import pytest
 
-from backend import crud
 from backend.client import ClientError, HNEClient
 from backend.db import make_engine, session_factory
-from tests.backend.factories import evolve_reports, tiny_config
+from tests.backend.factories import evolve_into, tiny_config
 from tests.worker.factories import free_port
 
 HNE = [sys.executable, "-m", "worker.cli"]
@@ -72,9 +71,8 @@ def test_runs_verbs_submit_list_show_control_and_download(server, tmp_path):
     # A worker stores the results of run 1 in the shared database; the API serves them.
     results = json.loads(_hne(base, "runs", "show", "1").stdout)
     engine = make_engine(url)
-    with session_factory(engine)() as session:
-        for report in evolve_reports(results["config"]):
-            crud.record_generation(session, 1, report)
+    assert results["status"] == "queued"
+    evolve_into(session_factory(engine), 1)
     engine.dispose()
     out = tmp_path / "elite.json"
     downloaded = _hne(base, "runs", "download", "1", "--out", str(out))

@@ -11,7 +11,7 @@ import time
 import torch
 from safetensors.torch import load
 
-from tests.backend.factories import evolve_reports, ingest, make_client, tiny_config
+from tests.backend.factories import evolve_into, make_client, tiny_config
 from worker.evolution.decoding import Decoder
 from worker.evolution.elite_file import load_elite
 from worker.evolution.encoding import build_encoding
@@ -20,9 +20,7 @@ from worker.evolution.evaluation import Evaluator
 
 def _run_with_results(client, config: dict, **body) -> tuple[int, list]:
     run_id = client.post("/api/v1/runs", json={"config": config, **body}).json()["id"]
-    reports = evolve_reports(client.get(f"/api/v1/runs/{run_id}").json()["config"])
-    ingest(client, run_id, reports)
-    return run_id, reports
+    return run_id, evolve_into(client.app.state.sessions, run_id)
 
 
 def test_generations_are_stored_and_served_as_the_engine_reported_them(database_url):
@@ -43,10 +41,14 @@ def test_generations_are_stored_and_served_as_the_engine_reported_them(database_
         assert "fitness" not in since["items"][0]  # arrays only when asked for
 
 
-def test_storing_a_generation_twice_counts_it_once(database_url):
+def test_a_repeated_gather_of_a_stored_phase_counts_nothing_twice(database_url):
+    from backend import crud
+
     with make_client(database_url) as client:
         run_id, reports = _run_with_results(client, tiny_config())
-        ingest(client, run_id, reports[:2])
+        with client.app.state.sessions() as session:  # a late duplicate of generation 1's
+            assert not crud.advance_run(session, run_id, 1, "validate", {"generation": 2,
+                                        "phase": "evaluate"}, reports[1])
         assert client.get(f"/api/v1/runs/{run_id}/generations").json()["total"] == 3
         assert len(client.get(f"/api/v1/runs/{run_id}/elites").json()) == 3
 
@@ -132,7 +134,7 @@ def test_compare_two_groups_gives_bands_and_a_significance_test(database_url):
     assert body["final_scores"]["pairs"][0]["test"] == "welch"
     assert len(body["groups"]["ga"]) == 3
     json.dumps(body, allow_nan=False)
-    assert unknown.status_code == 422 and unknown.json()["detail"][0]["field"] == "groups"
+    assert unknown.status_code == 404 and unknown.json()["detail"][0]["field"] == "groups"
     assert empty.status_code == 422
 
 
@@ -152,12 +154,9 @@ def test_run_stream_delivers_every_generation_in_order_as_it_is_stored(database_
     with make_client(database_url) as client:
         run_id = client.post("/api/v1/runs", json={"config": tiny_config(max_generations=5)}
                              ).json()["id"]
-        reports = evolve_reports(client.get(f"/api/v1/runs/{run_id}").json()["config"])
 
         def store_slowly() -> None:
-            for report in reports:
-                time.sleep(0.3)
-                ingest(client, run_id, [report])
+            evolve_into(client.app.state.sessions, run_id, pace_s=0.15)
 
         writer = threading.Thread(target=store_slowly)
         events = []

@@ -16,7 +16,7 @@ from hypothesis import HealthCheck, settings
 from backend.main import create_app
 from backend.migrate import upgrade
 from backend.settings import Settings
-from tests.backend.factories import evolve_reports, tiny_config
+from tests.backend.factories import evolve_into, tiny_config
 
 EXAMPLES_PER_OPERATION = 25
 
@@ -34,8 +34,7 @@ def _seed_database() -> None:
         for seed in (1, 2):
             (run,) = crud.create_runs(session, RunCreate(config=tiny_config(seed=seed),
                                                          group="seeded"), app.state.settings)
-            for report in evolve_reports(run.config):
-                crud.record_generation(session, run.id, report)
+            evolve_into(app.state.sessions, run.id)
         crud.create_runs(session, RunCreate(name="queued"), app.state.settings)
 
 

@@ -28,6 +28,8 @@ class System:
 
     base: str  # http://127.0.0.1:<port>
     api: httpx.Client
+    directory: Path
+    process: subprocess.Popen
 
     def create_run(self, **body) -> dict:
         response = self.api.post("/runs", json=body)
@@ -51,7 +53,7 @@ def running_system(directory: Path, workers: int = 1) -> Iterator[System]:
     try:
         wait_healthy(f"{base}/api/v1")
         with httpx.Client(base_url=f"{base}/api/v1", timeout=30) as client:
-            yield System(base, client)
+            yield System(base, client, directory, process)
     finally:
         stop(process, timeout=60)  # `hne up` waits for its workers' jobs
         log.close()

@@ -164,3 +164,41 @@ def test_chart_builders_are_pure_data_to_figure_functions(browser):
     # A long run's time per generation is stacked areas: a thousand SVG bars take ~0.3 s.
     assert result["timingShort"] == ["bar:", "bar:", "scatter:"]
     assert result["timingLong"] == ["scatter:time", "scatter:time", "scatter:"]
+
+
+def test_a_run_whose_only_worker_hangs_is_shown_stalled_with_the_reason(browser, system):
+    """Last in the module: it freezes the system's worker (SIGSTOP) for a while."""
+    import os
+    import signal
+    from datetime import UTC, datetime, timedelta
+
+    from sqlalchemy import create_engine, update
+
+    from backend.models import Run
+    from tests.worker.chaos import _proc_children
+
+    (worker,) = [pid for pid, cmd in _proc_children(system.process.pid).items()
+                 if b"\0worker\0" in cmd]
+    os.kill(worker, signal.SIGSTOP)
+    try:
+        run_id = system.create_run(preset="cartpole-quick", config=QUICK)["id"]
+        # As if it had been running for two minutes when its worker hung.
+        engine = create_engine(f"sqlite:///{system.directory / 'data' / 'hne.db'}")
+        with engine.begin() as connection:
+            then = datetime.now(UTC) - timedelta(minutes=2)
+            connection.execute(update(Run).where(Run.id == run_id).values(
+                status="running", started_at=then, updated_at=then))
+        engine.dispose()
+        page = browser.open(f"#/runs/{run_id}")
+        page.wait_for_selector("#run-stall .error", timeout=30_000)
+        # The frozen worker's heartbeat expires within seconds; the banner then says so.
+        page.wait_for_function("() => document.getElementById('run-stall').textContent"
+                               ".includes('no live worker')", timeout=40_000)
+        browser.screenshot("run-stalled")
+        workers = browser.open("#/workers")
+        workers.wait_for_selector("table.active-runs tr.stalled")
+    finally:
+        os.kill(worker, signal.SIGCONT)
+    # Thawed, the worker's reconciler starts the run and it completes.
+    assert system.wait_finished(run_id)["status"] == "completed"
+    browser.assert_no_console_errors()

@@ -89,3 +89,28 @@ def test_runs_that_differ_only_in_seed_or_budget_share_one_evaluator(tmp_path):
                                                   "sigma": 0.2})) is shared
         assert ctx.evaluator(base.with_overrides({"encoding": "hyper"})) is not shared
         assert ctx.evaluator(base.with_overrides({"env": {"id": "Acrobot-v1"}})) is not shared
+
+
+def test_a_gather_left_deferred_with_every_chunk_stored_is_released_by_the_reconciler(
+        tmp_path):
+    """A worker killed after storing the last chunk but before telling RQ leaves the gather
+    deferred for ever (RQ releases it only when every dependency job finishes)."""
+    from rq.job import Job, JobStatus
+
+    database_url = f"sqlite:///{tmp_path / 'hne.db'}"
+    with redis_server(tmp_path) as redis_url:
+        app = create_app(Settings(database_url=database_url))
+        with TestClient(app) as client:
+            ctx = tasks.configure(Settings(database_url=database_url, redis_url=redis_url),
+                                  Redis.from_url(redis_url))
+            run_id = client.post("/api/v1/runs", json={"config": CONFIG}).json()["id"]
+            tasks.start_run(run_id)  # enqueues chunk0, chunk1 and the deferred gather
+            for k in (0, 1):  # both chunks stored, as by a worker killed before reporting
+                assert tasks.evaluate_chunk(run_id, 0, "evaluate", k) == "stored"
+            gather = Job.fetch(tasks.job_id(run_id, 0, "evaluate", "gather"),
+                               connection=ctx.connection)
+            assert gather.get_status(refresh=True) == JobStatus.DEFERRED
+            actions = tasks.reconcile()
+            assert any("it was still deferred" in a for a in actions), actions
+            assert gather.get_status(refresh=True) == JobStatus.QUEUED
+            assert tasks.gather(run_id, 0, "evaluate").startswith("enqueued validate 0")

@@ -11,9 +11,10 @@ from sqlalchemy import select
 
 from ... import compare as stats
 from ...deps import ReadAccess, SessionDep
-from ...exceptions import InvalidRequestError
+from ...exceptions import InvalidRequestError, NotFoundError, NotReadyError
 from ...models import Generation, Run
 from ...schemas import CompareRequest
+from ..responses import errors
 
 router = APIRouter(tags=["compare"])
 MAX_RUNS = 500
@@ -27,7 +28,7 @@ def _curve(session, run_id: int) -> tuple[np.ndarray, np.ndarray]:
             np.array([r[1] for r in rows], dtype=np.float64))
 
 
-@router.post("/compare", dependencies=[ReadAccess])
+@router.post("/compare", dependencies=[ReadAccess], responses=errors(404, 409))
 def compare(body: CompareRequest, session: SessionDep) -> dict[str, Any]:
     if not body.runs and not body.groups:
         raise InvalidRequestError("runs: give run ids or groups to compare", field="runs")
@@ -37,12 +38,12 @@ def compare(body: CompareRequest, session: SessionDep) -> dict[str, Any]:
             runs = session.scalars(select(Run).where(Run.group_name == group)
                                    .order_by(Run.id)).all()
             if not runs:
-                raise InvalidRequestError(f"groups: no runs in group {group!r}", field="groups")
+                raise NotFoundError(f"groups: no runs in group {group!r}", field="groups")
             members[group] = list(runs)
     for run_id in body.runs:
         run = session.get(Run, run_id)
         if run is None:
-            raise InvalidRequestError(f"runs: run {run_id} does not exist", field="runs")
+            raise NotFoundError(f"runs: run {run_id} does not exist", field="runs")
         members.setdefault(run.group_name or f"run {run.id}", []).append(run)
     if sum(len(v) for v in members.values()) > MAX_RUNS:
         raise InvalidRequestError(f"runs: at most {MAX_RUNS} runs at once", field="runs")
@@ -52,8 +53,8 @@ def compare(body: CompareRequest, session: SessionDep) -> dict[str, Any]:
         for run in runs:
             frames, scores = _curve(session, run.id)
             if len(frames) == 0:
-                raise InvalidRequestError(f"runs: run {run.id} has no generations yet",
-                                          field="runs")
+                raise NotReadyError(f"runs: run {run.id} has no generations yet",
+                                    field="runs")
             curves.setdefault(name, []).append((frames, scores))
             final = run.test_score if run.test_score is not None else float(scores[-1])
             finals.setdefault(name, []).append(final)
@@ -68,8 +69,8 @@ def compare(body: CompareRequest, session: SessionDep) -> dict[str, Any]:
         if len(finals) >= 2 and all(len(v) >= 2 for v in finals.values()):
             result["final_scores"] = stats.final_score_table(finals, test=body.test)
     except stats.ComparisonError as exc:
-        raise InvalidRequestError(str(exc), field="runs") from None
+        raise NotReadyError(str(exc), field="runs") from None
     if result["curves"] is None and result["final_scores"] is None:
-        raise InvalidRequestError(result["curves_note"], field="runs")
+        raise NotReadyError(result["curves_note"], field="runs")
     result["groups"] = {name: [r.id for r in runs] for name, runs in members.items()}
     return result

@@ -10,6 +10,7 @@ from worker.evolution.elite_file import EliteDocument, RecordedEpisodes
 from ... import crud
 from ...deps import GenerationIndex, ReadAccess, RunId, SessionDep
 from ...schemas import ElitePublic
+from ..responses import errors
 
 router = APIRouter(prefix="/runs/{run_id}/elites", tags=["elites"])
 
@@ -32,18 +33,20 @@ def list_elites(run_id: RunId, session: SessionDep) -> list[ElitePublic]:
             for e in crud.list_elites(session, run_id)]
 
 
-@router.get("/latest", response_model=EliteDocument, dependencies=[ReadAccess])
+@router.get("/latest", response_model=EliteDocument, dependencies=[ReadAccess],
+            responses=errors(409))
 def latest_elite(run_id: RunId, session: SessionDep) -> EliteDocument:
     return _document(session, run_id, None)
 
 
-@router.get("/{generation}", response_model=EliteDocument, dependencies=[ReadAccess])
+@router.get("/{generation}", response_model=EliteDocument, dependencies=[ReadAccess],
+            responses=errors(409))
 def get_elite(run_id: RunId, generation: GenerationIndex, session: SessionDep) -> EliteDocument:
     return _document(session, run_id, generation)
 
 
 @router.get("/{generation}/weights.safetensors", dependencies=[ReadAccess],
-            responses={200: {"content": {"application/octet-stream": {}}}})
+            responses={200: {"content": {"application/octet-stream": {}}}, **errors(409)})
 def elite_weights(run_id: RunId, generation: GenerationIndex, session: SessionDep) -> Response:
     """The decoded policy weights, one tensor per layer (the API decodes on demand)."""
     from safetensors.torch import save

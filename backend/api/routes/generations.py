@@ -4,16 +4,24 @@ from __future__ import annotations
 
 import csv
 import io
+from typing import Annotated
 
 from fastapi import APIRouter, Query
 from fastapi.responses import Response
 
 from ... import crud
 from ...deps import MAX_ID, ReadAccess, RunId, SessionDep
-from ...schemas import GenerationList, WeightStatPublic
+from ...schemas import GENERATION_FIELDS, GenerationList, WeightStatPublic
 
 router = APIRouter(prefix="/runs/{run_id}", tags=["generations"])
 MAX_POINTS = 100_000
+_NAME = "|".join(GENERATION_FIELDS)
+# The pattern is the contract: a client generated from the document never sends an unknown
+# field (the store still names an unknown one, for clients that do not read the pattern).
+Fields = Annotated[str | None, Query(
+    max_length=1000, pattern=f"^({_NAME})(,({_NAME}))*$",
+    description="Comma-separated fields (of: " + ", ".join(GENERATION_FIELDS) + "); "
+    "'fitness' adds the array.")]
 
 
 def _fields(fields: str | None) -> list[str] | None:
@@ -25,8 +33,7 @@ def generations(
     run_id: RunId, session: SessionDep,
     since: int | None = Query(None, ge=-1, le=MAX_ID,
                                description="Only generations after this index."),
-    fields: str | None = Query(None, max_length=1000,
-                               description="Comma-separated fields; 'fitness' adds the array."),
+    fields: Fields = None,
     max_points: int | None = Query(None, ge=2, le=MAX_POINTS,
                                    description="Thin evenly to at most this many rows."),
 ) -> GenerationList:
@@ -38,7 +45,7 @@ def generations(
 @router.get("/generations.csv", dependencies=[ReadAccess],
             responses={200: {"content": {"text/csv": {}}}})
 def generations_csv(run_id: RunId, session: SessionDep,
-                    fields: str | None = Query(None, max_length=1000)) -> Response:
+                    fields: Fields = None) -> Response:
     items, _total, _ = crud.list_generations(session, run_id, fields=_fields(fields))
     out = io.StringIO()
     columns = list(items[0]) if items else (_fields(fields) or ["index"])

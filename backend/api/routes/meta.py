@@ -12,7 +12,7 @@ from worker.evolution.config import RunConfig
 from worker.evolution.environments import ENVIRONMENTS
 from worker.evolution.presets import PRESETS
 
-from ... import queue
+from ... import crud, queue, stalls
 from ...deps import ReadAccess, SessionDep, SettingsDep
 from ...schemas import EnvironmentPublic, HealthPublic, PresetPublic
 
@@ -54,9 +54,12 @@ def environments() -> list[EnvironmentPublic]:
 
 
 @router.get("/queue", dependencies=[ReadAccess])
-def queue_status(settings: SettingsDep) -> dict[str, Any]:
-    """Workers (name, host, state, current job, last heartbeat), queue lengths, failed jobs."""
-    return queue.status(settings)
+def queue_status(settings: SettingsDep, session: SessionDep) -> dict[str, Any]:
+    """Workers (name, host, state, current job, last heartbeat), queue lengths, failed jobs,
+    and every active run with how long it has stored nothing, and whether it is stalled."""
+    body = queue.status(settings)
+    body["runs"] = stalls.judge(crud.active_progress(session), body)
+    return body
 
 
 @router.get("/schema/config", dependencies=[ReadAccess])

@@ -19,6 +19,7 @@ from ...models import Replay
 from ...queue import enqueue_replay
 from ...schemas import ReplayCreate, ReplayPublic
 from ...settings import API_PREFIX
+from ..responses import errors
 
 router = APIRouter(prefix="/replays", tags=["replays"])
 ReplayId = Annotated[int, Path(ge=1, le=MAX_ID)]
@@ -46,7 +47,7 @@ def run_replay(sessions: sessionmaker[Session], replay_id: int) -> None:
 
 
 @router.post("", response_model=ReplayPublic, status_code=status.HTTP_202_ACCEPTED,
-             dependencies=[WriteAccess])
+             dependencies=[WriteAccess], responses=errors(404, 409))
 def create_replay(body: ReplayCreate, request: Request, session: SessionDep,
                   settings: SettingsDep, background: BackgroundTasks) -> ReplayPublic:
     replay = crud.create_replay(session, body, settings)

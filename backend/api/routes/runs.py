@@ -10,6 +10,7 @@ from ... import crud, queue
 from ...deps import MAX_ID, ReadAccess, RunId, SessionDep, SettingsDep, WriteAccess
 from ...schemas import RunCreate, RunCreated, RunList, RunPublic, RunUpdate
 from ...status import RunStatus
+from ..responses import errors
 
 router = APIRouter(prefix="/runs", tags=["runs"])
 MAX_PAGE = 500
@@ -63,20 +64,23 @@ def delete_run(run_id: RunId, session: SessionDep) -> Response:
     return Response(status_code=status.HTTP_204_NO_CONTENT)
 
 
-@router.post("/{run_id}/cancel", response_model=RunPublic, dependencies=[WriteAccess])
+@router.post("/{run_id}/cancel", response_model=RunPublic, dependencies=[WriteAccess],
+             responses=errors(409))
 def cancel_run(run_id: RunId, session: SessionDep, settings: SettingsDep) -> RunPublic:
     run = crud.set_status(session, run_id, RunStatus.CANCELLED)
     queue.drop_jobs(settings, run_id)
     return RunPublic.model_validate(run)
 
 
-@router.post("/{run_id}/pause", response_model=RunPublic, dependencies=[WriteAccess])
+@router.post("/{run_id}/pause", response_model=RunPublic, dependencies=[WriteAccess],
+             responses=errors(409))
 def pause_run(run_id: RunId, session: SessionDep) -> RunPublic:
     """Queued runs pause at once; running ones after the generation in progress."""
     return RunPublic.model_validate(crud.request_pause(session, run_id))
 
 
-@router.post("/{run_id}/resume", response_model=RunPublic, dependencies=[WriteAccess])
+@router.post("/{run_id}/resume", response_model=RunPublic, dependencies=[WriteAccess],
+             responses=errors(409))
 def resume_run(run_id: RunId, session: SessionDep, settings: SettingsDep) -> RunPublic:
     run = crud.resume(session, run_id)
     queue.enqueue_start(settings, run_id)
@@ -84,7 +88,7 @@ def resume_run(run_id: RunId, session: SessionDep, settings: SettingsDep) -> Run
 
 
 @router.post("/{run_id}/clone", response_model=RunPublic, status_code=status.HTTP_201_CREATED,
-             dependencies=[WriteAccess])
+             dependencies=[WriteAccess], responses=errors(409))
 def clone_run(run_id: RunId, session: SessionDep, settings: SettingsDep) -> RunPublic:
     clone = crud.clone_run(session, run_id)
     queue.enqueue_start(settings, clone.id)

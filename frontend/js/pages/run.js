@@ -6,13 +6,14 @@ import {
   extension, fitnessFan, layerScales, learningCurve, parameterCounts, timingBreakdown,
   weightHistogram, weightsOverTime,
 } from "../charts.js";
-import { clear, errorBox, fmtFrames, fmtNumber, h, plot, statusBadge } from "../dom.js";
+import { clear, errorBox, fmtAge, fmtFrames, fmtNumber, h, plot, statusBadge } from "../dom.js";
 
 const CURVE_POINTS = 1000; // the API thins long runs to this many generations
 const FIELDS = ["index", "frames_total", "fitness_max", "fitness_mean", "fitness_median",
   "elite_validation_mean", "elite_validation_std", "evaluation_wall_s", "validation_wall_s",
   "decode_wall_s", "summary", "layer_scales", "created_at"];
 const FINISHED = ["completed", "failed", "cancelled"];
+const STALL_CHECK_MS = 10000;
 const ELITES_SHOWN = 25;
 
 function flatten(config, prefix = "") {
@@ -39,6 +40,20 @@ export async function runPage(view, runId) {
 
   // -- head and controls ---------------------------------------------------------------
   const status = h("span", { id: "run-status" });
+  // A run that stores nothing for longer than its work should take (judged by the API from
+  // the database and the queue: GET /queue, "runs") says so here, with the reason.
+  const stallBox = h("div", { id: "run-stall" });
+  let stallTimer = null;
+  async function checkStall() {
+    clearTimeout(stallTimer);
+    if (FINISHED.includes(run.status)) { stallBox.replaceChildren(); return; }
+    try {
+      const entry = ((await api.queue()).runs || []).find((r) => r.run_id === runId);
+      stallBox.replaceChildren(entry && entry.stalled ? h("p", { class: "error" },
+        h("strong", {}, "Stalled: "), `${entry.reason}. Last progress ${fmtAge(entry.last_progress_at)} ago.`) : "");
+    } catch { /* the next check tries again */ }
+    stallTimer = setTimeout(checkStall, STALL_CHECK_MS);
+  }
   const controls = h("div", { class: "controls" });
   const message = h("div", { class: "form-message" });
   const act = (label, call, id) => h("button", { type: "button", id, onclick: async () => {
@@ -71,6 +86,7 @@ export async function runPage(view, runId) {
     h("p", { class: "muted" }, `${run.env_id} · ${method} · seed ${run.seed}`,
       run.group ? [" · group ", h("a", { href: `#/runs?group=${encodeURIComponent(run.group)}` }, run.group)] : ""),
     message,
+    stallBox,
     run.error ? h("details", { class: "error", open: true }, h("summary", {}, "The run failed"), h("pre", {}, run.error)) : "",
     h("div", { class: "cards" },
       card("generations", run.generations_done, "card-gens"), card("frames", fmtFrames(run.frames_total), "card-frames"),
@@ -243,5 +259,6 @@ export async function runPage(view, runId) {
     h("table", { class: "config" }, h("tbody", {}, flatten(run.config).map(([k, v]) => h("tr", {}, h("th", {}, k), h("td", {}, v))))))));
 
   await Promise.all([loadElites(), loadWeights()]);
-  return () => { close(); clearTimeout(refreshTimer); if (frame) cancelAnimationFrame(frame); };
+  checkStall();
+  return () => { close(); clearTimeout(refreshTimer); clearTimeout(stallTimer); if (frame) cancelAnimationFrame(frame); };
 }

@@ -32,6 +32,15 @@ export async function workersPage(view) {
           h("td", {}, w.alive ? "yes" : "no")))
           : h("tr", {}, h("td", { colspan: 7, class: "muted" }, "No worker is registered: start one with `hne worker`."))),
       ),
+      h("h2", {}, `Active runs (${(status.runs || []).length})`),
+      h("table", { class: "active-runs" },
+        h("thead", {}, h("tr", {}, ["run", "status", "last progress", "expected within", "state"].map((t) => h("th", {}, t)))),
+        h("tbody", {}, (status.runs || []).length ? status.runs.map((r) => h("tr", { class: r.stalled ? "stalled" : "" },
+          h("td", {}, h("a", { href: `#/runs/${r.run_id}` }, `#${r.run_id}`)), h("td", {}, r.status),
+          h("td", { title: r.last_progress_at }, `${fmtAge(r.last_progress_at)} ago`),
+          h("td", { class: "num" }, `${Math.round(r.expected_within_s)} s`),
+          h("td", {}, r.stalled ? h("span", { class: "bad" }, `stalled: ${r.reason}`) : "progressing")))
+          : h("tr", {}, h("td", { colspan: 5, class: "muted" }, "No run is queued or running.")))),
       h("h2", {}, "Queues"),
       h("table", { class: "queues" },
         h("thead", {}, h("tr", {}, ["queue", "queued", "started", "deferred", "failed"].map((t) => h("th", {}, t)))),

@@ -1,0 +1,382 @@
+"""Chaos through the real processes: a seeded schedule of faults at random moments of one run.
+
+Two systems, both real processes: ``hne up`` (supervisor, embedded Redis, SQLite) and separate
+``hne serve`` / ``hne worker`` processes on Postgres with a private redis-server (there the
+harness restarts what it kills, as systemd or compose would). A schedule is every fault of the
+system, in an order and with pauses drawn from the schedule's seed; each fault lands while a
+chunk is in progress. After each fault the harness waits for the run's next stored generation
+and records how long it took; at the end the run must equal the in-process run exactly.
+
+Used by tests/worker/test_chaos.py and by bench/bench_chaos.py (more schedules, one table).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import itertools
+import os
+import random
+import signal
+import subprocess
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from redis import Redis
+from rq import Worker
+from sqlalchemy import create_engine, select
+from sqlalchemy.orm import Session
+
+from backend.models import Elite, Generation, Run
+from tests.worker.factories import RedisProcess, free_port, start_worker, stop, wait_healthy
+from worker.evolution import loop
+from worker.evolution.config import RunConfig
+
+HNE = [sys.executable, "-m", "worker.cli"]
+# CartPole capped at 200 steps, one env at a time: ~0.7 s a generation in-process, chunks of a
+# few tenths of a second, 60 generations: long enough for every fault to land mid-generation.
+CONFIG = {"env": {"id": "CartPole-v1", "max_episode_frames": 200}, "population_size": 16,
+          "truncation": 4, "elite_candidates": 3, "validation_episodes": 10,
+          "episodes_per_individual": 3, "max_generations": 60, "chunk_size": 4,
+          "validation_chunk_size": 8, "eval_slots": 1, "seed": 11}
+RECOVERY_LIMIT_S = 60.0  # from the end of a fault's own cost to the next stored generation
+RESTART_DELAY_S = 1.0  # the harness's process manager (separate processes) restarts this late
+UP_STOP_LIMIT_S = 10.0
+
+
+@dataclass
+class Fault:
+    name: str
+    injected_at: float = 0.0
+    ready_at: float = 0.0  # when the fault's own cost was paid (e.g. the supervisor is up)
+    recovered_at: float = 0.0
+
+    @property
+    def recovery_s(self) -> float:
+        return self.recovered_at - self.ready_at
+
+
+@dataclass
+class Outcome:
+    system: str
+    seed: int
+    faults: list[Fault] = field(default_factory=list)
+    identical: bool = False
+    status: str = ""
+    error: str | None = None
+    wall_s: float = 0.0
+    longest_gap_s: float = 0.0
+    restarts_logged: int = 0
+    up_stop_s: list[float] = field(default_factory=list)
+
+    @property
+    def longest_recovery_s(self) -> float:
+        return max((f.recovery_s for f in self.faults), default=0.0)
+
+
+def _proc_children(pid: int) -> dict[int, bytes]:
+    """The live children of ``pid`` and their command lines."""
+    found = {}
+    for entry in Path("/proc").iterdir():
+        if not entry.name.isdigit():
+            continue
+        try:
+            stat = (entry / "stat").read_text().rsplit(")", 1)[1].split()
+            if int(stat[1]) == pid and stat[0] != "Z":
+                found[int(entry.name)] = (entry / "cmdline").read_bytes()
+        except OSError:
+            continue
+    return found
+
+
+def _alive(pid: int) -> bool:
+    try:
+        state = (Path("/proc") / str(pid) / "stat").read_text().rsplit(")", 1)[1].split()[0]
+    except OSError:
+        return False
+    return state != "Z"
+
+
+class ChaosSystem:
+    """What a fault needs from a system: its processes, and how it comes back."""
+
+    name = "?"
+    faults: tuple[str, ...] = ()
+    database_url: str
+    redis_url: str
+    base: str
+
+    def worker_pids(self) -> list[int]:
+        raise NotImplementedError
+
+    def api_pid(self) -> int:
+        raise NotImplementedError
+
+    def kill_redis(self) -> None:
+        raise NotImplementedError
+
+    def after_kill(self) -> None:
+        """Bring back what was killed (hne up does it by itself)."""
+
+    def restart_supervisor(self, outcome: Outcome) -> None:
+        raise NotImplementedError
+
+    def close(self) -> None:
+        raise NotImplementedError
+
+
+class UpSystem(ChaosSystem):
+    """``hne up --workers 2`` in a directory of its own: SQLite, embedded Redis."""
+
+    name = "hne up (SQLite, embedded Redis)"
+    faults = ("kill_worker", "kill_worker_twice", "kill_both_workers", "kill_api", "flushall",
+              "kill_redis", "restart_supervisor")
+
+    def __init__(self, directory: Path) -> None:
+        self.directory = directory
+        self.port = free_port()
+        self.base = f"http://127.0.0.1:{self.port}/api/v1"
+        self.database_url = f"sqlite:///{directory / 'data' / 'hne.db'}"
+        self.redis_url = f"unix://{directory / 'data' / 'redis.sock'}"
+        self.log = (directory / "supervisor.log").open("ab")
+        self.env = {k: v for k, v in os.environ.items() if k not in ("REDIS_URL", "DATABASE_URL")}
+        self._start()
+
+    def _start(self) -> None:
+        self.process = subprocess.Popen([*HNE, "up", "--port", str(self.port), "--workers", "2"],
+                                        cwd=self.directory, env=self.env, stdout=self.log,
+                                        stderr=subprocess.STDOUT)
+        wait_healthy(self.base)
+
+    def _children(self, marker: bytes) -> list[int]:
+        return [pid for pid, cmd in _proc_children(self.process.pid).items() if marker in cmd]
+
+    def worker_pids(self) -> list[int]:
+        return self._children(b"\0worker\0")
+
+    def api_pid(self) -> int:
+        return self._children(b"\0serve\0")[0]
+
+    def kill_redis(self) -> None:
+        os.kill(self._children(b"redis-server")[0], signal.SIGKILL)
+
+    def restart_supervisor(self, outcome: Outcome) -> None:
+        start = time.monotonic()
+        self.process.send_signal(signal.SIGTERM)
+        self.process.wait(timeout=60)
+        outcome.up_stop_s.append(time.monotonic() - start)
+        self._start()
+
+    def restarts_logged(self) -> int:
+        return (self.directory / "supervisor.log").read_text().count("starting it again")
+
+    def close(self) -> None:
+        stop(self.process, timeout=30)
+        self.log.close()
+
+
+class SeparateSystem(ChaosSystem):
+    """``hne serve`` and two ``hne worker`` processes on Postgres and a private redis-server;
+    the harness restarts what it kills after ``RESTART_DELAY_S``, as a process manager would."""
+
+    name = "separate hne worker processes (Postgres, redis-server)"
+    faults = ("kill_worker", "kill_worker_twice", "kill_both_workers", "kill_api", "flushall",
+              "kill_redis")
+
+    def __init__(self, directory: Path, database_url: str) -> None:
+        self.database_url = database_url
+        self.redis = RedisProcess(directory)
+        self.redis_url = self.redis.start()
+        self.port = free_port()
+        self.base = f"http://127.0.0.1:{self.port}/api/v1"
+        self.env = {**os.environ, "DATABASE_URL": database_url, "REDIS_URL": self.redis_url}
+        self.api = self._serve()
+        self.workers = {slot: start_worker(self.redis_url, database_url, slot)
+                        for slot in ("pg-1", "pg-2")}
+
+    def _serve(self) -> subprocess.Popen:
+        process = subprocess.Popen([*HNE, "serve", "--port", str(self.port)], env=self.env,
+                                   stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        wait_healthy(self.base)
+        return process
+
+    def worker_pids(self) -> list[int]:
+        return [p.pid for p in self.workers.values() if p.poll() is None]
+
+    def api_pid(self) -> int:
+        return self.api.pid
+
+    def kill_redis(self) -> None:
+        self.redis.kill()
+
+    def after_kill(self) -> None:
+        time.sleep(RESTART_DELAY_S)
+        if self.redis.process is not None and self.redis.process.poll() is not None:
+            self.redis.start()
+        if self.api.poll() is not None:
+            self.api = self._serve()
+        for slot, process in list(self.workers.items()):
+            if process.poll() is not None:
+                self.workers[slot] = start_worker(self.redis_url, self.database_url, slot)
+
+    def close(self) -> None:
+        for process in [*self.workers.values(), self.api]:
+            stop(process)
+        self.redis.stop()
+
+
+# -- reading the run from the database (the API may be down mid-fault) ----------------------
+
+class RunReader:
+    def __init__(self, database_url: str, run_id: int) -> None:
+        self.engine = create_engine(database_url)
+        self.run_id = run_id
+
+    def progress(self) -> tuple[int, str]:
+        with Session(self.engine) as session:
+            row = session.execute(select(Run.generations_done, Run.status)
+                                  .where(Run.id == self.run_id)).one()
+        return int(row[0]), str(row[1])
+
+    def run(self) -> Run:
+        with Session(self.engine, expire_on_commit=False) as session:
+            return session.get(Run, self.run_id)
+
+    def generations(self) -> list[tuple[list[float], float, int, dict, float]]:
+        with Session(self.engine) as session:
+            gens = session.scalars(select(Generation).where(Generation.run_id == self.run_id)
+                                   .order_by(Generation.index)).all()
+            elites = {e.generation: e.genome for e in session.scalars(
+                select(Elite).where(Elite.run_id == self.run_id))}
+            return [(np.frombuffer(g.fitness, dtype="<f8").tolist(), g.elite_validation_mean,
+                     g.frames_total, elites[g.index], g.created_at.timestamp()) for g in gens]
+
+    def close(self) -> None:
+        self.engine.dispose()
+
+
+# -- the schedule -----------------------------------------------------------------------------
+
+def _wait(predicate, timeout: float, what: str, every: float = 0.02, describe=None):
+    deadline = time.monotonic() + timeout
+    error: Exception | None = None
+    while time.monotonic() < deadline:
+        try:
+            value = predicate()
+        except Exception as exc:  # Redis or the database restarting under us: ask again
+            value, error = None, exc
+        if value:
+            return value
+        time.sleep(every)
+    raise AssertionError(f"timed out after {timeout:.0f} s waiting for {what} (last error: "
+                         f"{error!r}; {describe() if describe else ''})")
+
+
+def _busy_chunk_worker(system: ChaosSystem) -> int | None:
+    """The pid of a live worker of this system that is evaluating a chunk right now."""
+    live = set(system.worker_pids())
+    for worker in Worker.all(connection=Redis.from_url(system.redis_url)):
+        job_id = worker.get_current_job_id()
+        if job_id and "chunk" in job_id and worker.pid in live and _alive(worker.pid):
+            return worker.pid
+    return None
+
+
+def _snapshot(system: ChaosSystem) -> str:
+    try:
+        listed = [(w.name, w.pid, w.get_current_job_id()) for w in
+                  Worker.all(connection=Redis.from_url(system.redis_url))]
+    except Exception as exc:
+        listed = repr(exc)
+    return f"worker processes {system.worker_pids()}, RQ lists {listed}"
+
+
+def _kill(pid: int) -> None:
+    with contextlib.suppress(ProcessLookupError):
+        os.kill(pid, signal.SIGKILL)
+
+
+def inject(system: ChaosSystem, name: str, reader: RunReader, outcome: Outcome) -> None:
+    """One fault, landed while a chunk is in progress."""
+    busy = _wait(lambda: _busy_chunk_worker(system), 120, f"a chunk in progress ({name})",
+                 describe=lambda: _snapshot(system))
+    if name == "kill_worker":
+        _kill(busy)
+    elif name == "kill_worker_twice":
+        _kill(busy)
+        system.after_kill()
+        # The next chunk any worker starts (the re-run one, or the next one): killed too.
+        again = _wait(lambda: _busy_chunk_worker(system), 120, "a second chunk in progress")
+        _kill(again)
+    elif name == "kill_both_workers":
+        for pid in system.worker_pids():
+            _kill(pid)
+    elif name == "kill_api":
+        _kill(system.api_pid())
+    elif name == "flushall":
+        Redis.from_url(system.redis_url).flushall()
+    elif name == "kill_redis":
+        system.kill_redis()
+    elif name == "restart_supervisor":
+        system.restart_supervisor(outcome)
+    else:
+        raise ValueError(name)
+    system.after_kill()
+
+
+def run_schedule(system: ChaosSystem, seed: int, reference: dict[str, list],
+                 finish_timeout_s: float = 300) -> Outcome:
+    """Submit the run, land every fault of the system in a seeded order, wait for the end."""
+    import httpx
+
+    rng = random.Random(seed)
+    outcome = Outcome(system.name, seed)
+    order = list(system.faults)
+    rng.shuffle(order)
+    started = time.monotonic()
+    run_id = httpx.post(f"{system.base}/runs", json={"config": CONFIG}, timeout=30).json()["id"]
+    reader = RunReader(system.database_url, run_id)
+    try:
+        _wait(lambda: reader.progress()[0] >= 1, 120, "the first generation")
+        for name in order:
+            time.sleep(rng.uniform(0.0, 0.6))
+            done_before, status = reader.progress()
+            assert status == "running", f"the run is {status} before {name}: make it longer"
+            fault = Fault(name, injected_at=time.monotonic())
+            inject(system, name, reader, outcome)
+            fault.ready_at = time.monotonic()
+            _wait(lambda before=done_before: (p := reader.progress())[0] > before
+                  or p[1] != "running", RECOVERY_LIMIT_S + 60, f"a generation after {name}",
+                  every=0.05)
+            fault.recovered_at = time.monotonic()
+            outcome.faults.append(fault)
+        _wait(lambda: reader.progress()[1] != "running", finish_timeout_s, "the run's end",
+              every=0.1)
+        run = reader.run()
+        outcome.status, outcome.error = run.status, run.error
+        stored = reader.generations()
+        outcome.identical = (
+            [g[0] for g in stored] == reference["fitness"]
+            and [g[1] for g in stored] == reference["validation"]
+            and [g[2] for g in stored] == reference["frames"]
+            and [g[3] for g in stored] == reference["elites"])
+        stamps = [g[4] for g in stored]
+        outcome.longest_gap_s = max((b - a for a, b in itertools.pairwise(stamps)),
+                                    default=0.0)
+        outcome.wall_s = time.monotonic() - started
+        if isinstance(system, UpSystem):
+            outcome.restarts_logged = system.restarts_logged()
+        return outcome
+    finally:
+        reader.close()
+
+
+def reference_run() -> dict[str, list]:
+    """The in-process run of CONFIG: what every schedule must end with."""
+    reports = [r for r in loop.run(RunConfig.model_validate(CONFIG)) if r.kind == "generation"]
+    return {"fitness": [list(r.fitness) for r in reports],
+            "validation": [r.elite_validation_mean for r in reports],
+            "frames": [r.frames_total for r in reports],
+            "elites": [r.elite for r in reports]}
