@@ -70,7 +70,8 @@ def build_parser() -> argparse.ArgumentParser:
     work = verbs.add_parser("worker", help="run one queue worker (REDIS_URL, DATABASE_URL)")
     work.add_argument("--redis-url", help="default: $REDIS_URL")
     work.add_argument("--database-url", help="default: $DATABASE_URL or ./data/hne.db")
-    work.add_argument("--name", help="default: host-pid-random")
+    work.add_argument("--name", help="a slot name (default: the host); each process adds its "
+                      "pid and a random tag, so that a restart is a new incarnation")
     work.add_argument("--burst", action="store_true", help="quit when the queue is empty")
 
     serve = verbs.add_parser("serve", help="run the REST API (migrates the database first)")

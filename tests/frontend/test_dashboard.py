@@ -175,9 +175,9 @@ def test_a_run_whose_only_worker_hangs_is_shown_stalled_with_the_reason(browser,
     from sqlalchemy import create_engine, update
 
     from backend.models import Run
-    from tests.worker.chaos import _proc_children
+    from tests.worker.factories import children
 
-    (worker,) = [pid for pid, cmd in _proc_children(system.process.pid).items()
+    (worker,) = [pid for pid, cmd in children(system.process.pid).items()
                  if b"\0worker\0" in cmd]
     os.kill(worker, signal.SIGSTOP)
     try:

@@ -30,7 +30,15 @@ from sqlalchemy import create_engine, select
 from sqlalchemy.orm import Session
 
 from backend.models import Elite, Generation, Run
-from tests.worker.factories import RedisProcess, free_port, start_worker, stop, wait_healthy
+from tests.worker.factories import (
+    RedisProcess,
+    alive,
+    children,
+    free_port,
+    start_worker,
+    stop,
+    wait_healthy,
+)
 from worker.evolution import loop
 from worker.evolution.config import RunConfig
 
@@ -74,29 +82,6 @@ class Outcome:
     @property
     def longest_recovery_s(self) -> float:
         return max((f.recovery_s for f in self.faults), default=0.0)
-
-
-def _proc_children(pid: int) -> dict[int, bytes]:
-    """The live children of ``pid`` and their command lines."""
-    found = {}
-    for entry in Path("/proc").iterdir():
-        if not entry.name.isdigit():
-            continue
-        try:
-            stat = (entry / "stat").read_text().rsplit(")", 1)[1].split()
-            if int(stat[1]) == pid and stat[0] != "Z":
-                found[int(entry.name)] = (entry / "cmdline").read_bytes()
-        except OSError:
-            continue
-    return found
-
-
-def _alive(pid: int) -> bool:
-    try:
-        state = (Path("/proc") / str(pid) / "stat").read_text().rsplit(")", 1)[1].split()[0]
-    except OSError:
-        return False
-    return state != "Z"
 
 
 class ChaosSystem:
@@ -151,7 +136,7 @@ class UpSystem(ChaosSystem):
         wait_healthy(self.base)
 
     def _children(self, marker: bytes) -> list[int]:
-        return [pid for pid, cmd in _proc_children(self.process.pid).items() if marker in cmd]
+        return [pid for pid, cmd in children(self.process.pid).items() if marker in cmd]
 
     def worker_pids(self) -> list[int]:
         return self._children(b"\0worker\0")
@@ -279,7 +264,7 @@ def _busy_chunk_worker(system: ChaosSystem) -> int | None:
     live = set(system.worker_pids())
     for worker in Worker.all(connection=Redis.from_url(system.redis_url)):
         job_id = worker.get_current_job_id()
-        if job_id and "chunk" in job_id and worker.pid in live and _alive(worker.pid):
+        if job_id and "chunk" in job_id and worker.pid in live and alive(worker.pid):
             return worker.pid
     return None
 

@@ -11,30 +11,13 @@ from pathlib import Path
 
 import httpx
 
-from tests.worker.factories import free_port, wait_for, wait_healthy
+from tests.worker.factories import alive, children, free_port, wait_for, wait_healthy
 
 HNE = [sys.executable, "-m", "worker.cli"]
 
 
-def _children(pid: int) -> list[int]:
-    found = []
-    for entry in Path("/proc").iterdir():
-        if entry.name.isdigit():
-            try:
-                fields = (entry / "stat").read_text().rsplit(")", 1)[1].split()
-            except OSError:
-                continue
-            if int(fields[1]) == pid:
-                found.append(int(entry.name))
-    return found
-
-
-def _alive(pid: int) -> bool:
-    try:
-        state = (Path("/proc") / str(pid) / "stat").read_text().rsplit(")", 1)[1].split()[0]
-    except OSError:
-        return False
-    return state != "Z"
+def _child_pids(pid: int) -> list[int]:
+    return list(children(pid))
 
 
 def _start(tmp_path: Path) -> tuple[subprocess.Popen, str]:
@@ -49,7 +32,7 @@ def _start(tmp_path: Path) -> tuple[subprocess.Popen, str]:
 
 def test_up_runs_a_submitted_evolution_and_stops_everything_on_sigterm(tmp_path):
     process, base = _start(tmp_path)
-    children = _children(process.pid)
+    children = _child_pids(process.pid)
     assert len(children) == 4  # redis-server, the API and two workers
     run = httpx.post(f"{base}/runs", json={"preset": "cartpole-quick",
                                            "config": {"max_generations": 3}}).json()
@@ -57,18 +40,27 @@ def test_up_runs_a_submitted_evolution_and_stops_everything_on_sigterm(tmp_path)
                     in ("completed", "failed") and r, timeout=120)
     assert done["status"] == "completed" and done["generations_done"] == 3
     assert (tmp_path / "data" / "hne.db").exists()
+    # Stopped in the middle of a long run's chunk: quickly, and Redis last (no worker finds
+    # its Redis gone and complains about it).
+    long = httpx.post(f"{base}/runs", json={"preset": "cartpole-quick", "config": {
+        "max_generations": 50, "eval_slots": 1, "episodes_per_individual": 50}}).json()
+    wait_for(lambda: httpx.get(f"{base}/runs/{long['id']}").json()["status"] == "running")
+    stopping = time.monotonic()
     process.send_signal(signal.SIGTERM)
     assert process.wait(timeout=60) == 0
-    assert [pid for pid in children if _alive(pid)] == []
+    assert time.monotonic() - stopping <= 10.5
+    assert [pid for pid in children if alive(pid)] == []
+    logs = "".join(p.read_text() for p in (tmp_path / "data" / "logs").glob("worker-*.log"))
+    assert "heartbeat failed" not in logs and "Traceback" not in logs, logs[-2000:]
 
 
 def test_children_die_with_a_killed_supervisor(tmp_path):
     process, _ = _start(tmp_path)
-    children = _children(process.pid)
+    children = _child_pids(process.pid)
     assert len(children) == 4
     process.kill()
     process.wait()
-    wait_for(lambda: not [pid for pid in children if _alive(pid)], timeout=30)
+    wait_for(lambda: not [pid for pid in children if alive(pid)], timeout=30)
     time.sleep(0.1)
 
 
@@ -85,7 +77,7 @@ def test_up_uses_the_redis_and_database_it_is_given(tmp_path):
         base = f"http://127.0.0.1:{port}/api/v1"
         try:
             wait_healthy(base)
-            assert len(_children(process.pid)) == 2  # the API and the worker: no own Redis
+            assert len(_child_pids(process.pid)) == 2  # the API and the worker: no own Redis
             run = httpx.post(f"{base}/runs", json={"preset": "cartpole-quick",
                                                    "config": {"max_generations": 2}}).json()
             done = wait_for(lambda: (r := httpx.get(f"{base}/runs/{run['id']}").json())
