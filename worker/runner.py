@@ -35,6 +35,7 @@ ALIVE_TTL_S = 6
 HEARTBEAT_S = 2
 RECONCILE_S = 5  # with ALIVE_TTL_S: a killed worker's chunk runs again within ~11 s
 RECONCILE_LOCK = "hne:reconciler-lock"
+UNSUBSCRIBE_WAIT_S = 0.5
 PARENT_ENV = "HNE_SUPERVISOR_PID"  # set by `hne up`: exit when that process is gone
 
 log = logging.getLogger("hne.worker")
@@ -63,6 +64,18 @@ class HNEWorker(SimpleWorker):
     def register_death(self) -> None:
         self._born = False
         super().register_death()
+
+    def unsubscribe(self) -> None:
+        """RQ's, with a bounded wait. redis-py's ``PubSubWorkerThread.stop()`` joins its thread
+        without a timeout, and that thread can sit in ``get_message`` for RQ's whole poll
+        interval (seen: one worker in three held a 10 s ``hne up`` stop for 8 s). The thread
+        is a daemon of a process that is about to exit: clearing its flag is enough."""
+        thread = self.pubsub_thread
+        if thread:
+            self.pubsub.unsubscribe()
+            thread.stop(timeout=UNSUBSCRIBE_WAIT_S)
+            if not thread.is_alive():
+                self.pubsub.close()
 
     def request_stop(self, signum, frame) -> None:
         """Warm shutdown, made quick: the chunk in progress is abandoned (see worker.tasks)."""
