@@ -187,13 +187,15 @@ def test_pause_waits_for_the_generation_and_resume_ends_identical(system):
 def test_queue_status_lists_workers_queue_lengths_and_failed_jobs(system):
     client, add_worker, _ = system
     add_worker("w-status")
+    # Listed as its incarnation: the slot name, its pid and a random tag.
     wait_for(lambda: [w for w in client.get("/api/v1/queue").json()["workers"]
-                      if w["name"] == "w-status" and w["alive"]])
+                      if w["name"].startswith("w-status-") and w["alive"]])
     body = client.get("/api/v1/queue").json()
     assert body["available"] and set(body["queues"]["hne"]) == {"queued", "started",
                                                                  "deferred", "failed"}
-    worker = next(w for w in body["workers"] if w["name"] == "w-status")
+    worker = next(w for w in body["workers"] if w["name"].startswith("w-status-"))
     assert worker["state"] in ("idle", "busy") and worker["last_heartbeat"]
+    assert worker["name"] == f"w-status-{worker['pid']}-{worker['name'].rsplit('-', 1)[1]}"
 
 
 def test_a_run_that_fails_is_marked_failed_with_its_traceback(system):
