@@ -365,8 +365,11 @@ def enqueue_phase(run_id: int) -> str:
     # A re-created chunk job loses the old one's dependents: the gather must be renewed too.
     # So must a gather still deferred when every chunk is stored: RQ releases a dependent
     # only when each dependency *job* finishes, and a chunk whose worker was killed between
-    # storing its result and reporting to RQ never does (or its job hash is gone).
-    stuck = not chunk_jobs and _deferred(gather_id, ctx.connection)
+    # storing its result and reporting to RQ never does (or its job hash is gone). A chunk
+    # job still live (a worker about to report it, or a re-run queued) will release it.
+    stuck = (not chunk_jobs and _deferred(gather_id, ctx.connection) and not any(
+        _live(_fetch(job_id(run_id, g, phase, f"chunk{k}"), ctx.connection), ctx.connection)
+        for k in range(n_chunks)))
     _, gather_new = _ensure(ctx, gather_id, GATHER_TASK, (run_id, g, phase),
                             depends_on=chunk_jobs, renew=renewed > 0 or stuck)
     if not renewed and not gather_new:

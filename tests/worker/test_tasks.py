@@ -105,11 +105,19 @@ def test_a_gather_left_deferred_with_every_chunk_stored_is_released_by_the_recon
                                   Redis.from_url(redis_url))
             run_id = client.post("/api/v1/runs", json={"config": CONFIG}).json()["id"]
             tasks.start_run(run_id)  # enqueues chunk0, chunk1 and the deferred gather
-            for k in (0, 1):  # both chunks stored, as by a worker killed before reporting
+            for k in (0, 1):  # both chunks stored by a worker killed before reporting to RQ
                 assert tasks.evaluate_chunk(run_id, 0, "evaluate", k) == "stored"
             gather = Job.fetch(tasks.job_id(run_id, 0, "evaluate", "gather"),
                                connection=ctx.connection)
             assert gather.get_status(refresh=True) == JobStatus.DEFERRED
+            # While a chunk job is still live (queued here), it will release the gather.
+            assert not any("still deferred" in a for a in tasks.reconcile())
+            for k in (0, 1):  # ...but its worker died mid-report: started, no heartbeat
+                chunk = Job.fetch(tasks.job_id(run_id, 0, "evaluate", f"chunk{k}"),
+                                  connection=ctx.connection)
+                chunk.worker_name = "dead-1-abcdef"
+                chunk.save()
+                chunk.set_status(JobStatus.STARTED)
             actions = tasks.reconcile()
             assert any("it was still deferred" in a for a in actions), actions
             assert gather.get_status(refresh=True) == JobStatus.QUEUED
