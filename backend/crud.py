@@ -94,7 +94,7 @@ def create_runs(session: Session, body: RunCreate, settings: Settings) -> list[R
 def stored_config(run: Run) -> RunConfig:
     """The run's config as the engine reads it; a clear 409 if it no longer validates."""
     try:
-        return RunConfig.model_validate(run.config)
+        return RunConfig.from_stored(run.config)
     except ValidationError as exc:
         first = exc.errors()[0]
         where = ".".join(["config", *(str(p) for p in first["loc"])])

@@ -25,6 +25,11 @@ def alive_key(worker_name: str) -> str:
     return f"{JOB_PREFIX}:alive:{worker_name}"
 
 
+def taken_key(job_id: str) -> str:
+    """When a reconciler first saw a job taken off the queue but not yet started."""
+    return f"{JOB_PREFIX}:taken:{job_id}"
+
+
 def run_job_prefix(run_id: int) -> str:
     return f"{JOB_PREFIX}-{run_id}-"  # RQ ids allow letters, digits, _ and -
 

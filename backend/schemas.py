@@ -6,7 +6,7 @@ from __future__ import annotations
 from datetime import datetime
 from typing import Annotated, Any, Literal
 
-from pydantic import AliasChoices, BaseModel, ConfigDict, Field
+from pydantic import AliasChoices, BaseModel, ConfigDict, Field, computed_field
 
 from worker.evolution.config import RunConfig
 from worker.evolution.presets import PRESETS
@@ -72,6 +72,22 @@ class RunPublic(BaseModel):
     pause_requested: bool = False
     # As stored: a run whose config no longer validates (the engine changed) still shows.
     config: dict[str, Any] = Field(description="The run's full configuration (RunConfig).")
+
+    @computed_field(description="Policy parameters per genome parameter: how much the "
+                    "encoding compresses (1 for the direct encoding).")
+    @property
+    def compression(self) -> float:
+        return self.policy_params / self.genome_size if self.genome_size else 0.0
+
+    @computed_field(description="What the researcher should know about this config before "
+                    "trusting its results (each names the field).")
+    @property
+    def warnings(self) -> list[str]:
+        if self.encoding == "hyper" and self.genome_size > self.policy_params:
+            return [f"hyper: the genome ({self.genome_size:,} parameters) is larger than the "
+                    f"policy it generates ({self.policy_params:,}): the hypernetwork compresses "
+                    "nothing here; hyper.sizing 'auto' makes it at least 4x smaller"]
+        return []
 
 
 class RunCreated(RunPublic):

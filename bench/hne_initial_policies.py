@@ -24,18 +24,21 @@ import sys
 import numpy as np
 import torch
 
-from worker.evolution.config import RunConfig
+from worker.evolution import init_diagnostics
+from worker.evolution.architecture import build_architecture
+from worker.evolution.config import DEFAULT_HYPER_FORM, RunConfig
 from worker.evolution.envs import make_env
 from worker.evolution.evaluation import Evaluator
 from worker.evolution.genome import Genome
-from worker.evolution.policies import PolicyBatch
+from worker.evolution.hyper_layout import HyperLayout
 from worker.evolution.presets import get_preset
 
 from _markdown import RESULTS, RESULTS_HEADER, table, write_section
 
 OBSERVATIONS = 100
 EVERY = 4  # keep every 4th observation of the random episode
-SHUFFLED = "HNE, weights shuffled within each layer"
+SHUFFLED = "HNE relu, paper sizes, weights shuffled within each layer"
+LEGACY = {"form": "relu", "sizing": "explicit"}
 
 
 def observations(config: RunConfig, count: int = OBSERVATIONS) -> np.ndarray:
@@ -57,49 +60,20 @@ def observations(config: RunConfig, count: int = OBSERVATIONS) -> np.ndarray:
     return np.stack(kept)
 
 
-def probe(evaluator: Evaluator, genome: Genome, screens: np.ndarray,
+def probe(evaluator: Evaluator, genome: Genome, screens: np.ndarray, chunk: int,
           shuffle: bool = False) -> dict:
     """One policy on every observation: its actions and per-layer statistics. ``shuffle``
     permutes the weights within each layer first: the same values without their pattern (the
     counterfactual that tests whether the pattern is the cause)."""
     params = evaluator.decoder.policy_params([genome])[0]
-    offsets = evaluator.architecture.offsets()
     if shuffle:
         params = params.clone()  # the decoder's cache may hold this very tensor
         g = torch.Generator().manual_seed(genome.init_seed)
-        for w0, b0, _ in offsets:
+        for w0, b0, _ in evaluator.architecture.offsets():
             params[w0:b0] = params[w0:b0][torch.randperm(b0 - w0, generator=g)]
-    chunk = evaluator.config.hyper.chunk_size
-    policy = PolicyBatch(evaluator.architecture, 1, evaluator.device)
-    policy.set_row(0, params)
-    actions, layers = [], []
-    for screen in screens:
-        pre: list[torch.Tensor] = []
-        out = policy.forward(screen[None], pre)
-        actions.append(int(out.argmax(dim=1)[0]))
-        layers.append([p.reshape(-1) for p in pre])
-    per_layer = [torch.stack([obs[i] for obs in layers]) for i in range(len(layers[0]))]
-    output = per_layer[-1]  # (screens, actions)
-    return {
-        "distinct": len(set(actions)),
-        "chunk_correlation": [_chunk_correlation(params[w0:b0], chunk)
-                              for w0, b0, _ in offsets],
-        "pre_abs": [float(p.abs().mean()) for p in per_layer],
-        # How much the outputs move with the input, against how far apart the actions are.
-        "output_ratio": float(output.std(dim=0).mean() / output.mean(dim=0).std()),
-    }
-
-
-def _chunk_correlation(weights: torch.Tensor, size: int) -> float:
-    """Mean correlation between the layer's consecutive ``size``-weight chunks (NaN for a
-    layer of fewer than two chunks)."""
-    n = weights.numel() // size
-    if n < 2:
-        return math.nan
-    chunks = weights[: n * size].view(n, size)
-    chunks = (chunks - chunks.mean(1, keepdim=True)) / chunks.std(1, keepdim=True)
-    c = chunks @ chunks.T / (size - 1)
-    return float((c.sum() - c.diagonal().sum()) / (n * (n - 1)))
+    found = init_diagnostics.probe(evaluator.architecture, params, screens, chunk)
+    return {"distinct": found.distinct_actions, "chunk_correlation": found.chunk_correlation,
+            "pre_abs": found.mean_abs_preactivation, "output_ratio": found.output_ratio}
 
 
 def _medians(probes: list[dict], key: str) -> list[float]:
@@ -111,20 +85,39 @@ def _fmt(values: list[float], digits: int) -> str:
     return ", ".join("–" if math.isnan(v) else f"{v:.{digits}f}" for v in values)
 
 
+# (label, encoding, hyper fields, shuffled): every form of H at its default sizing, and the
+# old default (relu at the paper's sizes) with its weights shuffled as the counterfactual.
+METHODS = (
+    ("DNE", "direct", {}, False),
+    ("HNE relu, paper sizes (the old default)", "hyper", LEGACY, False),
+    (SHUFFLED, "hyper", LEGACY, True),
+    ("HNE relu", "hyper", {"form": "relu"}, False),
+    ("HNE linear", "hyper", {"form": "linear"}, False),
+    ("HNE tanh", "hyper", {"form": "tanh"}, False),
+)
+
+
 def measure(base: dict, genomes: int) -> dict[str, dict]:
-    """Per encoding: the genomes' distinct-action counts and per-layer medians."""
+    """Per method: the genomes' distinct-action counts and per-layer medians."""
     out, screens = {}, None
-    for method, encoding, shuffle in (("DNE", "direct", False), ("HNE", "hyper", False),
-                                      (SHUFFLED, "hyper", True)):
-        config = RunConfig(**{**base, "encoding": encoding})
+    default = RunConfig(**{**base, "encoding": "hyper"})
+    chunk = HyperLayout(build_architecture(default), default.hyper).chunk_size
+    for method, encoding, hyper, shuffle in METHODS:
+        config = RunConfig(**{**base, "encoding": encoding, "hyper": {**base.get("hyper", {}),
+                                                                      **hyper}})
+        layout_chunk = (HyperLayout(build_architecture(config), config.hyper).chunk_size
+                        if encoding == "hyper" else chunk)
         screens = observations(config) if screens is None else screens
         evaluator = Evaluator(config, vectorised_env=False)
-        probes = [probe(evaluator, Genome(seed), screens, shuffle) for seed in range(genomes)]
+        probes = [probe(evaluator, Genome(seed), screens, layout_chunk, shuffle)
+                  for seed in range(genomes)]
         out[method] = {
             "distinct": [p["distinct"] for p in probes],
             "chunks": _medians(probes, "chunk_correlation"),
             "pre_abs": _medians(probes, "pre_abs"),
             "output_ratio": statistics.median(p["output_ratio"] for p in probes),
+            "genome": HyperLayout(build_architecture(config), config.hyper).describe()
+            if encoding == "hyper" else "–",
         }
     return out
 
@@ -133,7 +126,7 @@ def rows_for(name: str, measured: dict[str, dict]) -> list[list[object]]:
     rows = []
     for method, m in measured.items():
         d = m["distinct"]
-        rows.append([name, method, len(d), f"**{sum(x == 1 for x in d)}/{len(d)}**",
+        rows.append([name, method, m["genome"], len(d), f"**{sum(x == 1 for x in d)}/{len(d)}**",
                      f"{statistics.median(d):g} ({min(d)}–{max(d)})", _fmt(m["chunks"], 2),
                      _fmt(m["pre_abs"], 2), f"{m['output_ratio']:.2f}"])
     return rows
@@ -144,32 +137,37 @@ def _span(values: list[float]) -> str:
     return f"about {low}" if low == high else f"{low}–{high}"
 
 
+OLD = "HNE relu, paper sizes (the old default)"
+NEW = f"HNE {DEFAULT_HYPER_FORM}"
+
+
 def reading(frostbite: dict[str, dict], lunar: dict[str, dict]) -> str:
     """The findings in words, from the measured figures (a rerun rewrites them)."""
     same = {k: sum(x == 1 for x in v["distinct"]) for k, v in frostbite.items()}
-    n = len(frostbite["HNE"]["distinct"])
-    dense = len(frostbite["HNE"]["pre_abs"]) - 2  # the Nature-DQN's dense hidden layer
+    n = len(frostbite[OLD]["distinct"])
+    dense = len(frostbite[OLD]["pre_abs"]) - 2  # the Nature-DQN's dense hidden layer
     pre = {k: v["pre_abs"][dense] for k, v in frostbite.items()}
-    chunks = [c for c in frostbite["HNE"]["chunks"] if not math.isnan(c)]
-    lunar_same = sum(x == 1 for x in lunar["HNE"]["distinct"])
+    chunks = {k: [c for c in v["chunks"] if not math.isnan(c)] for k, v in frostbite.items()}
+    forms = ", ".join(f"{k.removeprefix('HNE ')} {same[k]}/{n}"
+                      for k in ("HNE relu", "HNE linear", "HNE tanh"))
+    lunar_chunks = [c for c in lunar[NEW]["chunks"] if not math.isnan(c)]
     return (
-        f"On Frostbite, {same['HNE']} of {n} HNE-generated Nature-DQNs press the same button "
-        f"whatever the screen, against {same['DNE']} of {n} DNE networks. A hypernetwork "
-        "generates every chunk of a layer with the same function H from a different z, and "
-        "at initialisation its chunks are alike: two chunks of a layer correlate "
-        f"{_span(chunks)} (median per layer), where independently drawn weights correlate "
-        "0. A dense unit then weighs its inputs by a pattern that repeats from chunk to "
-        "chunk, and sums it over all 3,136 inputs of the dense layer: its mean absolute "
-        f"pre-activation is {pre['HNE']:.2f} against DNE's {pre['DNE']:.2f}, deep in tanh's "
-        "saturation, so the layer reads nearly the same whatever the screen. The same "
-        "weights shuffled within each layer (the same values without the pattern) behave like "
-        f"DNE's: {same[SHUFFLED]} of {n} single-action networks, mean absolute pre-activation "
-        f"{pre[SHUFFLED]:.2f}. A repeated action is unaffected by sticky actions, which is "
-        "why HNE's Frostbite curves are the same with and without them (see the two "
-        f"Frostbite sections). On the LunarLander MLP (8 and 64 inputs per layer) "
-        f"{lunar_same} of {n} HNE policies are single-action. Making the generated chunks "
-        "less alike at the start (for example a larger z spread, or a per-chunk offset) "
-        "changes the encoding, and with it every HNE result here, so it is left open.")
+        f"With the old default (relu hidden layers in H), {same[OLD]} of {n} HNE-generated "
+        f"Nature-DQNs press the same button whatever the screen, against {same['DNE']} of {n} "
+        "DNE networks. Every chunk of a layer comes from the same H, and with relu layers the "
+        "chunks share a component (the arc-cosine kernel of relu features): two chunks of a "
+        f"layer correlate {_span(chunks[OLD])} (median per layer), where independently drawn "
+        "weights correlate 0. A dense unit sums that repeated pattern over its 3,136 inputs: "
+        f"its mean absolute pre-activation is {pre[OLD]:.2f} against DNE's "
+        f"{pre['DNE']:.2f}, deep in tanh's saturation. The same weights shuffled within each "
+        f"layer behave like DNE's ({same[SHUFFLED]}/{n} single-action, pre-activation "
+        f"{pre[SHUFFLED]:.2f}), so the pattern is the cause. Single-action Nature-DQNs by form "
+        f"of H: {forms}. The linear and tanh forms start with uncorrelated chunks "
+        f"({_span(chunks['HNE linear'])} and {_span(chunks['HNE tanh'])}) and DNE-like "
+        f"pre-activations ({pre['HNE linear']:.2f} and {pre['HNE tanh']:.2f}); the default "
+        f"for new runs is {DEFAULT_HYPER_FORM}, the form with the fewest single-action "
+        f"networks here. On the LunarLander MLP, sizing 'auto' gives H "
+        f"{lunar[NEW]['genome']}, and its chunks correlate {_span(lunar_chunks)}.")
 
 
 def main() -> None:
@@ -179,17 +177,21 @@ def main() -> None:
     measured = {"Frostbite (Nature-DQN)": measure(frostbite, genomes),
                 "LunarLander-v3 (8-64-64-4 MLP)": measure(lunar, genomes)}
     rows = [row for name, m in measured.items() for row in rows_for(name, m)]
-    body = table(["policy", "encoding", "genomes", "always the same action",
+    body = table(["policy", "encoding", "H", "genomes", "always the same action",
                   f"distinct actions over {OBSERVATIONS} observations, median (range)",
                   "correlation between the layer's chunks, per layer",
                   "mean absolute pre-activation, per layer",
                   "outputs: spread across observations ÷ spread across actions"], rows)
     body += (
-        f"\n\nFresh genomes (init seeds 0–{genomes - 1}, no mutation), default settings of each "
-        f"encoding (HNE: z_dim 32, H 128-128, chunks of 256, auto scale). Each policy is shown "
-        f"the same {OBSERVATIONS} observations, every {EVERY}th of a random-action episode "
-        "(seed 0). Per-layer figures are medians over the genomes, first layer to last. The "
-        "last column compares how much a policy's outputs move when the observation changes "
+        f"\n\nFresh genomes (init seeds 0–{genomes - 1}, no mutation). HNE rows differ in the "
+        "form of H's hidden layers (hyper.form) and its sizing: 'paper sizes' is z_dim 32, H "
+        "128-128, chunks of 256 (every HNE run before hyper.form existed); the others use "
+        "sizing 'auto' (the paper's sizes on the Nature-DQN, a smaller H on the MLP); all use "
+        f"the auto layer scale. Each policy is shown the same {OBSERVATIONS} observations, "
+        f"every {EVERY}th of a random-action episode (seed 0). Per-layer figures are medians "
+        "over the genomes, first layer to last; a layer's chunk correlation is the mean over "
+        "its pairs of chunks (DNE's weights are cut into the auto-sized chunks). The last "
+        "column compares how much a policy's outputs move when the observation changes "
         "with how far apart its outputs for different actions are: well below 1, the same "
         "action wins whatever the input.\n\n**Reading.** "
         + reading(*measured.values()))

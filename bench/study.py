@@ -29,14 +29,19 @@ from datetime import datetime
 from pathlib import Path
 
 from tests.frontend.factories import chromium, running_system
+from worker.evolution.config import DEFAULT_HYPER_FORM
 from worker.evolution.presets import get_preset
 
 from _markdown import RESULTS, RESULTS_HEADER, table, write_section
 
 ROOT = Path(__file__).resolve().parents[1]
 OUT = ROOT / "docs" / "results"
+# HNE-relu is H as every HNE run before hyper.form existed (relu, the paper's sizes); HNE is
+# today's default form (worker/evolution/config.py), sized for the policy.
 METHODS = {"DNE": {"algorithm": "ga", "encoding": "direct"},
-           "HNE": {"algorithm": "ga", "encoding": "hyper"},
+           "HNE-relu": {"algorithm": "ga", "encoding": "hyper",
+                        "hyper": {"form": "relu", "sizing": "explicit"}},
+           f"HNE-{DEFAULT_HYPER_FORM}": {"algorithm": "ga", "encoding": "hyper"},
            "RS": {"algorithm": "rs", "encoding": "direct"}}
 CURVE_FIELDS = ["index", "frames_total", "frames_evaluation", "elite_validation_mean",
                 "elite_validation_std", "fitness_max", "fitness_mean", "fitness_median"]
@@ -172,12 +177,13 @@ def reading(welch_pairs: list[dict], sizes: dict[str, tuple[int, int]]) -> str:
         else:
             sentences.append(f"No significant difference between {a} and {b} at {ALPHA} "
                              f"(Welch p = {p:.3g}).")
-    genome, policy = sizes["HNE"]
-    ratio = genome / policy
-    sentences.append(
-        f"HNE's genome ({genome:,} parameters) is {ratio:.1f}× the policy it generates "
-        f"({policy:,})" + (": on a policy this small the hypernetwork compresses nothing."
-                           if ratio > 1 else "."))
+    for method in (m for m in sizes if m.startswith("HNE")):
+        genome, policy = sizes[method]
+        ratio = genome / policy
+        sentences.append(
+            f"{method}'s genome ({genome:,} parameters) is {ratio:.2g}× the policy it "
+            f"generates ({policy:,})" + (": on a policy this small it compresses nothing."
+                                         if ratio > 1 else "."))
     return " ".join(sentences)
 
 

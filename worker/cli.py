@@ -148,6 +148,8 @@ def _config_from_args(args: argparse.Namespace):
             for p in parents:
                 node = node.setdefault(p, {})
             node[leaf] = value
+            if parents == ["hyper"] and leaf in ("z_dim", "chunk_size"):
+                node["sizing"] = "explicit"  # sizes given: H is not sized automatically
     try:
         return RunConfig.model_validate(_deep_merge(data, overrides))
     except ValidationError as exc:
@@ -187,7 +189,7 @@ def _evolve(args: argparse.Namespace) -> int:
     out = RunDirectory(args.out)
     try:
         if args.resume:
-            config = RunConfig.model_validate_json(out.config_path.read_text())
+            config = RunConfig.from_stored(json.loads(out.config_path.read_text()))
             state = GAState.model_validate_json(out.state_path.read_text())
             out.drop_reports_from(state.generation)
         else:

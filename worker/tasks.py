@@ -37,6 +37,7 @@ from backend.queue import (
     alive_key,
     replay_job_id,
     run_job_prefix,
+    taken_key,
 )
 from backend.settings import Settings, get_settings
 from backend.status import RunStatus
@@ -58,7 +59,12 @@ PHASES_KEPT = 64  # parsed phases (state + task) a worker keeps, for runs that i
 # The config fields an Evaluator depends on (worker/evolution/evaluation.py): all else (seed,
 # population, sigma, budgets) changes which genomes and seeds it is given, never how it plays.
 EVALUATION_FIELDS = {"env", "policy", "encoding", "hyper", "eval_slots", "device"}
-HEALTHY = {JobStatus.QUEUED, JobStatus.DEFERRED, JobStatus.SCHEDULED}
+WAITING = {JobStatus.DEFERRED, JobStatus.SCHEDULED}  # released by RQ, not taken by a worker
+# A worker takes a job by moving it from the queue to RQ's intermediate list, then marks it
+# started (milliseconds later). One killed in between leaves it "queued" in no queue at all,
+# which RQ's own clean-up fails only after 11 minutes: judged lost after this grace instead.
+TAKEN_GRACE_S = 2.0
+TAKEN_MARK_MS = 600_000  # how long that first sighting is remembered
 ACTIVE = (RunStatus.QUEUED, RunStatus.RUNNING)
 REPLAY_GRACE_S = 5  # a replay queued this long without a live job was lost with Redis
 
@@ -167,7 +173,7 @@ def start_run(run_id: int) -> str:
         if run.status not in ACTIVE:
             return f"skipped: run {run_id} is {run.status}"
         if run.state is None:
-            config = RunConfig.model_validate(run.config)
+            config = RunConfig.from_stored(run.config)
             crud.init_state(session, run_id, DeepGA(config).init().model_dump(mode="json"))
         else:
             crud.init_state(session, run_id, run.state)
@@ -279,7 +285,7 @@ def _current(ctx: WorkerContext, run_id: int, generation: int, phase: str
     key = (run_id, created.isoformat(), generation, phase)
     cached = ctx.phases.get(key)
     if cached is None:
-        config = RunConfig.model_validate(config_data)
+        config = RunConfig.from_stored(config_data)
         algorithm = DeepGA(config)
         state = GAState.model_validate(state_data)
         cached = ctx.phases[key] = ParsedPhase(config, algorithm, state, algorithm.ask(state))
@@ -310,15 +316,35 @@ def _fail(ctx: WorkerContext, run_id: int, where: str) -> None:
 # -- enqueueing and reconciling ----------------------------------------------------------
 
 def _live(job: Job | None, connection: Redis) -> bool:
-    """A job that will still run: waiting, or started on a worker that is alive."""
+    """A job that will still run: waiting, queued, or started on a worker that is alive."""
     if job is None:
         return False
     status = job.get_status(refresh=True)
-    if status in HEALTHY:
+    if status in WAITING:
         return True
+    if status == JobStatus.QUEUED:
+        return _queued(job, connection)
     if status == JobStatus.STARTED and job.worker_name:
         return bool(connection.exists(alive_key(job.worker_name)))
     return False
+
+
+def _queued(job: Job, connection: Redis) -> bool:
+    """Queued and in the queue, or taken by a worker that is starting it right now.
+
+    A job taken (in RQ's intermediate list) but not yet started is given ``TAKEN_GRACE_S``
+    from the first time a reconciler sees it so; after that its worker was killed."""
+    queue = Queue(job.origin or QUEUE_NAME, connection=connection)
+    if connection.lpos(queue.key, job.id) is not None:
+        return True
+    if connection.lpos(queue.intermediate_queue_key, job.id) is None:
+        # In no list: either started since its status was read, or its queue was emptied.
+        return job.get_status(refresh=True) != JobStatus.QUEUED and _live(job, connection)
+    # Aged by the key's TTL, so that only Redis's clock counts (workers' clocks may differ).
+    if connection.set(taken_key(job.id), job.worker_name or "", nx=True, px=TAKEN_MARK_MS):
+        return True
+    left_ms = connection.pttl(taken_key(job.id))
+    return left_ms > 0 and TAKEN_MARK_MS - left_ms < TAKEN_GRACE_S * 1000
 
 
 def _fetch(job_id_: str, connection: Redis) -> Job | None:
@@ -336,6 +362,11 @@ def _ensure(ctx: WorkerContext, job_id_: str, task: str, args: tuple[Any, ...],
         assert job is not None
         return job, False
     if job is not None:
+        # Out of the intermediate list too, or RQ's clean-up fails the new job a while later.
+        with ctx.connection.pipeline() as pipeline:
+            pipeline.lrem(ctx.queue.intermediate_queue_key, 0, job_id_)
+            pipeline.delete(taken_key(job_id_))
+            pipeline.execute()
         job.delete()
     return ctx.queue.enqueue_call(task, args=args, job_id=job_id_, timeout=JOB_TIMEOUT_S,
                                   result_ttl=RESULT_TTL_S, failure_ttl=7 * 24 * 3600,
@@ -349,7 +380,7 @@ def enqueue_phase(run_id: int) -> str:
         run = crud.get_run(session, run_id)
         if run.status not in ACTIVE or run.state is None:
             return f"nothing to enqueue: run {run_id} is {run.status}"
-        config = RunConfig.model_validate(run.config)
+        config = RunConfig.from_stored(run.config)
         state = GAState.model_validate(run.state)
         if state.done:
             return "done"

@@ -35,6 +35,14 @@ export function fmtFrames(value) {
   return String(value);
 }
 
+// A run's genome against the policy it generates: "4.7× smaller" (HNE), "1×" (DNE).
+export function fmtCompression(run) {
+  const ratio = run.compression;
+  if (!ratio) return "–";
+  if (ratio >= 1) return `${fmtNumber(ratio)}× smaller`;
+  return `${fmtNumber(1 / ratio)}× larger`;
+}
+
 export function fmtAge(iso) {
   if (!iso) return "–";
   const seconds = Math.max(0, (Date.now() - Date.parse(iso)) / 1000);

@@ -53,8 +53,8 @@ function field(path, name, rawSchema, root, choices) {
     read = () => (input.value === "" ? (nullable ? null : undefined) : Number(input.value));
     write = (v) => { input.value = v ?? ""; };
   } else if (schema.type === "array") {
-    input = h("input", { id, type: "text", placeholder: "comma-separated, e.g. 64, 64" });
-    read = () => (input.value.trim() === "" ? [] : input.value.split(",").map((s) => {
+    input = h("input", { id, type: "text", placeholder: nullable ? "none" : "comma-separated, e.g. 64, 64" });
+    read = () => (input.value.trim() === "" ? (nullable ? null : []) : input.value.split(",").map((s) => {
       const t = s.trim();
       return t !== "" && !Number.isNaN(Number(t)) ? Number(t) : t;
     }));

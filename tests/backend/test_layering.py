@@ -51,7 +51,8 @@ print(sorted(m for m in ("torch", "gymnasium", "ale_py") if m in sys.modules))
 
 @pytest.mark.parametrize("config", [
     make_config(), make_config(encoding="hyper"),
-    make_config(encoding="hyper", hyper={"generate_biases": True, "chunk_size": 100}),
+    make_config(encoding="hyper", hyper={"generate_biases": True, "sizing": "explicit",
+                                          "chunk_size": 100}),
     make_atari_config(), make_atari_config(encoding="hyper"),
 ])
 def test_parameter_counts_without_torch_match_the_built_encoding(config):

@@ -39,3 +39,30 @@ def test_alembic_check_finds_no_drift_between_models_and_migrations(database_url
 def test_upgrading_twice_is_harmless(database_url):
     upgrade(database_url)
     upgrade(database_url)
+
+
+def test_configs_stored_before_hyper_forms_read_as_the_relu_form_after_upgrading(tmp_path):
+    import json
+    from pathlib import Path
+
+    from sqlalchemy.orm import Session
+
+    from backend.models import Run
+
+    fixture = Path(__file__).parents[1] / "fixtures" / "elites" / "hne-lunarlander-relu.json"
+    old = json.loads(fixture.read_text())["config"]  # as the code of 0004's time stored it
+    sqlite = f"sqlite:///{tmp_path / 'old.db'}"
+    with postgres_database() as postgres:
+        for url in (sqlite, postgres):
+            upgrade(url, "0004")
+            engine = create_engine(url)
+            with Session(engine) as session:
+                session.add(Run(name="old", status="completed", algorithm="ga",
+                                encoding="hyper", env_id=old["env"]["id"], config=old, seed=0,
+                                tags=[], genome_size=54500, policy_params=4996))
+                session.commit()
+            upgrade(url)
+            with Session(engine) as session:
+                hyper = session.query(Run).one().config["hyper"]
+            engine.dispose()
+            assert (hyper["form"], hyper["sizing"], hyper["z_dim"]) == ("relu", "explicit", 32)

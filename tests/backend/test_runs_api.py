@@ -169,3 +169,18 @@ def test_cors_origins_are_a_setting(database_url):
         other = client.get("/api/v1/health", headers={"Origin": "http://elsewhere.example"})
     assert allowed.headers.get("access-control-allow-origin") == origin
     assert "access-control-allow-origin" not in other.headers
+
+
+def test_an_hne_run_whose_genome_outgrows_its_policy_comes_with_a_warning(database_url):
+    paper_sizes = {"encoding": "hyper", "hyper": {"sizing": "explicit"}}  # 32, 128-128, 256
+    with make_client(database_url) as client:
+        big = client.post("/api/v1/runs", json={"config": paper_sizes}).json()
+        auto = client.post("/api/v1/runs", json={"config": {"encoding": "hyper"}}).json()
+        wrong = client.post("/api/v1/runs", json={"config": {"encoding": "hyper",
+                                                              "hyper": {"z_dim": 8}}})
+        listed = {r["id"]: r for r in client.get("/api/v1/runs").json()["items"]}
+    assert big["genome_size"] == 54_466 and big["policy_params"] == 4_610
+    assert big["compression"] < 1 and big["warnings"][0].startswith("hyper: the genome (54,466")
+    assert auto["warnings"] == [] and auto["compression"] >= 4
+    assert listed[big["id"]]["warnings"] == big["warnings"]
+    assert wrong.status_code == 422 and _fields(wrong) == ["config.hyper.z_dim"], wrong.json()

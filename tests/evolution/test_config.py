@@ -85,11 +85,17 @@ def test_paper_preset_has_table_1_values():
     assert not config.env.sticky_actions
 
 
-def test_paper_hne_preset_is_the_dne_preset_with_the_hypernetwork():
+def test_hne_presets_are_the_dne_preset_with_a_hypernetwork():
     dne = get_preset("frostbite-paper-dne").config
-    hne = get_preset("frostbite-paper-hne").config
-    assert hne.encoding == "hyper" and hne.hyper.z_mutation_prob == 0.5
-    assert hne.model_dump(exclude={"encoding"}) == dne.model_dump(exclude={"encoding"})
+    for name in ("frostbite-paper-hne", "frostbite-hne"):
+        hne = get_preset(name).config
+        assert hne.encoding == "hyper" and hne.hyper.z_mutation_prob == 0.5
+        assert hne.model_dump(exclude={"encoding", "hyper"}) == dne.model_dump(
+            exclude={"encoding", "hyper"})
+    paper = get_preset("frostbite-paper-hne").config.hyper
+    assert (paper.form, paper.z_dim, paper.hidden_sizes, paper.chunk_size) == (
+        "relu", 32, (128, 128), 256)  # Table 2 as published
+    assert get_preset("frostbite-hne").config.hyper.form == "linear"
 
 
 def test_hyper_config_bounds_name_the_field():

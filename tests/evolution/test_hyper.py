@@ -18,8 +18,8 @@ def _hyper_config(**overrides):
 
 
 def test_genome_holds_h_direct_biases_and_one_z_per_chunk():
-    encoding = build_encoding(_hyper_config(hyper={"chunk_size": 64, "z_dim": 8,
-                                                   "hidden_sizes": [16]}))
+    encoding = build_encoding(_hyper_config(hyper={"sizing": "explicit", "chunk_size": 64,
+                                                   "z_dim": 8, "hidden_sizes": [16]}))
     # 4-64-64-2 MLP: weight tensors of 256, 4096 and 128 values → 4 + 64 + 2 chunks of 64.
     assert encoding.n_chunks == 70
     h = (8 * 16 + 16) + (16 * 64 + 64)
@@ -56,7 +56,7 @@ def test_constant_scale_multiplies_every_layer_by_the_one_constant():
     unscaled = decoder.encoding._generate(decoder.decode(Genome(4)).unsqueeze(0))[0]
     params = decoder.policy_params([Genome(4)])[0]
     piece = decoder.encoding.pieces[1]
-    start = piece.first_chunk * config.hyper.chunk_size
+    start = piece.first_chunk * decoder.encoding.layout.chunk_size
     assert torch.equal(params[piece.policy_start:piece.policy_start + piece.size],
                        unscaled[start:start + piece.size] * 3.0)
 

@@ -278,6 +278,26 @@ def _snapshot(system: ChaosSystem) -> str:
     return f"worker processes {system.worker_pids()}, RQ lists {listed}"
 
 
+def _jobs_snapshot(system: ChaosSystem, run_id: int) -> str:
+    """Every job of the run that Redis holds: status, worker, and which list holds it."""
+    from rq import Queue
+    from rq.job import Job
+
+    try:
+        connection = Redis.from_url(system.redis_url)
+        queue = Queue("hne", connection=connection)
+        waiting = {i.decode() for i in connection.lrange(queue.key, 0, -1)}
+        taken = {i.decode() for i in connection.lrange(queue.intermediate_queue_key, 0, -1)}
+        jobs = []
+        for key in sorted(connection.scan_iter(f"rq:job:hne-{run_id}-*")):
+            job = Job.fetch(key.decode().removeprefix("rq:job:"), connection=connection)
+            where = "queue" if job.id in waiting else "taken" if job.id in taken else "-"
+            jobs.append(f"{job.id} {job.get_status()} {job.worker_name} {where}")
+        return f"jobs: {jobs}; {_snapshot(system)}"
+    except Exception as exc:
+        return f"jobs unknown ({exc!r})"
+
+
 def _kill(pid: int) -> None:
     with contextlib.suppress(ProcessLookupError):
         os.kill(pid, signal.SIGKILL)
@@ -334,7 +354,7 @@ def run_schedule(system: ChaosSystem, seed: int, reference: dict[str, list],
             fault.ready_at = time.monotonic()
             _wait(lambda before=done_before: (p := reader.progress())[0] > before
                   or p[1] != "running", RECOVERY_LIMIT_S + 60, f"a generation after {name}",
-                  every=0.05)
+                  every=0.05, describe=lambda: _jobs_snapshot(system, run_id))
             fault.recovered_at = time.monotonic()
             outcome.faults.append(fault)
         _wait(lambda: reader.progress()[1] != "running", finish_timeout_s, "the run's end",

@@ -7,9 +7,16 @@ silently falls back to a default.
 
 from __future__ import annotations
 
-from typing import Annotated, Literal, Self
+from typing import Annotated, Any, Literal, Self
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    ValidationInfo,
+    field_validator,
+    model_validator,
+)
 
 from .environments import ENVIRONMENTS, get_spec
 from .exceptions import UnknownEnvironmentError
@@ -96,19 +103,45 @@ class PolicyConfig(_Strict):
     )
 
 
+HyperForm = Literal["relu", "linear", "tanh"]
+DEFAULT_HYPER_FORM: HyperForm = "linear"  # measured: bench/hne_initial_policies.py
+# What an HNE config written before these fields existed meant (an absent field means the old
+# behaviour): stored configs and elite documents lacking them are read with these values.
+LEGACY_HYPER = {"form": "relu", "sizing": "explicit"}
+PAPER_Z_DIM, PAPER_HYPER_HIDDEN, PAPER_HYPER_CHUNK = 32, (128, 128), 256
+
+
 class HyperConfig(_Strict):
     """HNE: a static hypernetwork H generates the policy's weights, chunk by chunk, from one
     embedding z per chunk (Ha, Dai & Le 2016); the genome holds H and the z vectors."""
 
-    z_dim: int = Field(32, ge=1, le=1024, description="Length of each chunk's embedding z.")
-    hidden_sizes: tuple[LayerWidth, ...] = Field(
-        (128, 128), min_length=1, max_length=4,
-        description="Widths of H's hidden layers (the paper's Table 2: 128, 128).",
+    form: HyperForm = Field(
+        DEFAULT_HYPER_FORM,
+        description="H's hidden layers. 'linear': no nonlinearity, Ha, Dai & Le's static "
+        "hypernetwork: independent z give uncorrelated chunks (a layer's chunks span z_dim "
+        "directions). 'tanh': tanh, zero biases, an odd function, so uncorrelated chunks too. "
+        "'relu': "
+        "relu, He init, zero biases, the form of every HNE run made before this field existed "
+        "(its chunks correlate about 0.5 at initialisation, the arc-cosine kernel).",
     )
-    chunk_size: int = Field(
-        256, ge=1, le=65_536,
-        description="Weights generated per z: each policy layer is cut into chunks of this size "
-        "(the last one truncated).",
+    sizing: Literal["auto", "explicit"] = Field(
+        "auto",
+        description="'auto': z_dim, hidden_sizes and chunk_size are chosen for the policy so "
+        "that the genome is at most a quarter of the policy's parameters (leave them unset); "
+        "'explicit': they are used as given (unset: the paper's 32, 128-128, 256).",
+    )
+    z_dim: int | None = Field(
+        None, ge=1, le=1024, description="Length of each chunk's embedding z (sizing "
+        "'explicit'; unset: 32).")
+    hidden_sizes: tuple[LayerWidth, ...] | None = Field(
+        None, min_length=1, max_length=4,
+        description="Widths of H's hidden layers (sizing 'explicit'; unset: the paper's Table "
+        "2, 128-128).",
+    )
+    chunk_size: int | None = Field(
+        None, ge=1, le=65_536,
+        description="Weights generated per z: each policy layer is cut into chunks of this size, "
+        "the last one truncated (sizing 'explicit'; unset: 256).",
     )
     generate_biases: bool = Field(
         False,
@@ -135,6 +168,26 @@ class HyperConfig(_Strict):
         0.1, gt=0.0, le=1000.0,
         description="The single multiplication constant of scale_mode='constant' (the paper's).",
     )
+
+    @field_validator("z_dim", "hidden_sizes", "chunk_size")
+    @classmethod
+    def _unset_when_auto(cls, value: Any, info: ValidationInfo) -> Any:
+        if value is not None and info.data.get("sizing") == "auto":  # sizing is read first
+            raise ValueError("chosen by sizing 'auto'; leave it unset, or set sizing to "
+                             "'explicit'")
+        return value
+
+
+def upgrade_stored(data: Any) -> Any:
+    """A stored config (a run's, or an elite document's) as this version reads it: fields
+    added since it was written get the values that mean what it meant then."""
+    if not isinstance(data, dict):
+        return data  # not a config: validation names what is wrong
+    hyper = data.get("hyper", {})
+    if not isinstance(hyper, dict):
+        return data
+    missing = {k: v for k, v in LEGACY_HYPER.items() if k not in hyper}
+    return {**data, "hyper": {**hyper, **missing}} if missing else data
 
 
 class RunConfig(_Strict):
@@ -240,6 +293,11 @@ class RunConfig(_Strict):
         if self.policy.kind != "auto":
             return self.policy.kind
         return "nature_cnn" if get_spec(self.env.id).is_atari else "mlp"
+
+    @classmethod
+    def from_stored(cls, data: dict) -> RunConfig:
+        """A config read back from the database, an elite document or a run directory."""
+        return cls.model_validate(upgrade_stored(data))
 
     def with_overrides(self, overrides: dict) -> RunConfig:
         """A new validated config: this one with nested ``overrides`` merged in."""

@@ -8,9 +8,9 @@ from __future__ import annotations
 import json
 from typing import Any
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
-from .config import RunConfig
+from .config import RunConfig, upgrade_stored
 from .exceptions import GenomeFormatError
 from .genome import Genome
 
@@ -37,6 +37,11 @@ class EliteDocument(BaseModel):
         default_factory=dict,
         description="The numeric profile the returns were recorded under (torch version, CPU "
         "kernels); a replay under another profile may differ.")
+
+    @field_validator("config", mode="before")
+    @classmethod
+    def _as_stored(cls, value: Any) -> Any:
+        return upgrade_stored(value)  # written by an older version: read as it meant then
 
     def genome_object(self) -> Genome:
         return Genome.from_dict(self.genome)

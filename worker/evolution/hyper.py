@@ -12,6 +12,20 @@ save the evolved z and mutate it again; a test pins that this cannot happen).
 layer's factor is derived once, from the lineage's initial genome (so from its init seed), to
 make the generated layer's std equal the direct encoding's init std for that layer; the factors
 are not evolved. ``constant`` mode uses the paper's single multiplication constant instead.
+
+``form``: why the default is not relu. A chunk is ``W_out h(z) + b_out``; for one H the
+correlation of two chunks is the cosine between ``h(z)`` and ``h(z')``, which for relu layers
+and independent z follows the arc-cosine kernel (Cho & Saul 2009): about 1/pi after one layer,
+0.49 after two, whatever the scales. The shared part ``W_out E[h]`` repeats in every chunk, and
+a dense unit summing 3,136 such inputs saturates (docs/RESULTS.md, "What the initial policies
+do with their inputs"). An odd activation (tanh) or none (Ha, Dai & Le's two linear layers, as
+in hardmaru's static hypernetwork notebook) has ``E[h] = 0`` for symmetric z, so chunks start
+uncorrelated. Hidden weights are drawn with the gain of their activation (He et al. 2015 for
+relu, 5/3 for tanh as in ``torch.nn.init.calculate_gain``, 1 for linear) over sqrt(fan in);
+the output layer's spread does not matter, since the auto scale rescales each layer (a
+variance-matching scheme in the spirit of Chang, Flokas & Lipson 2020, "Principled weight
+initialization for hypernetworks", whose hyperfan formulas assume a separate head per layer
+and so, as hypnettorch notes, do not apply to a head shared by all chunks).
 """
 
 from __future__ import annotations
@@ -27,6 +41,8 @@ from .hyper_layout import HyperLayout
 TARGET_H = "H"
 TARGET_Z = "z"
 GENERATION_BATCH = 8  # genomes generated per batched pass through H (bounds the memory)
+HIDDEN_GAIN = {"relu": math.sqrt(2.0), "tanh": 5.0 / 3.0, "linear": 1.0}
+ACTIVATION = {"relu": torch.relu, "tanh": torch.tanh, "linear": None}
 
 
 class HyperEncoding:
@@ -65,7 +81,7 @@ class HyperEncoding:
         std = torch.zeros(self.genome_size, dtype=torch.float32)
         last = len(self.h_layers) - 1
         for i, (w0, b0, n_in, _n_out) in enumerate(self.h_layers):
-            gain = 1.0 if i == last else math.sqrt(2.0)  # He-normal before a relu
+            gain = 1.0 if i == last else HIDDEN_GAIN[self.config.form]
             std[w0:b0] = gain / math.sqrt(n_in)
         std[self.z_start:] = 1.0  # embeddings start as standard normal vectors
         return std
@@ -87,7 +103,7 @@ class HyperEncoding:
         raw = self._generate(init_vector.unsqueeze(0))[0]
         scales = []
         for piece in self.pieces:
-            start = piece.first_chunk * self.config.chunk_size
+            start = piece.first_chunk * self.layout.chunk_size
             std = float(raw[start:start + piece.size].double().std(unbiased=False))
             scales.append(piece.target_std / std if std > 0 else 1.0)
         return torch.tensor(scales, dtype=torch.float32)
@@ -95,21 +111,22 @@ class HyperEncoding:
     def _generate(self, vectors: torch.Tensor) -> torch.Tensor:
         """(k, genome) → (k, n_chunks * chunk_size): H applied to every z, unscaled."""
         k = vectors.shape[0]
-        x = vectors[:, self.z_start:].reshape(k, self.n_chunks, self.config.z_dim)
+        x = vectors[:, self.z_start:].reshape(k, self.n_chunks, self.layout.z_dim)
         last = len(self.h_layers) - 1
+        activation = ACTIVATION[self.config.form]
         for i, (w0, b0, n_in, n_out) in enumerate(self.h_layers):
             weight = vectors[:, w0:b0].reshape(k, n_in, n_out)
             bias = vectors[:, b0:b0 + n_out].reshape(k, 1, n_out)
             x = torch.baddbmm(bias, x, weight)
-            if i < last:
-                x = torch.relu(x)
+            if i < last and activation is not None:
+                x = activation(x)
         return x.reshape(k, -1)
 
     def policy_params(self, vectors: torch.Tensor, scales: torch.Tensor) -> torch.Tensor:
         """(k, genome) vectors and (k, pieces) scales → (k, policy) weights, batched through H."""
         k = vectors.shape[0]
         out = torch.empty((k, self.architecture.num_params), dtype=torch.float32)
-        chunk = self.config.chunk_size
+        chunk = self.layout.chunk_size
         for start in range(0, k, GENERATION_BATCH):
             stop = min(k, start + GENERATION_BATCH)
             raw = self._generate(vectors[start:stop])

@@ -6,7 +6,7 @@ import {
   extension, fitnessFan, layerScales, learningCurve, parameterCounts, timingBreakdown,
   weightHistogram, weightsOverTime,
 } from "../charts.js";
-import { clear, errorBox, fmtAge, fmtFrames, fmtNumber, h, plot, statusBadge } from "../dom.js";
+import { clear, errorBox, fmtAge, fmtCompression, fmtFrames, fmtNumber, h, plot, statusBadge } from "../dom.js";
 
 const CURVE_POINTS = 1000; // the API thins long runs to this many generations
 const FIELDS = ["index", "frames_total", "fitness_max", "fitness_mean", "fitness_median",
@@ -91,7 +91,8 @@ export async function runPage(view, runId) {
     h("div", { class: "cards" },
       card("generations", run.generations_done, "card-gens"), card("frames", fmtFrames(run.frames_total), "card-frames"),
       card("best elite", fmtNumber(run.best_score), "card-best"), card("test score", fmtNumber(run.test_score), "card-test"),
-      card("genome / policy parameters", `${run.genome_size.toLocaleString()} / ${run.policy_params.toLocaleString()}`, "card-params")));
+      card("genome / policy parameters", `${run.genome_size.toLocaleString()} / ${run.policy_params.toLocaleString()} (${fmtCompression(run)})`, "card-params")),
+    run.warnings.length ? h("div", { class: "warning", id: "run-warnings" }, run.warnings.map((w) => h("p", {}, w))) : "");
   drawHead();
 
   // -- learning curve --------------------------------------------------------------------

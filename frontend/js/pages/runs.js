@@ -1,7 +1,7 @@
 // Runs: the table of every run, filtered and sorted through the URL, updated live over SSE.
 import { api, runListEvents } from "../api.js";
 import { sparklinePath } from "../charts.js";
-import { clear, errorBox, fmtAge, fmtFrames, fmtNumber, h, statusBadge } from "../dom.js";
+import { clear, errorBox, fmtAge, fmtCompression, fmtFrames, fmtNumber, h, statusBadge } from "../dom.js";
 
 const FILTERS = ["status", "env", "algorithm", "encoding", "group", "tag"];
 const STATUSES = ["", "queued", "running", "paused", "completed", "failed", "cancelled"];
@@ -99,7 +99,8 @@ export async function runsPage(view, params) {
       h("td", {}, h("a", { href: `#/runs/${run.id}` }, run.name)),
       h("td", {}, statusBadge(run.pause_requested && run.status === "running" ? "pausing" : run.status)),
       h("td", {}, run.env_id),
-      h("td", {}, `${run.algorithm.toUpperCase()} · ${run.encoding === "hyper" ? "HNE" : "DNE"}`),
+      h("td", { title: "policy parameters ÷ genome parameters" },
+        `${run.algorithm.toUpperCase()} · ${run.encoding === "hyper" ? `HNE ${fmtCompression(run)}` : "DNE"}`),
       h("td", {}, run.group ? h("a", { href: `#/runs?group=${encodeURIComponent(run.group)}` }, run.group) : "–"),
       h("td", { class: "num" }, fmtNumber(run.best_score)),
       h("td", { class: "num" }, fmtFrames(run.frames_total)),
