@@ -33,6 +33,14 @@ def config_for(encoding: str, seed: int, generations: int) -> RunConfig:
         "chunk_size": 128, "eval_slots": 128})
 
 
+def _hypernetwork() -> str:
+    from worker.evolution.architecture import build_architecture
+    from worker.evolution.hyper_layout import HyperLayout
+
+    config = config_for("hyper", 0, 1)
+    return HyperLayout(build_architecture(config), config.hyper).describe()
+
+
 def random_agent(episodes: int) -> tuple[float, float]:
     env = make_env(RunConfig.model_validate({"env": {"id": "LunarLander-v3"}}).env)
     env.action_space.seed(0)
@@ -74,7 +82,7 @@ def main() -> None:
                    "training frames", "wall s"], rows)
     body += (f"\n\nDeep GA, N = 128, T = 10, sigma = 0.05, C = 5, E = 10, one episode per "
              f"individual, {generations} generations, 8-64-64-4 tanh MLP (4,996 weights); HNE "
-             "with the default hypernetwork (z_dim 32, H 128-128, chunks of 256, auto scale). "
+             f"with the default hypernetwork ({_hypernetwork()}, auto scale). "
              "Elite columns are validation means on 10 episodes; the test column is the final "
              "elite on 100 fresh episodes, not counted in the training frames.")
     write_section("lunarlander", "LunarLander-v3: DNE and HNE against a random agent", body)
