@@ -26,7 +26,7 @@ import torch
 
 from worker.evolution import init_diagnostics
 from worker.evolution.architecture import build_architecture
-from worker.evolution.config import DEFAULT_HYPER_FORM, RunConfig
+from worker.evolution.config import DEFAULT_HYPER_FORM, LEGACY_HYPER, RunConfig
 from worker.evolution.envs import make_env
 from worker.evolution.evaluation import Evaluator
 from worker.evolution.genome import Genome
@@ -38,7 +38,6 @@ from _markdown import RESULTS, RESULTS_HEADER, table, write_section
 OBSERVATIONS = 100
 EVERY = 4  # keep every 4th observation of the random episode
 SHUFFLED = "HNE relu, paper sizes, weights shuffled within each layer"
-LEGACY = {"form": "relu", "sizing": "explicit"}
 
 
 def observations(config: RunConfig, count: int = OBSERVATIONS) -> np.ndarray:
@@ -89,8 +88,8 @@ def _fmt(values: list[float], digits: int) -> str:
 # old default (relu at the paper's sizes) with its weights shuffled as the counterfactual.
 METHODS = (
     ("DNE", "direct", {}, False),
-    ("HNE relu, paper sizes (the old default)", "hyper", LEGACY, False),
-    (SHUFFLED, "hyper", LEGACY, True),
+    ("HNE relu, paper sizes (the old default)", "hyper", LEGACY_HYPER, False),
+    (SHUFFLED, "hyper", LEGACY_HYPER, True),
     ("HNE relu", "hyper", {"form": "relu"}, False),
     ("HNE linear", "hyper", {"form": "linear"}, False),
     ("HNE tanh", "hyper", {"form": "tanh"}, False),
@@ -101,23 +100,23 @@ def measure(base: dict, genomes: int) -> dict[str, dict]:
     """Per method: the genomes' distinct-action counts and per-layer medians."""
     out, screens = {}, None
     default = RunConfig(**{**base, "encoding": "hyper"})
-    chunk = HyperLayout(build_architecture(default), default.hyper).chunk_size
+    dne_chunk = HyperLayout(build_architecture(default), default.hyper).chunk_size
     for method, encoding, hyper, shuffle in METHODS:
         config = RunConfig(**{**base, "encoding": encoding, "hyper": {**base.get("hyper", {}),
                                                                       **hyper}})
-        layout_chunk = (HyperLayout(build_architecture(config), config.hyper).chunk_size
-                        if encoding == "hyper" else chunk)
+        layout = (HyperLayout(build_architecture(config), config.hyper)
+                  if encoding == "hyper" else None)
         screens = observations(config) if screens is None else screens
         evaluator = Evaluator(config, vectorised_env=False)
-        probes = [probe(evaluator, Genome(seed), screens, layout_chunk, shuffle)
+        chunk = layout.chunk_size if layout else dne_chunk
+        probes = [probe(evaluator, Genome(seed), screens, chunk, shuffle)
                   for seed in range(genomes)]
         out[method] = {
             "distinct": [p["distinct"] for p in probes],
             "chunks": _medians(probes, "chunk_correlation"),
             "pre_abs": _medians(probes, "pre_abs"),
             "output_ratio": statistics.median(p["output_ratio"] for p in probes),
-            "genome": HyperLayout(build_architecture(config), config.hyper).describe()
-            if encoding == "hyper" else "–",
+            "genome": layout.describe() if layout else "–",
         }
     return out
 

@@ -29,7 +29,7 @@ from datetime import datetime
 from pathlib import Path
 
 from tests.frontend.factories import chromium, running_system
-from worker.evolution.config import DEFAULT_HYPER_FORM
+from worker.evolution.config import DEFAULT_HYPER_FORM, LEGACY_HYPER
 from worker.evolution.presets import get_preset
 
 from _markdown import RESULTS, RESULTS_HEADER, table, write_section
@@ -39,8 +39,7 @@ OUT = ROOT / "docs" / "results"
 # HNE-relu is H as every HNE run before hyper.form existed (relu, the paper's sizes); HNE is
 # today's default form (worker/evolution/config.py), sized for the policy.
 METHODS = {"DNE": {"algorithm": "ga", "encoding": "direct"},
-           "HNE-relu": {"algorithm": "ga", "encoding": "hyper",
-                        "hyper": {"form": "relu", "sizing": "explicit"}},
+           "HNE-relu": {"algorithm": "ga", "encoding": "hyper", "hyper": LEGACY_HYPER},
            f"HNE-{DEFAULT_HYPER_FORM}": {"algorithm": "ga", "encoding": "hyper"},
            "RS": {"algorithm": "rs", "encoding": "direct"}}
 CURVE_FIELDS = ["index", "frames_total", "frames_evaluation", "elite_validation_mean",

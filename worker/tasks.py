@@ -341,7 +341,7 @@ def _queued(job: Job, connection: Redis) -> bool:
         # In no list: either started since its status was read, or its queue was emptied.
         return job.get_status(refresh=True) != JobStatus.QUEUED and _live(job, connection)
     # Aged by the key's TTL, so that only Redis's clock counts (workers' clocks may differ).
-    if connection.set(taken_key(job.id), job.worker_name or "", nx=True, px=TAKEN_MARK_MS):
+    if connection.set(taken_key(job.id), 1, nx=True, px=TAKEN_MARK_MS):
         return True
     left_ms = connection.pttl(taken_key(job.id))
     return left_ms > 0 and TAKEN_MARK_MS - left_ms < TAKEN_GRACE_S * 1000

@@ -33,16 +33,18 @@ def _upgraded(config):
     return {**config, "hyper": {**LEGACY, **hyper}}
 
 
-def upgrade() -> None:
+def _rewrite(change) -> None:
+    """Apply ``change`` (config -> new config, or None to keep it) to every stored config: the
+    runs' and the one in each replay's elite document."""
     bind = op.get_bind()
     runs = sa.table("runs", sa.column("id", sa.Integer), sa.column("config", sa.JSON))
     for row_id, config in bind.execute(sa.select(runs.c.id, runs.c.config)).all():
-        new = _upgraded(config)
+        new = change(config)
         if new is not None:
             bind.execute(runs.update().where(runs.c.id == row_id).values(config=new))
     replays = sa.table("replays", sa.column("id", sa.Integer), sa.column("document", sa.JSON))
     for row_id, document in bind.execute(sa.select(replays.c.id, replays.c.document)).all():
-        new = _upgraded(document.get("config")) if isinstance(document, dict) else None
+        new = change(document.get("config")) if isinstance(document, dict) else None
         if new is not None:
             bind.execute(replays.update().where(replays.c.id == row_id)
                          .values(document={**document, "config": new}))
@@ -55,10 +57,9 @@ def _downgraded(config):
     return {**config, "hyper": {k: v for k, v in hyper.items() if k not in LEGACY}}
 
 
+def upgrade() -> None:
+    _rewrite(_upgraded)
+
+
 def downgrade() -> None:
-    bind = op.get_bind()
-    runs = sa.table("runs", sa.column("id", sa.Integer), sa.column("config", sa.JSON))
-    for row_id, config in bind.execute(sa.select(runs.c.id, runs.c.config)).all():
-        old = _downgraded(config)
-        if old is not None:
-            bind.execute(runs.update().where(runs.c.id == row_id).values(config=old))
+    _rewrite(_downgraded)

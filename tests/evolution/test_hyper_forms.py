@@ -11,7 +11,7 @@ import pytest
 
 from tests.factories import make_atari_config, make_config
 from worker.evolution.architecture import build_architecture
-from worker.evolution.config import RunConfig, upgrade_stored
+from worker.evolution.config import LEGACY_HYPER, RunConfig, upgrade_stored
 from worker.evolution.decoding import Decoder
 from worker.evolution.elite_file import load_elite
 from worker.evolution.encoding import build_encoding
@@ -55,8 +55,8 @@ def test_uncorrelated_forms_start_with_chunks_that_do_not_correlate(policy, form
 
 @pytest.mark.parametrize("policy", POLICIES)
 def test_the_relu_form_starts_with_chunks_that_correlate_about_a_half(policy):
-    legacy = {"form": "relu", "sizing": "explicit"}  # the paper's sizes: as every old HNE run
-    medians = _median_correlations(POLICIES[policy](hyper=legacy))
+    # At the paper's sizes, as every HNE run made before hyper.form existed.
+    medians = _median_correlations(POLICIES[policy](hyper=LEGACY_HYPER))
     assert all(0.4 <= m <= 0.6 for m in medians), medians
 
 

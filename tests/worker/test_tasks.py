@@ -2,8 +2,12 @@
 
 from __future__ import annotations
 
+import time
+
+import pytest
 from fastapi.testclient import TestClient
 from redis import Redis
+from rq.job import Job, JobStatus
 
 from backend import crud
 from backend.main import create_app
@@ -91,12 +95,10 @@ def test_runs_that_differ_only_in_seed_or_budget_share_one_evaluator(tmp_path):
         assert ctx.evaluator(base.with_overrides({"env": {"id": "Acrobot-v1"}})) is not shared
 
 
-def test_a_gather_left_deferred_with_every_chunk_stored_is_released_by_the_reconciler(
-        tmp_path):
-    """A worker killed after storing the last chunk but before telling RQ leaves the gather
-    deferred for ever (RQ releases it only when every dependency job finishes)."""
-    from rq.job import Job, JobStatus
-
+@pytest.fixture
+def started_run(tmp_path):
+    """A run started on a real Redis (its first phase's chunks and gather enqueued), with the
+    jobs left for the test to run or break: (worker context, run id)."""
     database_url = f"sqlite:///{tmp_path / 'hne.db'}"
     with redis_server(tmp_path) as redis_url:
         app = create_app(Settings(database_url=database_url))
@@ -105,56 +107,50 @@ def test_a_gather_left_deferred_with_every_chunk_stored_is_released_by_the_recon
                                   Redis.from_url(redis_url))
             run_id = client.post("/api/v1/runs", json={"config": CONFIG}).json()["id"]
             tasks.start_run(run_id)  # enqueues chunk0, chunk1 and the deferred gather
-            for k in (0, 1):  # both chunks stored by a worker killed before reporting to RQ
-                assert tasks.evaluate_chunk(run_id, 0, "evaluate", k) == "stored"
-            gather = Job.fetch(tasks.job_id(run_id, 0, "evaluate", "gather"),
-                               connection=ctx.connection)
-            assert gather.get_status(refresh=True) == JobStatus.DEFERRED
-            # While a chunk job is still live (queued here), it will release the gather.
-            assert not any("still deferred" in a for a in tasks.reconcile())
-            for k in (0, 1):  # ...but its worker died mid-report: started, no heartbeat
-                chunk = Job.fetch(tasks.job_id(run_id, 0, "evaluate", f"chunk{k}"),
-                                  connection=ctx.connection)
-                chunk.worker_name = "dead-1-abcdef"
-                chunk.save()
-                chunk.set_status(JobStatus.STARTED)
-            actions = tasks.reconcile()
-            assert any("it was still deferred" in a for a in actions), actions
-            assert gather.get_status(refresh=True) == JobStatus.QUEUED
-            assert tasks.gather(run_id, 0, "evaluate").startswith("enqueued validate 0")
+            yield ctx, run_id
 
 
-def test_a_job_taken_by_a_worker_killed_before_it_started_is_enqueued_again(tmp_path):
+def test_a_gather_left_deferred_with_every_chunk_stored_is_released_by_the_reconciler(
+        started_run):
+    """A worker killed after storing the last chunk but before telling RQ leaves the gather
+    deferred for ever (RQ releases it only when every dependency job finishes)."""
+    ctx, run_id = started_run
+    for k in (0, 1):  # both chunks stored by a worker killed before reporting to RQ
+        assert tasks.evaluate_chunk(run_id, 0, "evaluate", k) == "stored"
+    gather = Job.fetch(tasks.job_id(run_id, 0, "evaluate", "gather"), connection=ctx.connection)
+    assert gather.get_status(refresh=True) == JobStatus.DEFERRED
+    # While a chunk job is still live (queued here), it will release the gather.
+    assert not any("still deferred" in a for a in tasks.reconcile())
+    for k in (0, 1):  # ...but its worker died mid-report: started, no heartbeat
+        chunk = Job.fetch(tasks.job_id(run_id, 0, "evaluate", f"chunk{k}"),
+                          connection=ctx.connection)
+        chunk.worker_name = "dead-1-abcdef"
+        chunk.save()
+        chunk.set_status(JobStatus.STARTED)
+    actions = tasks.reconcile()
+    assert any("it was still deferred" in a for a in actions), actions
+    assert gather.get_status(refresh=True) == JobStatus.QUEUED
+    assert tasks.gather(run_id, 0, "evaluate").startswith("enqueued validate 0")
+
+
+def test_a_job_taken_by_a_worker_killed_before_it_started_is_enqueued_again(started_run):
     """RQ takes a job by moving it to an intermediate list, then marks it started: a worker
     killed in between leaves it "queued" in no queue (RQ's clean-up fails it after 11 min)."""
-    import time
-
-    from rq.job import Job, JobStatus
-
-    database_url = f"sqlite:///{tmp_path / 'hne.db'}"
-    with redis_server(tmp_path) as redis_url:
-        app = create_app(Settings(database_url=database_url))
-        with TestClient(app) as client:
-            ctx = tasks.configure(Settings(database_url=database_url, redis_url=redis_url),
-                                  Redis.from_url(redis_url))
-            run_id = client.post("/api/v1/runs", json={"config": CONFIG}).json()["id"]
-            tasks.start_run(run_id)
-            queue, connection = ctx.queue, ctx.connection
-            taken = connection.lmove(queue.key, queue.intermediate_queue_key).decode()
-            assert taken == tasks.job_id(run_id, 0, "evaluate", "chunk0")
-            assert Job.fetch(taken, connection=connection).get_status() == JobStatus.QUEUED
-            # First seen taken: its worker may be starting it this very moment.
-            assert tasks.reconcile() == [f"run {run_id}: evaluate 0: all 2 pending job(s) alive"]
-            time.sleep(tasks.TAKEN_GRACE_S)
-            assert tasks.reconcile() == [
-                f"run {run_id}: enqueued evaluate 0: 1 chunk(s) and the gather"]
-            assert connection.lpos(queue.key, taken) is not None
-            assert connection.lpos(queue.intermediate_queue_key, taken) is None
-            gather = Job.fetch(tasks.job_id(run_id, 0, "evaluate", "gather"),
-                               connection=connection)
-            assert gather.get_status(refresh=True) == JobStatus.DEFERRED
-            assert taken in gather.dependency_ids
-            # The renewed job is judged afresh when a worker takes it in turn.
-            connection.lrem(queue.key, 0, taken)
-            connection.rpush(queue.intermediate_queue_key, taken)
-            assert "alive" in tasks.reconcile()[0]
+    ctx, run_id = started_run
+    queue, connection = ctx.queue, ctx.connection
+    taken = connection.lmove(queue.key, queue.intermediate_queue_key).decode()
+    assert taken == tasks.job_id(run_id, 0, "evaluate", "chunk0")
+    assert Job.fetch(taken, connection=connection).get_status() == JobStatus.QUEUED
+    # First seen taken: its worker may be starting it this very moment.
+    assert tasks.reconcile() == [f"run {run_id}: evaluate 0: all 2 pending job(s) alive"]
+    time.sleep(tasks.TAKEN_GRACE_S)
+    assert tasks.reconcile() == [f"run {run_id}: enqueued evaluate 0: 1 chunk(s) and the gather"]
+    assert connection.lpos(queue.key, taken) is not None
+    assert connection.lpos(queue.intermediate_queue_key, taken) is None
+    gather = Job.fetch(tasks.job_id(run_id, 0, "evaluate", "gather"), connection=connection)
+    assert gather.get_status(refresh=True) == JobStatus.DEFERRED
+    assert taken in gather.dependency_ids
+    # The renewed job is judged afresh when a worker takes it in turn.
+    connection.lrem(queue.key, 0, taken)
+    connection.rpush(queue.intermediate_queue_key, taken)
+    assert "alive" in tasks.reconcile()[0]

@@ -31,10 +31,6 @@ class PolicyProbe:
     distinct_actions: int
     output_ratio: float  # outputs' spread across observations ÷ across actions
 
-    @property
-    def single_action(self) -> bool:
-        return self.distinct_actions == 1
-
 
 def chunk_correlation(weights: torch.Tensor, size: int) -> float:
     """Mean Pearson correlation over all pairs of the tensor's whole ``size``-weight chunks."""

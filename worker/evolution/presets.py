@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from .config import RunConfig
+from .config import PAPER_HYPER_CHUNK, PAPER_HYPER_HIDDEN, PAPER_Z_DIM, RunConfig
 
 # Table 1 of the paper (Ecoffet's settings, used there for DNE and HNE alike).
 PAPER_POPULATION = 1000
@@ -23,8 +23,8 @@ class Preset:
 
 
 # The paper's hypernetwork as published (Table 2: relu layers 32-128-128, chunks of 256).
-PAPER_HYPER = {"form": "relu", "sizing": "explicit", "z_dim": 32, "hidden_sizes": [128, 128],
-               "chunk_size": 256}
+PAPER_HYPER = {"form": "relu", "sizing": "explicit", "z_dim": PAPER_Z_DIM,
+               "hidden_sizes": PAPER_HYPER_HIDDEN, "chunk_size": PAPER_HYPER_CHUNK}
 
 
 def _frostbite(algorithm: str, encoding: str = "direct", hyper: dict | None = None
