@@ -317,15 +317,19 @@ def report(system, browser, study: Study, runs: dict[str, list[int]], workers: i
     write_section(slug, study.name, body, doc=RESULTS, header=RESULTS_HEADER)
 
 
+# Each part, and each study alone (by its slug): a study's sections are written one by one.
+PARTS = {**STUDIES, **{s.slug: [s] for part in STUDIES.values() for s in part}}
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("part", choices=[*STUDIES, "all"], nargs="?",
-                        default="classic")
+    parser.add_argument("part", choices=[*PARTS, "all"], nargs="?", default="classic",
+                        help="a part, one study by its slug (e.g. lunarlander-v3), or all")
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--dir", type=Path, default=ROOT / "study-data")
     args = parser.parse_args()
     studies = [s for part in STUDIES.values() for s in part] if args.part == "all" \
-        else STUDIES[args.part]
+        else PARTS[args.part]
     args.dir.mkdir(parents=True, exist_ok=True)
     with running_system(args.dir, workers=args.workers) as system:
         submitted = [(study, submit(system, study)) for study in studies]
