@@ -9,8 +9,8 @@ all written under docs/ (docs/RESULTS.md, docs/results/).
 The system's data lives in ``--dir`` (default ./study-data): a rerun finds the runs it already
 finished there and only waits for (or submits) the rest.
 
-Usage: python bench/study.py [classic|frostbite|frostbite-sticky|all] [--workers 2]
-       [--dir study-data]
+Usage: python bench/study.py [classic|frostbite|frostbite-sticky|all|SLUG] [--workers 2]
+       [--dir study-data]    (SLUG: one study alone, e.g. lunarlander-v3)
 """
 
 from __future__ import annotations
@@ -178,11 +178,11 @@ def reading(welch_pairs: list[dict], sizes: dict[str, tuple[int, int]]) -> str:
                              f"(Welch p = {p:.3g}).")
     for method in (m for m in sizes if m.startswith("HNE")):
         genome, policy = sizes[method]
-        ratio = genome / policy
         sentences.append(
-            f"{method}'s genome ({genome:,} parameters) is {ratio:.2g}× the policy it "
-            f"generates ({policy:,})" + (": on a policy this small it compresses nothing."
-                                         if ratio > 1 else "."))
+            f"{method}'s genome ({genome:,} parameters) is {genome / policy:.1f}× the policy "
+            f"it generates ({policy:,}): on a policy this small it compresses nothing."
+            if genome > policy else f"{method}'s genome ({genome:,} parameters) is "
+            f"{policy / genome:.1f}× smaller than the policy it generates ({policy:,}).")
     return " ".join(sentences)
 
 
@@ -302,7 +302,7 @@ def report(system, browser, study: Study, runs: dict[str, list[int]], workers: i
                               "Mann-Whitney p", "rank-biserial", "note"], pairs)
             + f"\n\n{figure}\n\nPer-generation data: "
               f"[results/{slug}-generations.csv](results/{slug}-generations.csv). "
-              "p-values are not corrected for the three comparisons.")
+              f"p-values are not corrected for the {len(pairs)} comparisons.")
     sizes = {m: (curves[ids[0]][0]["genome_size"], curves[ids[0]][0]["policy_params"])
              for m, ids in runs.items()}
     body += "\n\n**Reading.** " + reading(welch["final_scores"]["pairs"], sizes)
