@@ -14,9 +14,10 @@ from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session, load_only
 
 from worker.evolution.config import RunConfig, _deep_merge
+from worker.evolution.elite_file import EliteDocument, RecordedEpisodes, load_elite
 from worker.evolution.presets import PRESETS
 from worker.evolution.reports import GenerationReport, TestReport
-from worker.evolution.sizes import parameter_counts
+from worker.evolution.sizes import parameter_counts, size_warnings
 
 from .exceptions import (
     ConfigValidationError,
@@ -27,7 +28,13 @@ from .exceptions import (
     NotReadyError,
 )
 from .models import ChunkResult, Elite, Generation, Replay, Run, WeightStat
-from .schemas import GENERATION_FIELDS, ReplayCreate, RunCreate, RunUpdate
+from .schemas import (
+    GENERATION_FIELDS,
+    ReplayCreate,
+    RunCheckPublic,
+    RunCreate,
+    RunUpdate,
+)
 from .settings import Settings
 from .status import FINISHED, RunStatus, check_transition
 
@@ -72,6 +79,16 @@ def _new_run(config: RunConfig, name: str, group: str | None, tags: list[str],
                config=config.model_dump(mode="json"), seed=config.seed, group_name=group,
                tags=tags, notes=notes, generations_done=0, frames_total=0,
                genome_size=genome_size, policy_params=policy_params)
+
+
+def check_run(body: RunCreate, settings: Settings) -> RunCheckPublic:
+    """What ``create_runs`` would make of this body (the same checks), without storing."""
+    config = resolve_config(body.preset, body.config)
+    _check_limits(config, settings, body.repeats)
+    genome_size, policy_params = parameter_counts(config)
+    return RunCheckPublic(config=config, runs=body.repeats, genome_size=genome_size,
+                          policy_params=policy_params, compression=policy_params / genome_size,
+                          warnings=size_warnings(config.encoding, genome_size, policy_params))
 
 
 def create_runs(session: Session, body: RunCreate, settings: Settings) -> list[Run]:
@@ -230,13 +247,16 @@ def _add_test(run: Run, report: TestReport) -> None:
 
 # -- the queue's bookkeeping --------------------------------------------------------------
 
-def init_state(session: Session, run_id: int, state: dict[str, Any]) -> Run:
-    """Give a run its initial algorithm state, unless it has one already."""
+def init_state(session: Session, run_id: int, state: dict[str, Any],
+               initial_policies: dict[str, Any] | None = None) -> Run:
+    """Give a run its initial algorithm state (and generation 0's probe), unless it has one
+    already."""
     run = session.scalar(select(Run).where(Run.id == run_id).with_for_update())
     if run is None:
         raise NotFoundError(f"run {run_id} does not exist", field="run_id")
     if run.state is None:
         run.state = state
+        run.initial_policies = initial_policies
     if run.status == RunStatus.QUEUED:
         run.status = check_transition(run.status, RunStatus.RUNNING)
         run.started_at = run.started_at or datetime.now(UTC)
@@ -429,9 +449,20 @@ def list_weight_stats(session: Session, run_id: int, generation: int | None
 
 # -- replays ------------------------------------------------------------------------------
 
+def elite_document(session: Session, run_id: int, generation: int | None) -> EliteDocument:
+    """A run's elite of ``generation`` (default: the latest) as a downloadable document."""
+    run = get_run(session, run_id)
+    elite = get_elite(session, run_id, generation)
+    return EliteDocument(config=stored_config(run), genome=elite.genome,
+                         generation=elite.generation,
+                         validation=RecordedEpisodes(seeds=elite.validation_seeds,
+                                                     returns=elite.validation_returns),
+                         numerics=elite.numerics, genome_size=run.genome_size,
+                         policy_params=run.policy_params)
+
+
 def create_replay(session: Session, body: ReplayCreate, settings: Settings) -> Replay:
     """Validate what to replay (an uploaded elite, or a run's) and queue it."""
-    from worker.evolution.elite_file import EliteDocument, RecordedEpisodes, load_elite
     from worker.evolution.exceptions import GenomeFormatError
 
     if (body.elite is None) == (body.run_id is None):
@@ -447,14 +478,8 @@ def create_replay(session: Session, body: ReplayCreate, settings: Settings) -> R
         run_id = None
     else:
         assert body.run_id is not None
-        run = get_run(session, body.run_id)
-        elite = get_elite(session, run.id, body.generation)
-        document = EliteDocument(config=stored_config(run),
-                                 genome=elite.genome, generation=elite.generation,
-                                 validation=RecordedEpisodes(seeds=elite.validation_seeds,
-                                                             returns=elite.validation_returns),
-                                 numerics=elite.numerics)
-        run_id = run.id
+        document = elite_document(session, body.run_id, body.generation)
+        run_id = body.run_id
     recorded: list[float] | None = None
     if body.seeds is not None:
         seeds = list(body.seeds)

@@ -82,6 +82,9 @@ class Run(Base):
     # what a worker resumes from, whatever happened to Redis or the other workers.
     state: Mapped[dict[str, Any] | None] = mapped_column(JSON)
     pause_requested: Mapped[bool] = mapped_column(Boolean, default=False)
+    # What generation 0's policies do with their inputs (worker.evolution.reports
+    # .InitialPolicies as JSON), probed when the run starts; null for runs started before.
+    initial_policies: Mapped[dict[str, Any] | None] = mapped_column(JSON)
 
     generations: Mapped[list[Generation]] = relationship(
         back_populates="run", cascade="all, delete-orphan", passive_deletes=True)

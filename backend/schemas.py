@@ -10,6 +10,8 @@ from pydantic import AliasChoices, BaseModel, ConfigDict, Field, computed_field
 
 from worker.evolution.config import RunConfig
 from worker.evolution.presets import PRESETS
+from worker.evolution.reports import InitialPolicies
+from worker.evolution.sizes import size_warnings
 
 NAME_MAX = 200
 TAG_MAX = 64
@@ -72,6 +74,9 @@ class RunPublic(BaseModel):
     pause_requested: bool = False
     # As stored: a run whose config no longer validates (the engine changed) still shows.
     config: dict[str, Any] = Field(description="The run's full configuration (RunConfig).")
+    initial_policies: InitialPolicies | None = Field(
+        None, description="What generation 0's policies do with their inputs, probed when "
+        "the run starts (null until then, and for runs started before probing existed).")
 
     @computed_field(description="Policy parameters per genome parameter: how much the "
                     "encoding compresses (1 for the direct encoding).")
@@ -83,11 +88,23 @@ class RunPublic(BaseModel):
                     "trusting its results (each names the field).")
     @property
     def warnings(self) -> list[str]:
-        if self.encoding == "hyper" and self.genome_size > self.policy_params:
-            return [f"hyper: the genome ({self.genome_size:,} parameters) is larger than the "
-                    f"policy it generates ({self.policy_params:,}): the hypernetwork compresses "
-                    "nothing here; hyper.sizing 'auto' makes it at least 4x smaller"]
-        return []
+        found = size_warnings(self.encoding, self.genome_size, self.policy_params)
+        if self.initial_policies is not None:
+            relu = self.encoding == "hyper" and self.config.get("hyper", {}).get("form") == "relu"
+            found += self.initial_policies.warnings(relu)
+        return found
+
+
+class RunCheckPublic(BaseModel):
+    """What ``POST /runs`` would create from the same body, checked but not stored."""
+
+    config: RunConfig = Field(description="The full config the run(s) would get.")
+    runs: int = Field(description="How many runs (seeds seed, seed+1, ...).")
+    genome_size: int
+    policy_params: int
+    compression: float = Field(description="Policy parameters per genome parameter.")
+    warnings: list[str] = Field(description="What to know before starting (each names the "
+                                "field).")
 
 
 class RunCreated(RunPublic):

@@ -27,7 +27,6 @@ import torch
 from worker.evolution import init_diagnostics
 from worker.evolution.architecture import build_architecture
 from worker.evolution.config import DEFAULT_HYPER_FORM, LEGACY_HYPER, RunConfig
-from worker.evolution.envs import make_env
 from worker.evolution.evaluation import Evaluator
 from worker.evolution.genome import Genome
 from worker.evolution.hyper_layout import HyperLayout
@@ -36,27 +35,8 @@ from worker.evolution.presets import get_preset
 from _markdown import RESULTS, RESULTS_HEADER, table, write_section
 
 OBSERVATIONS = 100
-EVERY = 4  # keep every 4th observation of the random episode
+EVERY = init_diagnostics.PROBE_EVERY
 SHUFFLED = "HNE relu, paper sizes, weights shuffled within each layer"
-
-
-def observations(config: RunConfig, count: int = OBSERVATIONS) -> np.ndarray:
-    """``count`` observations from random-action play (seed 0), resetting when episodes end."""
-    env = make_env(config.env)
-    env.action_space.seed(0)
-    try:
-        obs, _ = env.reset(seed=0)
-        kept, t = [], 0
-        while len(kept) < count:
-            obs, _, terminated, truncated, _ = env.step(env.action_space.sample())
-            if t % EVERY == 0:
-                kept.append(np.asarray(obs))
-            if terminated or truncated:
-                obs, _ = env.reset()
-            t += 1
-    finally:
-        env.close()
-    return np.stack(kept)
 
 
 def probe(evaluator: Evaluator, genome: Genome, screens: np.ndarray, chunk: int,
@@ -106,7 +86,8 @@ def measure(base: dict, genomes: int) -> dict[str, dict]:
                                                                       **hyper}})
         layout = (HyperLayout(build_architecture(config), config.hyper)
                   if encoding == "hyper" else None)
-        screens = observations(config) if screens is None else screens
+        screens = (init_diagnostics.observations(config.env, 0, OBSERVATIONS)
+                   if screens is None else screens)
         evaluator = Evaluator(config, vectorised_env=False)
         chunk = layout.chunk_size if layout else dne_chunk
         probes = [probe(evaluator, Genome(seed), screens, chunk, shuffle)

@@ -203,8 +203,22 @@ def _evolve(args: argparse.Namespace) -> int:
 
     progress = Progress(config, quiet=args.quiet)
     try:
+        evaluator = None
+        if state is None:  # a fresh run: generation 0 probed first, as the queue's runs are
+            from worker.evolution.evaluation import Evaluator
+            from worker.evolution.loop import initial_state
+
+            evaluator = Evaluator(config)
+            state, probe = initial_state(evaluator, config)
+            out.save_initial_policies(probe)
+            from worker.evolution.sizes import parameter_counts, size_warnings
+
+            relu = config.encoding == "hyper" and config.hyper.form == "relu"
+            for warning in (size_warnings(config.encoding, *parameter_counts(config))
+                            + probe.warnings(relu)):
+                print(f"warning: {warning}", file=sys.stderr)
         with progress:
-            for report in loop.run(config, state=state, on_state=out.save_state):
+            for report in loop.run(config, evaluator, state=state, on_state=out.save_state):
                 out.append(report, config)
                 progress.add(report)
     except EvolutionError as exc:

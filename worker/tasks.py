@@ -45,7 +45,7 @@ from worker.evolution.config import RunConfig
 from worker.evolution.evaluation import EvaluationResult, Evaluator
 from worker.evolution.exceptions import EvaluationInterrupted
 from worker.evolution.ga import DeepGA, EvaluationTask, GAState
-from worker.evolution.loop import with_diagnostics
+from worker.evolution.loop import initial_state, with_diagnostics
 from worker.evolution.reports import GenerationReport, TestReport
 from worker.numerics import numerics_profile
 
@@ -174,7 +174,9 @@ def start_run(run_id: int) -> str:
             return f"skipped: run {run_id} is {run.status}"
         if run.state is None:
             config = RunConfig.from_stored(run.config)
-            crud.init_state(session, run_id, DeepGA(config).init().model_dump(mode="json"))
+            state, probed = initial_state(ctx.evaluator(config), config)
+            crud.init_state(session, run_id, state.model_dump(mode="json"),
+                            initial_policies=probed.model_dump(mode="json"))
         else:
             crud.init_state(session, run_id, run.state)
     return enqueue_phase(run_id)

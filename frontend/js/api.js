@@ -62,6 +62,7 @@ export const api = {
   listRuns: (params) => get("/runs", params),
   getRun: (id) => get(`/runs/${id}`),
   createRun: (body) => post("/runs", body),
+  checkRun: (body) => post("/runs/check", body),
   cancelRun: (id) => post(`/runs/${id}/cancel`),
   pauseRun: (id) => post(`/runs/${id}/pause`),
   resumeRun: (id) => post(`/runs/${id}/resume`),

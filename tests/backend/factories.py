@@ -69,14 +69,16 @@ def evolve_into(sessions: sessionmaker[Session], run_id: int, pace_s: float = 0.
 
     ``pace_s``: a pause before each phase is stored, for tests of live streams."""
     from backend import crud
+    from worker.evolution.loop import initial_state
     from worker.tasks import tell_and_store
 
     with sessions() as session:
         config = RunConfig.model_validate(crud.get_run(session, run_id).config)
     algorithm, evaluator = DeepGA(config), Evaluator(config)
-    state = algorithm.init()
+    state, probe = initial_state(evaluator, config)
     with sessions() as session:
-        crud.init_state(session, run_id, state.model_dump(mode="json"))
+        crud.init_state(session, run_id, state.model_dump(mode="json"),
+                        initial_policies=probe.model_dump(mode="json"))
     stored = []
     while not state.done:
         task = algorithm.ask(state)

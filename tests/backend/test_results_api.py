@@ -243,3 +243,13 @@ def test_malformed_uploads_are_refused_naming_the_field(database_url):
         assert too_many.status_code == 422 and too_many.json()["detail"][0]["field"] == \
             "episodes"
         assert client.get("/api/v1/replays/77").status_code == 404
+
+
+def test_a_downloaded_elite_says_how_much_its_genome_compresses_the_policy(database_url):
+    with make_client(database_url) as client:
+        run_id, _ = _run_with_results(client, tiny_config(encoding="hyper"))
+        run = client.get(f"/api/v1/runs/{run_id}").json()
+        document = client.get(f"/api/v1/runs/{run_id}/elites/latest").json()
+    assert (document["genome_size"], document["policy_params"]) == (run["genome_size"],
+                                                                    run["policy_params"])
+    assert document["policy_params"] / document["genome_size"] >= 4

@@ -184,3 +184,59 @@ def test_an_hne_run_whose_genome_outgrows_its_policy_comes_with_a_warning(databa
     assert auto["warnings"] == [] and auto["compression"] >= 4
     assert listed[big["id"]]["warnings"] == big["warnings"]
     assert wrong.status_code == 422 and _fields(wrong) == ["config.hyper.z_dim"], wrong.json()
+
+
+def test_checking_a_create_body_answers_what_the_run_would_be_and_stores_nothing(database_url):
+    paper_sizes = {"encoding": "hyper", "hyper": {"sizing": "explicit"}}
+    with make_client(database_url) as client:
+        big = client.post("/api/v1/runs/check", json={"config": paper_sizes, "repeats": 3})
+        auto = client.post("/api/v1/runs/check", json={"preset": "cartpole-quick",
+                                                       "config": {"encoding": "hyper"}}).json()
+        bad = client.post("/api/v1/runs/check", json={"config": {"sigma": -1}})
+        too_many = client.post("/api/v1/runs/check", json={"repeats": 10**6})
+        stored = client.get("/api/v1/runs").json()["total"]
+        created = client.post("/api/v1/runs", json={"config": paper_sizes}).json()
+    assert big.status_code == 200, big.text
+    big = big.json()
+    assert (big["runs"], big["genome_size"], big["policy_params"]) == (3, 54_466, 4_610)
+    assert big["warnings"] == created["warnings"] and big["warnings"][0].startswith("hyper:")
+    assert big["config"] == created["config"]
+    assert auto["warnings"] == [] and auto["compression"] >= 4
+    assert auto["config"]["population_size"] == 64  # the preset's
+    assert bad.status_code == 422 and _fields(bad) == ["config.sigma"]
+    assert too_many.status_code == 422 and _fields(too_many) == ["repeats"]
+    assert stored == 0
+
+
+def test_a_run_whose_initial_policies_ignore_their_inputs_says_so(database_url):
+    from backend import crud
+    from backend.db import make_engine, session_factory
+    from worker.evolution.reports import InitialPolicies, LayerProbe
+
+    def layer(name, correlation, pre):
+        return LayerProbe(name=name, chunk_correlation=correlation, mean_abs_preactivation=pre)
+
+    collapsed = InitialPolicies(policies=12, observations=32, chunk_size=256, layers=[
+        layer("conv1", 0.49, 0.3), layer("dense", 0.5, 7.9), layer("out", None, 40.0)],
+        single_action=12, distinct_actions=1, output_ratio=0.01)
+    healthy = collapsed.model_copy(update={"layers": [layer("fc1", 0.01, 0.4),
+                                                      layer("out", 0.0, 9.0)],
+                                           "single_action": 4})
+    with make_client(database_url) as client:
+        relu = client.post("/api/v1/runs", json={"config": {
+            "encoding": "hyper", "hyper": {"form": "relu"}}}).json()
+        fine = client.post("/api/v1/runs", json={"config": {}}).json()
+        sessions = session_factory(make_engine(database_url))
+        for run_id, probe in ((relu["id"], collapsed), (fine["id"], healthy)):
+            with sessions() as session:
+                crud.init_state(session, run_id, {"generation": 0, "phase": "evaluate",
+                                                  "population": []},
+                                initial_policies=probe.model_dump(mode="json"))
+        relu, fine = (client.get(f"/api/v1/runs/{r['id']}").json() for r in (relu, fine))
+    said = [w.split(":")[0] for w in relu["warnings"]]
+    assert said == ["initial_policies"] * 3, relu["warnings"]
+    assert "conv1, dense" in relu["warnings"][0] and "'linear'" in relu["warnings"][0]
+    assert "dense" in relu["warnings"][1] and "out" not in relu["warnings"][1]  # logits: any size
+    assert relu["warnings"][2].startswith("initial_policies: 12 of 12")
+    assert relu["initial_policies"] == collapsed.model_dump(mode="json")
+    assert fine["warnings"] == [] and fine["initial_policies"]["single_action"] == 4

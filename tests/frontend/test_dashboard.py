@@ -81,6 +81,37 @@ def test_a_bad_value_in_the_form_shows_the_fields_error(browser):
     assert [e for e in browser.errors if "422" not in e] == []
 
 
+def test_the_form_warns_before_submitting_a_hypernetwork_that_compresses_nothing(browser):
+    page = browser.open("#/new")
+    page.select_option("#preset", "cartpole-quick")
+    page.wait_for_selector("#run-check:has-text('1× smaller')")  # DNE: the genome is the policy
+    page.select_option("[data-field='config.encoding'] select", "hyper")
+    page.wait_for_function("() => /policy of 4,610 \\([4-9][.0-9]*× smaller\\)/"
+                           ".test(document.getElementById('run-check').innerText)")
+    assert page.locator("#run-check .warning").count() == 0
+    page.select_option("[data-field='config.hyper.sizing'] select", "explicit")
+    warning = page.locator("#run-check .warning")
+    warning.wait_for()
+    assert "hypernetwork compresses nothing" in warning.inner_text()
+    assert "54,466" in page.inner_text("#run-check")
+    browser.screenshot("new-run-warning")
+    browser.assert_no_console_errors()
+
+
+def test_the_run_page_shows_how_generation_0s_policies_use_their_inputs(browser, finished_runs):
+    hne = finished_runs[2]
+    page = browser.open(f"#/runs/{hne}")
+    page.wait_for_selector("#initial-policies table.probe")
+    layers = page.locator("#initial-policies tbody tr").evaluate_all(
+        "rows => rows.map(r => r.dataset.layer)")
+    assert layers == ["fc1", "fc2", "out"]
+    text = page.inner_text("#initial-policies")
+    assert "pick the same action on every observation" in text
+    assert "smaller" in page.inner_text("#elite-sizes")
+    page.locator("#initial-policies").screenshot(path=str(SCREENSHOTS / "initial-policies.png"))
+    browser.assert_no_console_errors()
+
+
 def test_the_runs_table_lists_runs_with_status_and_curves(browser, finished_runs):
     page = browser.open("#/runs")
     for run_id in finished_runs:

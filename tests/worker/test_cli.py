@@ -34,6 +34,25 @@ def test_evolve_writes_reports_and_an_elite_that_replays_to_its_recorded_returns
     assert returns == elite["validation"]["returns"][:2]
 
 
+def test_evolve_probes_generation_0_and_warns_of_a_relu_hypernetworks_repeated_chunks(
+        tmp_path: Path):
+    config = tmp_path / "relu.json"
+    config.write_text(json.dumps({"encoding": "hyper", "env": {"id": "LunarLander-v3"},
+                                  "hyper": {"form": "relu", "sizing": "explicit"}}))
+    out = tmp_path / "run"
+    done = _hne("evolve", "--config", str(config), "--generations", "1", "--population", "8",
+                "--truncation", "2", "--elite-candidates", "2", "--validation-episodes", "2",
+                "--quiet", "--out", str(out))
+    assert done.returncode == 0, done.stderr
+    probe = json.loads((out / "initial_policies.json").read_text())
+    assert [layer["name"] for layer in probe["layers"]] == ["fc1", "fc2", "out"]
+    assert probe["layers"][0]["chunk_correlation"] > 0.4
+    assert "warning: initial_policies: the chunks of layer(s) fc1, fc2" in done.stderr
+    elite = json.loads((out / "elite.json").read_text())
+    assert (elite["genome_size"], elite["policy_params"]) == (54_500, 4_996)
+    assert "warning: hyper: the genome (54,500 parameters) is larger" in done.stderr
+
+
 def test_run_killed_mid_way_resumes_to_results_identical_to_an_uninterrupted_one(
         tmp_path: Path):
     args = ["--seed", "3", "--population", "24", "--truncation", "5", "--validation-episodes",

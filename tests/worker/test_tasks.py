@@ -154,3 +154,16 @@ def test_a_job_taken_by_a_worker_killed_before_it_started_is_enqueued_again(star
     connection.lrem(queue.key, 0, taken)
     connection.rpush(queue.intermediate_queue_key, taken)
     assert "alive" in tasks.reconcile()[0]
+
+
+def test_starting_a_run_stores_the_probe_of_its_generation_0(started_run):
+    from worker.evolution.init_diagnostics import initial_policies
+
+    ctx, run_id = started_run
+    with ctx.sessions() as session:
+        stored = crud.get_run(session, run_id).initial_policies
+    config = RunConfig.model_validate(CONFIG)
+    expected = initial_policies(Evaluator(config), DeepGA(config).init().population,
+                                config.seed)
+    assert stored == expected.model_dump(mode="json")
+    assert stored["policies"] == CONFIG["population_size"]

@@ -37,6 +37,13 @@ class EliteDocument(BaseModel):
         default_factory=dict,
         description="The numeric profile the returns were recorded under (torch version, CPU "
         "kernels); a replay under another profile may differ.")
+    # Informational (absent from documents written before they existed): what the seed list
+    # decodes to. A replay rebuilds both from the config and never reads these.
+    genome_size: int | None = Field(
+        None, description="Parameters of the decoded genome (for HNE: H and the z vectors).")
+    policy_params: int | None = Field(
+        None, description="Parameters of the policy the genome generates; policy_params ÷ "
+        "genome_size is how much the encoding compresses.")
 
     @field_validator("config", mode="before")
     @classmethod

@@ -7,19 +7,32 @@ Three per-policy figures, all pure functions of the weights and a few observatio
 - per layer, the mean absolute pre-activation on the observations (DNE's init gives 0.3-0.5;
   far above 1, tanh saturates and the layer reads the same whatever the input);
 - the distinct actions picked over the observations (1: a single-action policy).
-The paper's authors checked such things by hand ("weights on average in the hundreds").
+The paper's authors checked such things by hand ("weights on average in the hundreds"); every
+run gets them for generation 0 (``initial_policies``), shown on its run page.
 """
 
 from __future__ import annotations
 
 import math
+import statistics
 from dataclasses import dataclass
 
 import numpy as np
 import torch
 
 from .architecture import PolicyArchitecture
+from .config import EnvConfig
+from .envs import make_env
+from .evaluation import Evaluator
+from .genome import Genome
+from .hyper_layout import HyperLayout
 from .policies import PolicyBatch
+from .reports import InitialPolicies, LayerProbe
+from .seeding import PURPOSE_DIAGNOSTICS, env_seed
+
+PROBED_POLICIES = 12  # the first policies of generation 0 that a run probes
+PROBE_OBSERVATIONS = 32
+PROBE_EVERY = 4  # keep every 4th observation of the random-action play
 
 
 @dataclass(frozen=True)
@@ -28,7 +41,7 @@ class PolicyProbe:
 
     chunk_correlation: list[float]  # NaN for a layer of fewer than two chunks
     mean_abs_preactivation: list[float]
-    distinct_actions: int
+    distinct_actions: int | None  # None for continuous actions
     output_ratio: float  # outputs' spread across observations ÷ across actions
 
 
@@ -41,8 +54,10 @@ def chunk_correlation(weights: torch.Tensor, size: int) -> float:
     chunks = chunks - chunks.mean(1, keepdim=True)
     norms = chunks.norm(dim=1, keepdim=True)
     chunks = chunks / torch.where(norms > 0, norms, torch.ones_like(norms))
-    c = chunks @ chunks.T
-    return float((c.sum() - c.diagonal().sum()) / (n * (n - 1)))
+    # The sum over all pairs of the correlation matrix, without the (n, n) matrix itself: a
+    # Nature-DQN's dense layer has 6,272 chunks of 256 weights.
+    total = chunks.sum(0)
+    return float((total @ total - (chunks * chunks).sum()) / (n * (n - 1)))
 
 
 def probe(architecture: PolicyArchitecture, params: torch.Tensor, observations: np.ndarray,
@@ -64,6 +79,59 @@ def probe(architecture: PolicyArchitecture, params: torch.Tensor, observations: 
         chunk_correlation=[chunk_correlation(params[w0:b0], chunk)
                            for w0, b0, _ in architecture.offsets()],
         mean_abs_preactivation=[float(p.abs().mean()) for p in per_layer],
-        distinct_actions=len(set(actions)),
+        distinct_actions=len(set(actions)) if architecture.discrete else None,
         output_ratio=spread / across_actions if across_actions > 0 else math.inf,
     )
+
+
+def observations(config: EnvConfig, seed: int, count: int, every: int = PROBE_EVERY
+                 ) -> np.ndarray:
+    """``count`` observations from random-action play (env and action draws seeded by
+    ``seed``), every ``every``-th step, resetting when episodes end."""
+    env = make_env(config)
+    env.action_space.seed(seed)
+    try:
+        obs, _ = env.reset(seed=seed)
+        kept, t = [], 0
+        while len(kept) < count:
+            obs, _, terminated, truncated, _ = env.step(env.action_space.sample())
+            if t % every == 0:
+                kept.append(np.asarray(obs))
+            if terminated or truncated:
+                obs, _ = env.reset()
+            t += 1
+    finally:
+        env.close()
+    return np.stack(kept)
+
+
+def _median(values: list[float]) -> float | None:
+    finite = [v for v in values if not math.isnan(v)]
+    return statistics.median(finite) if finite else None
+
+
+def initial_policies(evaluator: Evaluator, genomes: list[Genome], run_seed: int,
+                     count: int = PROBE_OBSERVATIONS) -> InitialPolicies:
+    """Probe the first ``PROBED_POLICIES`` of generation 0 on ``count`` observations of the
+    run's env; per-layer medians over them. Chunks are the size an HNE genome of this config
+    would generate (so DNE and HNE runs of one policy compare), and every draw derives from
+    the run's seed: the figures are part of the run's result, the same on any worker."""
+    config = evaluator.config
+    arch = evaluator.architecture
+    chunk = HyperLayout(arch, config.hyper).chunk_size
+    screens = observations(config.env, env_seed(run_seed, PURPOSE_DIAGNOSTICS), count)
+    probed = genomes[:PROBED_POLICIES]
+    params = evaluator.decoder.policy_params(probed)
+    found = [probe(arch, params[i], screens, chunk) for i in range(len(probed))]
+    layers = [LayerProbe(name=layer.name,
+                         chunk_correlation=_median([f.chunk_correlation[i] for f in found]),
+                         mean_abs_preactivation=statistics.median(
+                             f.mean_abs_preactivation[i] for f in found))
+              for i, layer in enumerate(arch.layers)]
+    distinct = [f.distinct_actions for f in found if f.distinct_actions is not None]
+    ratios = [f.output_ratio for f in found if math.isfinite(f.output_ratio)]
+    return InitialPolicies(
+        policies=len(found), observations=count, chunk_size=chunk, layers=layers,
+        single_action=sum(d == 1 for d in distinct) if distinct else None,
+        distinct_actions=statistics.median(distinct) if distinct else None,
+        output_ratio=statistics.median(ratios) if ratios else None)

@@ -8,7 +8,8 @@ from .config import RunConfig
 from .evaluation import EvaluationResult, Evaluator
 from .ga import DeepGA, EvaluationTask, GAState
 from .genome import Genome
-from .reports import GenerationReport, TestReport
+from .init_diagnostics import initial_policies
+from .reports import GenerationReport, InitialPolicies, TestReport
 
 
 def evaluate_task(evaluator: Evaluator, task: EvaluationTask, chunk_size: int
@@ -16,6 +17,15 @@ def evaluate_task(evaluator: Evaluator, task: EvaluationTask, chunk_size: int
     """A task evaluated chunk by chunk, as the queue fans it out."""
     return EvaluationResult.concat([evaluator.evaluate(part.genomes, part.seeds)
                                     for part in task.chunks(chunk_size)])
+
+
+def initial_state(evaluator: Evaluator, config: RunConfig) -> tuple[GAState, InitialPolicies]:
+    """A run's generation-0 state and the probe of its policies, stored together by the
+    queue's ``start_run``, ``hne evolve`` and the tests' factories. Probed before generation 0
+    plays: on Atari a run shows what its policies do with their inputs minutes before its
+    first generation is stored."""
+    state = DeepGA(config).init()
+    return state, initial_policies(evaluator, state.population, config.seed)
 
 
 def run(config: RunConfig, evaluator: Evaluator | None = None, state: GAState | None = None,

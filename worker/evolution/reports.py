@@ -102,3 +102,61 @@ class TestReport(BaseModel):
     test_seeds: list[int]
     frames_test: int
     wall_s: float
+
+
+# Above these, generation 0 is handicapped (docs/RESULTS.md, "What the initial policies do"):
+CORRELATED_CHUNKS = 0.25  # a relu hypernetwork's chunks correlate ~0.5, independent ones 0
+SATURATED = 5.0  # mean |pre-activation|: the direct init gives ~0.3-1; tanh(5) = 0.9999
+
+
+class LayerProbe(BaseModel):
+    """One layer of the probed initial policies (medians over the policies)."""
+
+    name: str
+    chunk_correlation: float | None = Field(
+        description="Mean correlation between pairs of the layer's chunks: 0 for independently "
+        "drawn weights, about 0.5 for a relu hypernetwork's; null for a layer of one chunk.")
+    mean_abs_preactivation: float = Field(
+        description="Mean |pre-activation| on the observations; the direct init gives about "
+        "0.3-1, far above that tanh saturates and the layer ignores its input.")
+
+
+class InitialPolicies(BaseModel):
+    """What generation 0's policies do with their inputs, before any evolution: the figures
+    that showed the relu hypernetwork's Nature-DQNs press one button whatever the screen."""
+
+    policies: int = Field(description="Policies probed: the first ones of generation 0.")
+    observations: int = Field(description="Observations each was shown, from random play.")
+    chunk_size: int = Field(description="The weights per chunk the correlation compares.")
+    layers: list[LayerProbe]
+    single_action: int | None = Field(
+        description="Probed policies that pick the same action on every observation "
+        "(discrete actions only).")
+    distinct_actions: float | None = Field(
+        description="Median number of distinct actions picked (discrete actions only).")
+    output_ratio: float | None = Field(
+        description="Median of the outputs' spread across observations ÷ their spread across "
+        "actions: well below 1, the same action wins whatever the input.")
+
+    def warnings(self, relu_hyper: bool = False) -> list[str]:
+        """What the probe says a researcher should know, each naming its field."""
+        found = []
+        hint = " (hyper.form 'linear' or 'tanh' does not)" if relu_hyper else ""
+        correlated = [layer.name for layer in self.layers
+                      if (layer.chunk_correlation or 0.0) > CORRELATED_CHUNKS]
+        if correlated:
+            found.append(f"initial_policies: the chunks of layer(s) {', '.join(correlated)} "
+                         f"correlate above {CORRELATED_CHUNKS}: generation 0's weights repeat "
+                         f"one pattern{hint}")
+        saturated = [layer.name for layer in self.layers[:-1]  # the logits may be large
+                     if layer.mean_abs_preactivation > SATURATED]
+        if saturated:
+            found.append(f"initial_policies: layer(s) {', '.join(saturated)} have mean "
+                         f"|pre-activation| above {SATURATED:g}: their units saturate and "
+                         "ignore the input")
+        if self.single_action is not None and 2 * self.single_action > self.policies:
+            found.append(f"initial_policies: {self.single_action} of {self.policies} probed "
+                         f"policies pick the same action on all {self.observations} "
+                         "observations: evolution starts from policies that ignore what they "
+                         "see")
+        return found

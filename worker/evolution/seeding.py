@@ -19,6 +19,7 @@ PURPOSE_TRAIN_EPISODE = "train-episode"
 PURPOSE_VALIDATION_EPISODE = "validation-episode"
 PURPOSE_TEST_EPISODE = "test-episode"
 PURPOSE_HYPER_TARGET = "hyper-target"
+PURPOSE_DIAGNOSTICS = "diagnostics"  # the observations generation 0 is probed on
 
 
 def derive_seed(run_seed: int, purpose: str, *coordinates: int, bits: int = SEED_BITS) -> int:

@@ -5,7 +5,7 @@ from __future__ import annotations
 from fastapi import APIRouter
 from fastapi.responses import Response
 
-from worker.evolution.elite_file import EliteDocument, RecordedEpisodes
+from worker.evolution.elite_file import EliteDocument
 
 from ... import crud
 from ...deps import GenerationIndex, ReadAccess, RunId, SessionDep
@@ -13,16 +13,6 @@ from ...schemas import ElitePublic
 from ..responses import errors
 
 router = APIRouter(prefix="/runs/{run_id}/elites", tags=["elites"])
-
-
-def _document(session, run_id: RunId, generation: int | None) -> EliteDocument:
-    run = crud.get_run(session, run_id)
-    elite = crud.get_elite(session, run_id, generation)
-    return EliteDocument(config=crud.stored_config(run), genome=elite.genome,
-                         generation=elite.generation,
-                         validation=RecordedEpisodes(seeds=elite.validation_seeds,
-                                                     returns=elite.validation_returns),
-                         numerics=elite.numerics)
 
 
 @router.get("", response_model=list[ElitePublic], dependencies=[ReadAccess])
@@ -36,13 +26,13 @@ def list_elites(run_id: RunId, session: SessionDep) -> list[ElitePublic]:
 @router.get("/latest", response_model=EliteDocument, dependencies=[ReadAccess],
             responses=errors(409))
 def latest_elite(run_id: RunId, session: SessionDep) -> EliteDocument:
-    return _document(session, run_id, None)
+    return crud.elite_document(session, run_id, None)
 
 
 @router.get("/{generation}", response_model=EliteDocument, dependencies=[ReadAccess],
             responses=errors(409))
 def get_elite(run_id: RunId, generation: GenerationIndex, session: SessionDep) -> EliteDocument:
-    return _document(session, run_id, generation)
+    return crud.elite_document(session, run_id, generation)
 
 
 @router.get("/{generation}/weights.safetensors", dependencies=[ReadAccess],
@@ -54,7 +44,7 @@ def elite_weights(run_id: RunId, generation: GenerationIndex, session: SessionDe
     from worker.evolution.decoding import Decoder
     from worker.evolution.encoding import build_encoding
 
-    document = _document(session, run_id, generation)
+    document = crud.elite_document(session, run_id, generation)
     encoding = build_encoding(document.config)
     params = Decoder(encoding).policy_params([document.genome_object()])[0]
     arch = encoding.architecture

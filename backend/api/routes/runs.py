@@ -8,7 +8,7 @@ from fastapi import APIRouter, Query, Response, status
 
 from ... import crud, queue
 from ...deps import MAX_ID, ReadAccess, RunId, SessionDep, SettingsDep, WriteAccess
-from ...schemas import RunCreate, RunCreated, RunList, RunPublic, RunUpdate
+from ...schemas import RunCheckPublic, RunCreate, RunCreated, RunList, RunPublic, RunUpdate
 from ...status import RunStatus
 from ..responses import errors
 
@@ -24,6 +24,13 @@ def create_run(body: RunCreate, session: SessionDep, settings: SettingsDep) -> R
         queue.enqueue_start(settings, run.id)
     first = RunPublic.model_validate(runs[0])
     return RunCreated(**first.model_dump(), siblings=[r.id for r in runs])
+
+
+@router.post("/check", response_model=RunCheckPublic, dependencies=[ReadAccess])
+def check_run(body: RunCreate, settings: SettingsDep) -> RunCheckPublic:
+    """Check a create body without creating anything: the full config, the genome's and the
+    policy's sizes, and the warnings the run page would show (the form asks as one types)."""
+    return crud.check_run(body, settings)
 
 
 @router.get("", response_model=RunList, dependencies=[ReadAccess])

@@ -1,7 +1,7 @@
 // New run: a preset picker and a form generated from the config schema; the API validates, and
 // its errors are shown beside the fields they name.
 import { api } from "../api.js";
-import { errorBox, h } from "../dom.js";
+import { errorBox, fmtCompression, h } from "../dom.js";
 import { schemaForm, showErrors } from "../form.js";
 
 export async function newRunPage(view, params) {
@@ -30,19 +30,43 @@ export async function newRunPage(view, params) {
   const message = h("div", { class: "form-message" });
   const submit = h("button", { type: "submit", id: "submit-run" }, "Start run");
 
-  const element = h("form", { class: "new-run", novalidate: true, onsubmit: async (e) => {
+  // What the API would create from the form as it stands (POST /runs/check), shown before
+  // submitting: the genome's and policy's sizes and any warning (a hypernetwork that
+  // compresses nothing, ...). Asked a moment after the last edit; a stale answer is dropped.
+  const checkBox = h("div", { id: "run-check", class: "muted" });
+  let checkTimer = null;
+  let checkSeq = 0;
+  const readBody = () => ({
+    name: nameInput.value.trim() || null,
+    group: groupInput.value.trim() || null,
+    tags: tagsInput.value.split(",").map((t) => t.trim()).filter(Boolean),
+    notes: notesInput.value,
+    repeats: repeatsInput.value === "" ? 1 : Number(repeatsInput.value),
+    preset: presetSelect.value || null,
+    config: form.read(),
+  });
+  async function check() {
+    const seq = ++checkSeq;
+    let shown;
+    try {
+      const found = await api.checkRun(readBody());
+      const ratio = fmtCompression(found);
+      shown = [h("p", {}, `${found.runs > 1 ? `${found.runs} runs, each with a` : "A"} genome of `
+        + `${found.genome_size.toLocaleString()} parameters generating a policy of `
+        + `${found.policy_params.toLocaleString()} (${ratio}).`),
+      found.warnings.length ? h("div", { class: "warning" }, found.warnings.map((w) => h("p", {}, w))) : ""];
+    } catch (error) {
+      shown = [h("p", {}, "Not valid yet: ", (error.detail || [error]).map((d) => d.field ? `${d.field}: ${d.message}` : String(d.message || d)).join("; "))];
+    }
+    if (seq === checkSeq) checkBox.replaceChildren(...shown);
+  }
+  const scheduleCheck = () => { clearTimeout(checkTimer); checkTimer = setTimeout(check, 300); };
+
+  const element = h("form", { class: "new-run", novalidate: true, oninput: scheduleCheck, onchange: scheduleCheck, onsubmit: async (e) => {
     e.preventDefault();
     submit.disabled = true;
     message.replaceChildren();
-    const body = {
-      name: nameInput.value.trim() || null,
-      group: groupInput.value.trim() || null,
-      tags: tagsInput.value.split(",").map((t) => t.trim()).filter(Boolean),
-      notes: notesInput.value,
-      repeats: repeatsInput.value === "" ? 1 : Number(repeatsInput.value),
-      preset: presetSelect.value || null,
-      config: form.read(),
-    };
+    const body = readBody();
     try {
       const created = await api.createRun(body);
       showErrors(element, []);
@@ -59,6 +83,7 @@ export async function newRunPage(view, params) {
   } },
   h("div", { class: "page-head" }, h("h1", {}, "New run"), submit),
   message,
+  checkBox,
   h("fieldset", {}, h("legend", {}, "Run"),
     runField("preset", "Preset", presetSelect, "Fills the form with a preset's settings (the paper's Table 1 for Frostbite)."),
     presetHelp,
@@ -74,12 +99,14 @@ export async function newRunPage(view, params) {
   const wanted = params.get("preset") || (presets.some((p) => p.name === "cartpole-quick") ? "cartpole-quick" : "");
   presetSelect.value = wanted;
   applyPreset();
+  check();
   if (params.get("from")) {
     try {
       const run = await api.getRun(Number(params.get("from")));
       presetSelect.value = "";
       form.write(run.config);
       groupInput.value = run.group || "";
+      check();
     } catch (error) { message.append(errorBox(error)); }
   }
 }

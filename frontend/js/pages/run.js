@@ -78,7 +78,11 @@ export async function runPage(view, runId) {
     document.getElementById("card-frames").textContent = fmtFrames(run.frames_total);
     document.getElementById("card-best").textContent = fmtNumber(run.best_score);
     document.getElementById("card-test").textContent = fmtNumber(run.test_score);
+    warningsBox.replaceChildren(...run.warnings.map((w) => h("p", {}, w)));
+    warningsBox.hidden = !run.warnings.length;
+    drawProbe();
   }
+  const warningsBox = h("div", { class: "warning", id: "run-warnings" });
   const method = `${run.algorithm.toUpperCase()} · ${run.encoding === "hyper" ? "HNE" : "DNE"}`;
   view.append(
     h("div", { class: "page-head" },
@@ -92,7 +96,32 @@ export async function runPage(view, runId) {
       card("generations", run.generations_done, "card-gens"), card("frames", fmtFrames(run.frames_total), "card-frames"),
       card("best elite", fmtNumber(run.best_score), "card-best"), card("test score", fmtNumber(run.test_score), "card-test"),
       card("genome / policy parameters", `${run.genome_size.toLocaleString()} / ${run.policy_params.toLocaleString()} (${fmtCompression(run)})`, "card-params")),
-    run.warnings.length ? h("div", { class: "warning", id: "run-warnings" }, run.warnings.map((w) => h("p", {}, w))) : "");
+    warningsBox);
+  // What generation 0's policies do with their inputs (probed when the run starts; the
+  // figures that showed relu hypernetworks' Nature-DQNs press one button whatever the screen).
+  const probeBox = h("section", { id: "initial-policies" });
+  view.append(probeBox);
+  function drawProbe() {
+    const probe = run.initial_policies;
+    if (!probe) {
+      probeBox.replaceChildren(h("h2", {}, "Initial policies"), h("p", { class: "muted" },
+        FINISHED.includes(run.status) ? "Not probed: the run started before probing existed."
+          : "Probed when the run starts."));
+      return;
+    }
+    const actions = probe.single_action === null ? "Continuous actions: no single-action count."
+      : `${probe.single_action} of ${probe.policies} pick the same action on every observation `
+        + `(median ${fmtNumber(probe.distinct_actions)} distinct actions).`;
+    probeBox.replaceChildren(h("h2", {}, "Initial policies"),
+      h("p", { class: "muted" }, `The first ${probe.policies} policies of generation 0, each shown the same `
+        + `${probe.observations} observations of random play. ${actions} Independently drawn weights `
+        + `have chunks that correlate about 0; the direct init's pre-activations are about 0.3–1.`),
+      h("table", { class: "probe" }, h("thead", {}, h("tr", {},
+        ["layer", `chunk correlation (chunks of ${probe.chunk_size})`, "mean |pre-activation|"].map((t) => h("th", {}, t)))),
+      h("tbody", {}, probe.layers.map((l) => h("tr", { dataset: { layer: l.name } }, h("td", {}, l.name),
+        h("td", { class: "num" }, fmtNumber(l.chunk_correlation, 3)),
+        h("td", { class: "num" }, fmtNumber(l.mean_abs_preactivation, 3)))))));
+  }
   drawHead();
 
   // -- learning curve --------------------------------------------------------------------
@@ -219,6 +248,9 @@ export async function runPage(view, runId) {
   const episodes = h("input", { type: "number", id: "replay-episodes", min: 1, value: 5, size: 4 });
   const replayButton = h("button", { type: "button", id: "replay-button", onclick: () => replay() }, "Replay latest elite");
   view.append(h("section", { id: "elites" }, h("h2", {}, "Elites"),
+    h("p", { class: "muted", id: "elite-sizes" }, "A genome JSON is the elite's seed list with its config: it decodes to "
+      + `${run.genome_size.toLocaleString()} genome parameters, which generate the ${run.policy_params.toLocaleString()}`
+      + ` weights of the policy (${fmtCompression(run)}); "weights" downloads those as safetensors.`),
     h("div", { class: "chart-controls" }, replayButton, " ", h("label", {}, "episodes ", episodes)), replayBox,
     h("table", { class: "elites" }, h("thead", {}, h("tr", {},
       ["generation", "validation mean", "± std", "genome (mutations)", "download"].map((t) => h("th", {}, t)))), elitesBody)));

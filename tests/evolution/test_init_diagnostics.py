@@ -1,0 +1,70 @@
+"""Generation 0's probe: what the initial policies do with their inputs, per run."""
+
+from __future__ import annotations
+
+import torch
+
+from tests.factories import make_config
+from worker.evolution.config import LEGACY_HYPER
+from worker.evolution.evaluation import Evaluator
+from worker.evolution.ga import DeepGA
+from worker.evolution.init_diagnostics import (
+    PROBE_OBSERVATIONS,
+    PROBED_POLICIES,
+    chunk_correlation,
+    initial_policies,
+    observations,
+)
+
+
+def _probe(config):
+    return initial_policies(Evaluator(config, vectorised_env=False),
+                            DeepGA(config).init().population, config.seed)
+
+
+def test_chunk_correlation_is_the_mean_over_every_pair_of_chunks():
+    g = torch.Generator().manual_seed(3)
+    weights = torch.randn(640, generator=g) + torch.linspace(0, 2, 640)
+    chunks = weights.reshape(10, 64).double()
+    pairs = [torch.corrcoef(torch.stack([chunks[i], chunks[j]]))[0, 1]
+             for i in range(10) for j in range(10) if i != j]
+    assert abs(chunk_correlation(weights, 64) - float(sum(pairs) / len(pairs))) < 1e-12
+    assert abs(chunk_correlation(weights.reshape(10, 64)[0].repeat(8), 64) - 1.0) < 1e-12
+
+
+def test_observations_are_a_pure_function_of_the_env_and_seed():
+    config = make_config(env={"id": "LunarLander-v3"})
+    first = observations(config.env, 5, 8)
+    assert first.shape == (8, 8)
+    assert (observations(config.env, 5, 8) == first).all()
+    assert not (observations(config.env, 6, 8) == first).all()
+
+
+def test_the_probe_is_the_same_whoever_computes_it_and_differs_between_seeds():
+    config = make_config(env={"id": "LunarLander-v3"}, population_size=20)
+    probe = _probe(config)
+    assert probe == _probe(config)
+    assert probe != _probe(config.with_overrides({"seed": config.seed + 1}))
+    assert (probe.policies, probe.observations) == (PROBED_POLICIES, PROBE_OBSERVATIONS)
+    assert [layer.name for layer in probe.layers] == ["fc1", "fc2", "out"]
+    assert probe.single_action is not None and 0 <= probe.single_action <= PROBED_POLICIES
+
+
+def test_the_probe_tells_the_relu_hypernetworks_repeated_chunks_from_the_default_form():
+    lunar = make_config(env={"id": "LunarLander-v3"}, encoding="hyper")
+    relu = _probe(lunar.with_overrides({"hyper": LEGACY_HYPER}))
+    default = _probe(lunar)
+    hidden = slice(0, 2)  # the 8-64 and 64-64 layers; the output layer has too few chunks
+    assert all(0.4 <= layer.chunk_correlation <= 0.6 for layer in relu.layers[hidden])
+    assert all(abs(layer.chunk_correlation) <= 0.1 for layer in default.layers[hidden])
+
+
+def test_a_continuous_policy_is_probed_without_an_action_count():
+    probe = _probe(make_config(env={"id": "Pendulum-v1"}, encoding="hyper"))
+    assert probe.single_action is None and probe.distinct_actions is None
+    assert all(layer.mean_abs_preactivation > 0 for layer in probe.layers)
+
+
+def test_a_population_smaller_than_the_probe_is_probed_whole():
+    config = make_config(population_size=5, truncation=2, elite_candidates=2)
+    assert _probe(config).policies == 5
