@@ -14,6 +14,7 @@ from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session, load_only
 
 from worker.evolution.config import RunConfig, _deep_merge
+from worker.evolution.cost import CostEstimate, estimate
 from worker.evolution.elite_file import EliteDocument, RecordedEpisodes, load_elite
 from worker.evolution.presets import PRESETS
 from worker.evolution.reports import GenerationReport, TestReport
@@ -46,13 +47,14 @@ SORTABLE = {"id": Run.id, "created_at": Run.created_at, "name": Run.name,
 # -- runs ---------------------------------------------------------------------------------
 
 def resolve_config(preset: str | None, overrides: dict[str, Any] | None) -> RunConfig:
-    """A preset (or the defaults) with overrides merged in; pydantic errors name the field."""
+    """A preset (or the defaults) with overrides merged in, as a new run stores it (every
+    'unset: auto' field given its value); pydantic errors name the field."""
     if preset is not None and preset not in PRESETS:
         raise InvalidRequestError(f"preset: unknown preset {preset!r} (known: "
                                   f"{', '.join(PRESETS)})", field="preset")
     base = PRESETS[preset].config.model_dump() if preset else RunConfig().model_dump()
     try:
-        return RunConfig.model_validate(_deep_merge(base, overrides or {}))
+        return RunConfig.model_validate(_deep_merge(base, overrides or {})).resolved()
     except ValidationError as exc:
         raise ConfigValidationError([
             {"field": ".".join(["config", *(str(p) for p in e["loc"])]), "message": e["msg"],
@@ -81,14 +83,38 @@ def _new_run(config: RunConfig, name: str, group: str | None, tags: list[str],
                genome_size=genome_size, policy_params=policy_params)
 
 
-def check_run(body: RunCreate, settings: Settings) -> RunCheckPublic:
+SPEED_GENERATIONS = 200  # the latest stored generations of an env that its speed is read from
+
+
+def measured_speed(session: Session, env_id: str) -> float | None:
+    """Frames per second per worker on this installation for ``env_id``: its latest stored
+    generations' frames over the worker time they took (None before any)."""
+    latest = (select(Generation.frames_generation,
+                     (Generation.evaluation_wall_s + Generation.validation_wall_s).label("wall"))
+              .join(Run, Run.id == Generation.run_id).where(Run.env_id == env_id)
+              .order_by(Generation.id.desc()).limit(SPEED_GENERATIONS).subquery())
+    frames, wall = session.execute(select(func.sum(latest.c.frames_generation),
+                                          func.sum(latest.c.wall))).one()
+    return float(frames) / float(wall) if frames and wall else None
+
+
+def cost_estimate(session: Session, config: RunConfig, workers: int) -> CostEstimate:
+    """The run's expected cost, timed by this installation's measured speed for its env."""
+    return estimate(config, measured_speed(session, config.env.id), max(1, workers))
+
+
+def check_run(session: Session, body: RunCreate, settings: Settings, workers: int
+              ) -> RunCheckPublic:
     """What ``create_runs`` would make of this body (the same checks), without storing."""
     config = resolve_config(body.preset, body.config)
     _check_limits(config, settings, body.repeats)
     genome_size, policy_params = parameter_counts(config)
+    cost = cost_estimate(session, config, workers)
     return RunCheckPublic(config=config, runs=body.repeats, genome_size=genome_size,
                           policy_params=policy_params, compression=policy_params / genome_size,
-                          warnings=size_warnings(config.encoding, genome_size, policy_params))
+                          estimate=cost,
+                          warnings=size_warnings(config.encoding, genome_size, policy_params)
+                          + cost.warnings)
 
 
 def create_runs(session: Session, body: RunCreate, settings: Settings) -> list[Run]:

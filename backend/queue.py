@@ -100,6 +100,21 @@ FAILED_SHOWN = 50
 TRACEBACK_CHARS = 4000
 
 
+def live_workers(settings: Settings) -> int:
+    """Workers with a heartbeat now (0 without a queue, or when Redis does not answer)."""
+    if not settings.redis_url:
+        return 0
+    from redis.exceptions import RedisError
+    from rq import Worker
+
+    try:
+        connection = _queue(settings).connection
+        return sum(bool(connection.exists(alive_key(w.name)))
+                   for w in Worker.all(connection=connection))
+    except RedisError:
+        return 0
+
+
 def status(settings: Settings) -> dict:
     """Workers, queue lengths and failed jobs, as the queue page shows them."""
     if not settings.redis_url:

@@ -9,6 +9,7 @@ from typing import Annotated, Any, Literal
 from pydantic import AliasChoices, BaseModel, ConfigDict, Field, computed_field
 
 from worker.evolution.config import RunConfig
+from worker.evolution.cost import CostEstimate
 from worker.evolution.presets import PRESETS
 from worker.evolution.reports import InitialPolicies
 from worker.evolution.sizes import size_warnings
@@ -103,12 +104,16 @@ class RunCheckPublic(BaseModel):
     genome_size: int
     policy_params: int
     compression: float = Field(description="Policy parameters per genome parameter.")
+    estimate: CostEstimate = Field(description="Expected episodes, frames and wall time per "
+                                   "generation and for the budget.")
     warnings: list[str] = Field(description="What to know before starting (each names the "
                                 "field).")
 
 
 class RunCreated(RunPublic):
     siblings: list[int] = Field(description="Ids of all runs created by this request.")
+    estimate: CostEstimate = Field(description="Expected episodes, frames and wall time per "
+                                   "generation and for the budget (each run).")
 
 
 class RunList(BaseModel):
@@ -121,6 +126,8 @@ class RunList(BaseModel):
 class PresetPublic(BaseModel):
     name: str
     description: str
+    validation_split: str = Field(description="How a generation's frames divide between "
+                                  "training and elite validation (from the cost estimate).")
     config: RunConfig
 
 
@@ -133,6 +140,8 @@ class EnvironmentPublic(BaseModel):
     action_low: float
     action_high: float
     max_episode_steps: int
+    default_episode_frames: int | None = Field(
+        description="The episode cap a new run gets when it sets none (null: the time limit).")
     frame_skip: int
     options: dict[str, str]
     description: str

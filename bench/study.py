@@ -89,7 +89,7 @@ def _frostbite(sticky: bool, budget: int) -> dict:
 
 FROSTBITE_NOTE = (
     "What this budget can and cannot show. It is enough to run the paper's network, "
-    "preprocessing and three methods end to end through the real system, and to see how "
+    "preprocessing and methods end to end through the real system, and to see how "
     "DNE-initialised and HNE-generated networks score against a random agent at the start of "
     "evolution. It is five thousand times less than the billion frames of the published runs, "
     "so it cannot show the learning they report. Differences between methods here are "
@@ -228,7 +228,9 @@ def cost(study: Study, curves: dict[int, tuple[dict, list[dict]]], workers: int)
         "episodes_per_individual", 1)
     lengths = [sum(g["frames_evaluation"] for g in curve) / (len(curve) * per_individual)
                for _, curve in curves.values() if curve]
-    return (f"What it cost here: the {len(runs)} runs took {wall / 60:.0f} minutes from the "
+    minutes = round(wall / 60)
+    return (f"What it cost here: the {len(runs)} runs took {minutes} "
+            f"minute{'' if minutes == 1 else 's'} from the "
             f"first start to the last finish (final test episodes included), "
             f"{frames / wall / workers:,.0f} training frames/s per worker. A training episode "
             f"lasted {min(lengths):,.0f}–{max(lengths):,.0f} frames on average (the range is "

@@ -44,8 +44,10 @@ def build_parser() -> argparse.ArgumentParser:
     evolve.add_argument("--sticky", action="store_true", help="Atari: sticky actions")
     for flag, (_field, kind, text) in _EVOLVE_FLAGS.items():
         evolve.add_argument(f"--{flag.replace('_', '-')}", dest=flag, type=kind, help=text)
-    evolve.add_argument("--out", type=Path, required=True, help="directory for the results")
+    evolve.add_argument("--out", type=Path, help="directory for the results (required)")
     evolve.add_argument("--resume", action="store_true", help="continue the run saved in --out")
+    evolve.add_argument("--dry-run", action="store_true",
+                        help="print the full config and the expected cost, run nothing")
     evolve.add_argument("--threads", type=int, default=1, help="torch threads (default 1)")
     evolve.add_argument("--quiet", action="store_true", help="no progress table")
 
@@ -115,6 +117,29 @@ def main(argv: list[str] | None = None) -> int:
         return 130
 
 
+def _describe_cost(config) -> str:
+    """The resolved config and what a generation of it costs (``hne evolve --dry-run``)."""
+    from worker.evolution.cost import estimate
+
+    cost = estimate(config)
+    g = cost.generation_frames or 1
+    rows = [("evaluation", cost.evaluation), ("validation", cost.validation)]
+    lines = [config.model_dump_json(indent=2), "",
+             f"C = {cost.elite_candidates} elite candidates x E = {cost.validation_episodes} "
+             f"validation episodes; episode lengths {cost.basis}.",
+             "per generation (generation 0's episode lengths):"]
+    lines += [f"  {name:<11}{phase.episodes:>8,} episodes {phase.frames:>12,} frames "
+              f"({phase.frames / g:.0%})" for name, phase in rows]
+    lines.append(f"  {'total':<11}{cost.evaluation.episodes + cost.validation.episodes:>8,} "
+                 f"episodes {cost.generation_frames:>12,} frames")
+    lines.append(f"budget: {cost.generations:,} generation(s), about {cost.total_frames:,} "
+                 f"training frames, then {cost.test.episodes:,} test episode(s) "
+                 f"(~{cost.test.frames:,} frames). Wall time: not known here (the API times "
+                 "it from its stored runs).")
+    lines += [f"warning: {w}" for w in cost.warnings]
+    return "\n".join(lines)
+
+
 def _fail(message: str) -> int:
     print(f"hne: error: {message}", file=sys.stderr)
     return 2
@@ -150,8 +175,8 @@ def _config_from_args(args: argparse.Namespace):
             node[leaf] = value
             if parents == ["hyper"] and leaf in ("z_dim", "chunk_size"):
                 node["sizing"] = "explicit"  # sizes given: H is not sized automatically
-    try:
-        return RunConfig.model_validate(_deep_merge(data, overrides))
+    try:  # as a new run stores it: every 'unset: auto' field given its value
+        return RunConfig.model_validate(_deep_merge(data, overrides)).resolved()
     except ValidationError as exc:
         raise ValueError(_format_validation(exc)) from None
 
@@ -186,6 +211,15 @@ def _evolve(args: argparse.Namespace) -> int:
     from worker.evolution.ga import GAState
     from worker.run_files import RunDirectory
 
+    if args.dry_run:
+        try:
+            config = _config_from_args(args)
+        except (ValueError, KeyError, OSError, EvolutionError) as exc:
+            return _fail(str(exc).strip("'\""))
+        print(_describe_cost(config))
+        return 0
+    if args.out is None:
+        return _fail("--out: the directory for the results is required")
     out = RunDirectory(args.out)
     try:
         if args.resume:
@@ -278,7 +312,7 @@ def _presets(args: argparse.Namespace) -> int:
     from worker.evolution.presets import PRESETS
 
     for preset in PRESETS.values():
-        print(f"{preset.name:22s} {preset.description}")
+        print(f"{preset.name:22s} {preset.description} {preset.validation_split}")
     return 0
 
 

@@ -118,6 +118,26 @@ export function timingBreakdown(generations) {
   };
 }
 
+// Frames per generation, stacked: training evaluation and elite validation (what the budget
+// is spent on).
+export function framesSplit(generations) {
+  const xs = generations.map((g) => g.index);
+  const bars = generations.length <= BAR_LIMIT;
+  const part = (name, key, color) => ({
+    name, x: xs, y: generations.map((g) => g[key]),
+    ...(bars ? { type: "bar", marker: { color } }
+      : { type: "scatter", mode: "lines", stackgroup: "frames", line: { color, width: 1 } }),
+  });
+  return {
+    data: [part("evaluation", "frames_evaluation", COLORS[0]),
+      part("validation", "frames_validation", COLORS[4])],
+    layout: baseLayout("Frames per generation", {
+      barmode: "stack", xaxis: { title: { text: "generation" } },
+      yaxis: { title: { text: "frames" } },
+    }),
+  };
+}
+
 // HNE layer scales per generation (one line per generated layer).
 export function layerScales(generations) {
   const names = [...new Set(generations.flatMap((g) => Object.keys(g.layer_scales || {})))];

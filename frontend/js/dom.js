@@ -43,13 +43,17 @@ export function fmtCompression(run) {
   return `${fmtNumber(1 / ratio)}× larger`;
 }
 
+export function fmtDuration(seconds) {
+  if (seconds === null || seconds === undefined) return "–";
+  if (seconds < 90) return `${Math.round(seconds)} s`;
+  if (seconds < 5400) return `${Math.round(seconds / 60)} min`;
+  if (seconds < 172800) return `${(seconds / 3600).toFixed(1)} h`;
+  return `${(seconds / 86400).toFixed(1)} d`;
+}
+
 export function fmtAge(iso) {
   if (!iso) return "–";
-  const seconds = Math.max(0, (Date.now() - Date.parse(iso)) / 1000);
-  if (seconds < 60) return `${Math.round(seconds)} s`;
-  if (seconds < 3600) return `${Math.round(seconds / 60)} min`;
-  if (seconds < 86400) return `${(seconds / 3600).toFixed(1)} h`;
-  return `${(seconds / 86400).toFixed(1)} d`;
+  return fmtDuration(Math.max(0, (Date.now() - Date.parse(iso)) / 1000));
 }
 
 export function statusBadge(status) {

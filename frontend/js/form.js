@@ -49,7 +49,7 @@ function field(path, name, rawSchema, root, choices) {
     write = (v) => { input.checked = Boolean(v); };
   } else if (schema.type === "integer" || schema.type === "number") {
     input = h("input", { id, type: "number", step: schema.type === "integer" ? 1 : "any", ...bounds(schema),
-      placeholder: nullable ? "none" : "" });
+      placeholder: nullable ? (schema.unset || "none") : "" });
     read = () => (input.value === "" ? (nullable ? null : undefined) : Number(input.value));
     write = (v) => { input.value = v ?? ""; };
   } else if (schema.type === "array") {

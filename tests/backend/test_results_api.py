@@ -8,6 +8,7 @@ import json
 import threading
 import time
 
+import pytest
 import torch
 from safetensors.torch import load
 
@@ -253,3 +254,21 @@ def test_a_downloaded_elite_says_how_much_its_genome_compresses_the_policy(datab
     assert (document["genome_size"], document["policy_params"]) == (run["genome_size"],
                                                                     run["policy_params"])
     assert document["policy_params"] / document["genome_size"] >= 4
+
+
+def test_the_cost_estimate_is_timed_by_the_speed_measured_on_stored_runs(database_url):
+    body = {"config": {"env": {"id": "CartPole-v1"}, "population_size": 64, "max_frames": 10**6}}
+    with make_client(database_url) as client:
+        before = client.post("/api/v1/runs/check", json=body).json()["estimate"]
+        _, reports = _run_with_results(client, tiny_config())
+        after = client.post("/api/v1/runs/check", json=body).json()["estimate"]
+        created = client.post("/api/v1/runs", json=body).json()
+    assert before["frames_per_second"] is None and before["total_wall_s"] is None
+    frames = sum(r.frames_generation for r in reports)
+    wall = sum(r.evaluation_wall_s + r.validation_wall_s for r in reports)
+    assert after["frames_per_second"] == pytest.approx(frames / wall)
+    assert after["workers"] == 1  # no queue here: one worker is assumed
+    assert after["generation_wall_s"] == pytest.approx(after["generation_frames"] / (frames / wall))
+    assert created["estimate"]["generation_frames"] == after["generation_frames"]
+    assert (created["config"]["elite_candidates"], created["config"]["validation_episodes"]) == (
+        after["elite_candidates"], after["validation_episodes"])  # stored as resolved

@@ -240,3 +240,15 @@ def test_a_run_whose_initial_policies_ignore_their_inputs_says_so(database_url):
     assert relu["warnings"][2].startswith("initial_policies: 12 of 12")
     assert relu["initial_policies"] == collapsed.model_dump(mode="json")
     assert fine["warnings"] == [] and fine["initial_policies"]["single_action"] == 4
+
+
+def test_a_check_warns_when_validation_would_eat_most_of_a_generation(database_url):
+    heavy = {"config": {"population_size": 64, "elite_candidates": 10,
+                        "validation_episodes": 30}}
+    with make_client(database_url) as client:
+        answer = client.post("/api/v1/runs/check", json=heavy).json()
+        sized = client.post("/api/v1/runs/check", json={"config": {"population_size": 64}}).json()
+    assert answer["estimate"]["validation_share"] > 0.5
+    assert [w for w in answer["warnings"] if w.startswith("validation_episodes: validation")]
+    assert sized["warnings"] == [] and sized["estimate"]["validation_share"] < 0.5
+    assert sized["config"]["elite_candidates"] == 3  # round(sqrt(64) / 3)

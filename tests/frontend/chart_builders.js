@@ -6,7 +6,7 @@ async () => {
     fitness_median: 4 + i, elite_validation_mean: 8 + i, elite_validation_std: 1,
     created_at: `2026-01-01T00:00:0${i}Z`, evaluation_wall_s: 1, validation_wall_s: 0.5,
     decode_wall_s: 0.1, summary: { min: 0, q05: 1, q25: 2, median: 4, q75: 6, q95: 9, max: 10 },
-    layer_scales: {},
+    layer_scales: {}, frames_evaluation: 60 * (i + 1), frames_validation: 40,
   }));
   const curve = charts.learningCurve(gens, { x: "generations" });
   const ext = charts.extension(charts.learningCurve(gens.slice(2), { x: "generations" }));
@@ -16,6 +16,8 @@ async () => {
   return {
     timingShort: types(charts.timingBreakdown(gens)),
     timingLong: types(charts.timingBreakdown(long)),
+    framesShort: types(charts.framesSplit(gens)), framesLong: types(charts.framesSplit(long)),
+    framesY: charts.framesSplit(gens).data.map((t) => t.y),
     traces: curve.data.length, elite: curve.data[charts.ELITE_TRACE].y, upper: curve.data[0].y,
     extX: ext.update.x, extTraces: ext.traces, wallX: wall.data[charts.ELITE_TRACE].x,
     spark: charts.sparklinePath([1, 2, 3], 10, 10), fan: charts.fitnessFan(gens).data.length,

@@ -98,6 +98,20 @@ def test_the_form_warns_before_submitting_a_hypernetwork_that_compresses_nothing
     browser.assert_no_console_errors()
 
 
+def test_the_form_shows_the_cost_and_warns_when_validation_would_eat_a_generation(browser):
+    page = browser.open("#/new")
+    page.select_option("#preset", "cartpole-quick")
+    page.wait_for_selector("#run-cost table.cost")
+    assert "validation (C 3 × E" in page.inner_text("#run-cost")
+    assert page.locator("#run-check .warning").count() == 0
+    page.fill("[data-field='config.elite_candidates'] input", "10")
+    page.fill("[data-field='config.validation_episodes'] input", "30")
+    page.wait_for_selector("#run-check .warning:has-text('validation would take')")
+    assert "validation (C 10 × E 30)" in page.inner_text("#run-cost")
+    browser.screenshot("new-run-cost")
+    browser.assert_no_console_errors()
+
+
 def test_the_run_page_shows_how_generation_0s_policies_use_their_inputs(browser, finished_runs):
     hne = finished_runs[2]
     page = browser.open(f"#/runs/{hne}")
@@ -195,6 +209,10 @@ def test_chart_builders_are_pure_data_to_figure_functions(browser):
     # A long run's time per generation is stacked areas: a thousand SVG bars take ~0.3 s.
     assert result["timingShort"] == ["bar:", "bar:", "scatter:"]
     assert result["timingLong"] == ["scatter:time", "scatter:time", "scatter:"]
+    # Frames per generation: evaluation and validation stacked, the stored figures as they are.
+    assert result["framesShort"] == ["bar:", "bar:"]
+    assert result["framesLong"] == ["scatter:frames", "scatter:frames"]
+    assert result["framesY"] == [[60, 120, 180], [40, 40, 40]]
 
 
 def test_a_run_whose_only_worker_hangs_is_shown_stalled_with_the_reason(browser, system):

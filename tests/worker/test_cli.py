@@ -112,3 +112,19 @@ def test_replay_of_a_malformed_file_is_a_clear_error(tmp_path: Path):
 def test_presets_and_envs_are_listed():
     assert "frostbite-paper-dne" in _hne("presets").stdout
     assert "ALE/Frostbite-v5" in _hne("envs").stdout
+
+
+def test_a_dry_run_prints_the_config_and_its_cost_and_runs_nothing(tmp_path: Path):
+    done = _hne("evolve", "--env", "CartPole-v1", "--population", "64",
+                "--elite-candidates", "10", "--validation-episodes", "30", "--dry-run")
+    assert done.returncode == 0, done.stderr
+    config = json.loads(done.stdout.split("\n\n", 1)[0])
+    assert (config["elite_candidates"], config["validation_episodes"]) == (10, 30)
+    assert "C = 10 elite candidates x E = 30 validation episodes" in done.stdout
+    assert "warning: validation_episodes: validation would take" in done.stdout
+    sized = _hne("evolve", "--env", "BipedalWalker-v3", "--population", "64", "--dry-run")
+    config = json.loads(sized.stdout.split("\n\n", 1)[0])
+    assert config["elite_candidates"] == 3 and config["env"]["max_episode_frames"] == 1000
+    assert "warning" not in sized.stdout
+    assert _hne("evolve", "--env", "CartPole-v1").stderr.startswith("hne: error: --out")
+    assert list(tmp_path.iterdir()) == []

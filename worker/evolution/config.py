@@ -7,6 +7,7 @@ silently falls back to a default.
 
 from __future__ import annotations
 
+import math
 from typing import Annotated, Any, Literal, Self
 
 from pydantic import (
@@ -19,6 +20,7 @@ from pydantic import (
 )
 
 from .environments import ENVIRONMENTS, get_spec
+from .episode_priors import length_ratio
 from .exceptions import UnknownEnvironmentError
 
 DEFAULT_ENV_ID = "CartPole-v1"
@@ -53,13 +55,23 @@ class EnvConfig(_Strict):
     max_episode_frames: int | None = Field(
         None, ge=1, le=10_000_000,
         description="Cut episodes after this many environment frames (Such et al. used 20,000 "
-        "on Atari). None keeps the environment's own limit.",
+        "on Atari). Unset: the environment's default cap where it has one (see its "
+        "description; a new run stores it), else its own time limit.",
     )
     options: dict[str, bool | int | float] = Field(
         default_factory=dict,
         description="Extra keyword arguments of the environment that the allowlist permits "
         "(e.g. enable_wind for LunarLander).",
     )
+
+    @property
+    def step_limit(self) -> int:
+        """Agent steps after which an episode is truncated: the env's time limit, or the
+        cap when it is lower."""
+        spec = get_spec(self.id)
+        if self.max_episode_frames is None:
+            return spec.max_episode_steps
+        return min(spec.max_episode_steps, max(1, self.max_episode_frames // spec.frame_skip))
 
     @field_validator("id")
     @classmethod
@@ -220,15 +232,19 @@ class RunConfig(_Strict):
         0.05, gt=0.0, le=10.0,
         description="Mutation power: std of the Gaussian noise added to every parameter.",
     )
-    elite_candidates: int = Field(
-        10, ge=1, le=MAX_POPULATION,
+    elite_candidates: int | None = Field(
+        None, ge=1, le=MAX_POPULATION,
         description="C: the top C of each generation (plus the previous elite) are re-evaluated "
-        "to choose the elite.",
+        "to choose the elite. Unset: round(sqrt(N) / 3), between 1 and 10 (Such et al.'s 10 at "
+        "N = 1,000); a new run stores the value.", json_schema_extra={"unset": "auto"},
     )
-    validation_episodes: int = Field(
-        30, ge=1, le=10_000,
+    validation_episodes: int | None = Field(
+        None, ge=1, le=10_000,
         description="E: episodes each elite candidate is re-evaluated on; their frames count in "
-        "the budget.",
+        "the budget. Unset: N x episodes_per_individual x r / (3 (C + 1)), between 3 and 30, "
+        "where r is the env's measured training ÷ validation episode length (1 unmeasured), so "
+        "that validation is about a quarter of a generation's frames (Such et al.'s 30 at "
+        "N = 1,000); a new run stores the value.", json_schema_extra={"unset": "auto"},
     )
     episodes_per_individual: int = Field(
         1, ge=1, le=1_000, description="Episodes that make up one individual's training fitness."
@@ -273,7 +289,7 @@ class RunConfig(_Strict):
     def _consistent(self) -> Self:
         if self.truncation > self.population_size:
             raise ValueError("truncation: must not exceed population_size")
-        if self.elite_candidates > self.population_size:
+        if (self.elite_candidates or 0) > self.population_size:
             raise ValueError("elite_candidates: must not exceed population_size")
         spec = get_spec(self.env.id)
         kind = self.policy.kind
@@ -282,6 +298,25 @@ class RunConfig(_Strict):
         if kind == "mlp" and spec.is_atari:
             raise ValueError("policy.kind: an mlp cannot read Atari frames; use nature_cnn")
         return self
+
+    @property
+    def validation_split(self) -> tuple[int, int]:
+        """(C, E): as set, or by the rule of ``auto_validation`` for what is unset."""
+        auto_c, auto_e = auto_validation(self.population_size, self.episodes_per_individual,
+                                         self.elite_candidates, length_ratio(self.env.id))
+        return (self.elite_candidates or auto_c, self.validation_episodes or auto_e)
+
+    def resolved(self) -> RunConfig:
+        """The config a new run stores: C and E given their values, and an env with a default
+        episode cap given it, so that a stored run never depends on a rule of a later
+        version (``from_stored`` reads a stored config as it is)."""
+        c, e = self.validation_split
+        env = self.env
+        cap = get_spec(env.id).default_episode_frames
+        if env.max_episode_frames is None and cap is not None:
+            env = env.model_copy(update={"max_episode_frames": cap})
+        return self.model_copy(update={"elite_candidates": c, "validation_episodes": e,
+                                       "env": env})
 
     def chunk_size_for(self, phase: str) -> int:
         """Genomes per evaluation job in this phase (validation and test: the candidates)."""
@@ -302,6 +337,29 @@ class RunConfig(_Strict):
     def with_overrides(self, overrides: dict) -> RunConfig:
         """A new validated config: this one with nested ``overrides`` merged in."""
         return RunConfig.model_validate(_deep_merge(self.model_dump(), overrides))
+
+
+# The unset C and E aim at validation frames of a third of the training frames, a quarter of
+# a generation: Such et al.'s 10 candidates x 30 episodes against N = 1,000.
+TRAINING_PER_VALIDATION = 3
+AUTO_MAX_CANDIDATES = 10
+AUTO_MIN_VALIDATION_EPISODES = 3  # the fewest that the elite's curve can call a mean
+AUTO_MAX_VALIDATION_EPISODES = 30
+
+
+def auto_validation(population: int, episodes_per_individual: int = 1,
+                    candidates: int | None = None, length_ratio: float = 1.0
+                    ) -> tuple[int, int]:
+    """(C, E) for a population of N: C = round(sqrt(N) / 3) within [1, 10] (or as given);
+    E = N k r / (3 (C + 1)) within [3, 30], where r is a training episode's length ÷ a
+    validation episode's (episode_priors), so that the (C + 1) E validation episodes cost
+    about a third of the N k training ones' frames: a quarter of the generation. With r = 1:
+    N = 64 gives (3, 5), N = 256 (5, 14), N = 1,000 (10, 30), Such et al.'s values."""
+    c = candidates or min(AUTO_MAX_CANDIDATES, population,
+                          max(1, round(math.sqrt(population) / 3)))
+    e = math.floor(population * episodes_per_individual * length_ratio
+                   / (TRAINING_PER_VALIDATION * (c + 1)) + 1e-9)
+    return c, min(AUTO_MAX_VALIDATION_EPISODES, max(AUTO_MIN_VALIDATION_EPISODES, e))
 
 
 def _deep_merge(base: dict, overrides: dict) -> dict:

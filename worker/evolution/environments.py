@@ -33,6 +33,9 @@ class EnvSpec:
     action_low: float = -1.0
     action_high: float = 1.0
     max_episode_steps: int = 1000
+    # A new run's cap (env.max_episode_frames) when it sets none: for envs where many policies
+    # stand still until the time limit and spend most of a generation's frames doing so.
+    default_episode_frames: int | None = None
     # Keyword arguments of gymnasium.make that a run may set, with their Python types.
     options: dict[str, type] = field(default_factory=dict)
     description: str = ""
@@ -78,7 +81,11 @@ _SPECS: tuple[EnvSpec, ...] = (
     EnvSpec("LunarLanderContinuous-v3", "box2d", (8,), False, 2, max_episode_steps=1000,
             options=_LUNAR_OPTIONS, description="Lunar lander with continuous engines."),
     EnvSpec("BipedalWalker-v3", "box2d", (24,), False, 4, max_episode_steps=1600,
-            options={"hardcore": bool}, description="Walk a 2D biped forward; solved at 300."),
+            options={"hardcore": bool}, default_episode_frames=1000,
+            description="Walk a 2D biped forward; solved at 300. New runs cap episodes at "
+            "1,000 frames unless env.max_episode_frames is set: at initialisation about 30% of "
+            "policies stand still for the whole 1,600-step limit and use ~90% of the frames "
+            "(set 1600 to let a walker finish the course)."),
     EnvSpec("BipedalWalkerHardcore-v3", "box2d", (24,), False, 4, max_episode_steps=2000,
             description="The biped with obstacles, stairs and pits."),
     _atari("Frostbite", 18, "Atari Frostbite, the paper's game; a random agent scores ~65."),

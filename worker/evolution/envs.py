@@ -32,11 +32,7 @@ def _register_ale() -> None:
 
 def episode_step_limit(config: EnvConfig) -> int:
     """Agent steps after which an episode is truncated."""
-    spec = get_spec(config.id)
-    limit = spec.max_episode_steps
-    if config.max_episode_frames is not None:
-        limit = min(limit, max(1, config.max_episode_frames // spec.frame_skip))
-    return limit
+    return config.step_limit
 
 
 def make_env(config: EnvConfig, render_mode: str | None = None) -> gym.Env:

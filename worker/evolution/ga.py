@@ -166,7 +166,7 @@ class DeepGA:
 
     def validation_seeds(self, generation: int) -> list[int]:
         return [seeding.env_seed(self.config.seed, seeding.PURPOSE_VALIDATION_EPISODE,
-                                 generation, e) for e in range(self.config.validation_episodes)]
+                                 generation, e) for e in range(self.config.validation_split[1])]
 
     def test_seeds(self) -> list[int]:
         return [seeding.env_seed(self.config.seed, seeding.PURPOSE_TEST_EPISODE, e)
@@ -195,7 +195,7 @@ class DeepGA:
 
     def _tell_evaluation(self, state: GAState, result: EvaluationResult) -> GAState:
         fitness = result.means
-        top = _rank(fitness)[: self.config.elite_candidates]
+        top = _rank(fitness)[: self.config.validation_split[0]]
         candidates = list(top)
         if state.elite_in_population >= 0 and state.elite_in_population not in candidates:
             candidates.append(state.elite_in_population)

@@ -5,6 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from .config import PAPER_HYPER_CHUNK, PAPER_HYPER_HIDDEN, PAPER_Z_DIM, RunConfig
+from .cost import estimate
 
 # Table 1 of the paper (Ecoffet's settings, used there for DNE and HNE alike).
 PAPER_POPULATION = 1000
@@ -20,6 +21,15 @@ class Preset:
     name: str
     description: str
     config: RunConfig
+
+    @property
+    def validation_split(self) -> str:
+        """How the preset splits a generation's frames between training and validation."""
+        cost = estimate(self.config)
+        auto = " (unset: sized to N)" if self.config.elite_candidates is None else ""
+        return (f"Validation: C = {cost.elite_candidates} candidates x E = "
+                f"{cost.validation_episodes} episodes{auto}, about "
+                f"{cost.validation_share:.0%} of a generation's frames.")
 
 
 # The paper's hypernetwork as published (Table 2: relu layers 32-128-128, chunks of 256).
@@ -99,7 +109,7 @@ _FAMILY_DEFAULTS: dict[str, dict] = {
     "box2d": {"population_size": 256, "truncation": 20, "sigma": 0.02,
               "episodes_per_individual": 2, "max_generations": 200, "chunk_size": 128},
     "atari": {"population_size": 100, "truncation": 10, "sigma": PAPER_SIGMA,
-              "validation_episodes": 10, "max_generations": 100, "chunk_size": 25,
+              "max_generations": 100, "chunk_size": 25,
               "eval_slots": 16, "env": {"max_episode_frames": SUCH_MAX_EPISODE_FRAMES}},
 }
 

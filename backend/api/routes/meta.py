@@ -39,7 +39,8 @@ def health(session: SessionDep) -> HealthPublic:
 
 @router.get("/presets", response_model=list[PresetPublic], dependencies=[ReadAccess])
 def presets() -> list[PresetPublic]:
-    return [PresetPublic(name=p.name, description=p.description, config=p.config)
+    return [PresetPublic(name=p.name, description=p.description,
+                         validation_split=p.validation_split, config=p.config)
             for p in PRESETS.values()]
 
 
@@ -48,7 +49,8 @@ def environments() -> list[EnvironmentPublic]:
     return [EnvironmentPublic(id=s.id, family=s.family, observation_shape=list(
         s.observation_shape), discrete=s.discrete, action_size=s.action_size,
         action_low=s.action_low, action_high=s.action_high,
-        max_episode_steps=s.max_episode_steps, frame_skip=s.frame_skip,
+        max_episode_steps=s.max_episode_steps,
+        default_episode_frames=s.default_episode_frames, frame_skip=s.frame_skip,
         options={k: t.__name__ for k, t in s.options.items()}, description=s.description)
         for s in ENVIRONMENTS.values()]
 

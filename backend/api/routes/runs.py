@@ -23,14 +23,17 @@ def create_run(body: RunCreate, session: SessionDep, settings: SettingsDep) -> R
     for run in runs:
         queue.enqueue_start(settings, run.id)
     first = RunPublic.model_validate(runs[0])
-    return RunCreated(**first.model_dump(), siblings=[r.id for r in runs])
+    cost = crud.cost_estimate(session, crud.stored_config(runs[0]),
+                              queue.live_workers(settings))
+    return RunCreated(**first.model_dump(), siblings=[r.id for r in runs], estimate=cost)
 
 
 @router.post("/check", response_model=RunCheckPublic, dependencies=[ReadAccess])
-def check_run(body: RunCreate, settings: SettingsDep) -> RunCheckPublic:
+def check_run(body: RunCreate, session: SessionDep, settings: SettingsDep) -> RunCheckPublic:
     """Check a create body without creating anything: the full config, the genome's and the
-    policy's sizes, and the warnings the run page would show (the form asks as one types)."""
-    return crud.check_run(body, settings)
+    policy's sizes, the expected cost (timed by this installation's measured speed and its
+    live workers), and the warnings (the form asks as one types)."""
+    return crud.check_run(session, body, settings, queue.live_workers(settings))
 
 
 @router.get("", response_model=RunList, dependencies=[ReadAccess])

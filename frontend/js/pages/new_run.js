@@ -1,8 +1,29 @@
 // New run: a preset picker and a form generated from the config schema; the API validates, and
 // its errors are shown beside the fields they name.
 import { api } from "../api.js";
-import { errorBox, fmtCompression, h } from "../dom.js";
+import { errorBox, fmtCompression, fmtDuration, fmtFrames, fmtNumber, h } from "../dom.js";
 import { schemaForm, showErrors } from "../form.js";
+
+// The expected cost of one run (the API's estimate): a generation by phase, and the budget.
+function costTable(cost) {
+  const share = (frames) => (cost.generation_frames ? ` (${Math.round((100 * frames) / cost.generation_frames)}%)` : "");
+  const wall = (s) => (s === null ? "–" : fmtDuration(s));
+  const row = (name, phase, extra) => h("tr", {}, h("th", {}, name), h("td", { class: "num" }, phase.episodes.toLocaleString()),
+    h("td", { class: "num" }, `${phase.frames.toLocaleString()}${extra ?? share(phase.frames)}`));
+  return h("div", { id: "run-cost" },
+    h("table", { class: "cost" },
+      h("thead", {}, h("tr", {}, ["per generation", "episodes", "frames"].map((t) => h("th", {}, t)))),
+      h("tbody", {},
+        row("evaluation", cost.evaluation),
+        row(`validation (C ${cost.elite_candidates} × E ${cost.validation_episodes})`, cost.validation),
+        row("generation", { episodes: cost.evaluation.episodes + cost.validation.episodes, frames: cost.generation_frames }, ""),
+        row("test (once, at the end)", cost.test, ""))),
+    h("p", {}, `Budget: ${cost.generations.toLocaleString()} generation(s), about ${fmtFrames(cost.total_frames)} training frames. `
+      + (cost.frames_per_second ? `At the ${fmtNumber(cost.frames_per_second, 0)} frames/s per worker measured here for this env `
+        + `and ${cost.workers} worker(s): about ${wall(cost.generation_wall_s)} per generation, ${wall(cost.total_wall_s)} in all.`
+        : "Wall time: no run of this env has been measured here yet.")),
+    h("small", {}, `Episode lengths ${cost.basis}; later generations of survival tasks play longer episodes.`));
+}
 
 export async function newRunPage(view, params) {
   const [schema, presets, environments] = await Promise.all([
@@ -14,7 +35,7 @@ export async function newRunPage(view, params) {
   const presetHelp = h("small", { class: "help" });
   const applyPreset = () => {
     const preset = presets.find((p) => p.name === presetSelect.value);
-    presetHelp.textContent = preset ? preset.description : "";
+    presetHelp.textContent = preset ? `${preset.description} ${preset.validation_split}` : "";
     if (preset) form.write(preset.config);
   };
   presetSelect.addEventListener("change", applyPreset);
@@ -54,6 +75,7 @@ export async function newRunPage(view, params) {
       shown = [h("p", {}, `${found.runs > 1 ? `${found.runs} runs, each with a` : "A"} genome of `
         + `${found.genome_size.toLocaleString()} parameters generating a policy of `
         + `${found.policy_params.toLocaleString()} (${ratio}).`),
+      costTable(found.estimate),
       found.warnings.length ? h("div", { class: "warning" }, found.warnings.map((w) => h("p", {}, w))) : ""];
     } catch (error) {
       shown = [h("p", {}, "Not valid yet: ", (error.detail || [error]).map((d) => d.field ? `${d.field}: ${d.message}` : String(d.message || d)).join("; "))];

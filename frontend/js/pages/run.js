@@ -3,13 +3,13 @@
 // elites to download, replays, and the run's controls.
 import { api, runEvents, urls } from "../api.js";
 import {
-  extension, fitnessFan, layerScales, learningCurve, parameterCounts, timingBreakdown,
+  extension, fitnessFan, framesSplit, layerScales, learningCurve, parameterCounts, timingBreakdown,
   weightHistogram, weightsOverTime,
 } from "../charts.js";
 import { clear, errorBox, fmtAge, fmtCompression, fmtFrames, fmtNumber, h, plot, statusBadge } from "../dom.js";
 
 const CURVE_POINTS = 1000; // the API thins long runs to this many generations
-const FIELDS = ["index", "frames_total", "fitness_max", "fitness_mean", "fitness_median",
+const FIELDS = ["index", "frames_total", "frames_evaluation", "frames_validation", "fitness_max", "fitness_mean", "fitness_median",
   "elite_validation_mean", "elite_validation_std", "evaluation_wall_s", "validation_wall_s",
   "decode_wall_s", "summary", "layer_scales", "created_at"];
 const FINISHED = ["completed", "failed", "cancelled"];
@@ -151,14 +151,16 @@ export async function runPage(view, runId) {
 
   // -- timing, sizes, layer scales -----------------------------------------------------------
   const timing = h("div", { class: "chart", id: "timing" });
+  const frames = h("div", { class: "chart", id: "frames-split" });
   const sizes = h("div", { class: "chart small", id: "sizes" });
   const scales = h("div", { class: "chart", id: "scales" });
-  view.append(h("section", {}, h("div", { class: "grid-2" }, timing,
-    h("div", {}, sizes, run.encoding === "hyper" ? scales : h("p", { class: "muted" },
-      "Layer scales apply to HNE runs (encoding 'hyper').")))));
+  view.append(h("section", {}, h("div", { class: "grid-2" }, frames, timing),
+    h("div", { class: "grid-2" }, sizes, run.encoding === "hyper" ? scales : h("p", { class: "muted" },
+      "Layer scales apply to HNE runs (encoding 'hyper')."))));
   function drawSide() {
     if (!generations.length) return;
     plot(timing, timingBreakdown(generations)).then(stamp(timing));
+    plot(frames, framesSplit(generations));
     if (run.encoding === "hyper") plot(scales, layerScales(generations));
   }
   await new Promise((resolve) => setTimeout(resolve, 0));
@@ -182,6 +184,8 @@ export async function runPage(view, runId) {
     window.Plotly.extendTraces(fan, fanNew.update, fanNew.traces);
     const timingNew = extension(timingBreakdown(fresh));
     window.Plotly.extendTraces(timing, timingNew.update, timingNew.traces);
+    const framesNew = extension(framesSplit(fresh));
+    window.Plotly.extendTraces(frames, framesNew.update, framesNew.traces);
     if (run.encoding === "hyper") {
       const scalesNew = extension(layerScales(fresh));
       if (scalesNew.traces.length === scales.data?.length) window.Plotly.extendTraces(scales, scalesNew.update, scalesNew.traces);

@@ -1,0 +1,85 @@
+"""Measures how long episodes of generation 0 are, per environment: the priors of the cost
+estimate (worker/evolution/cost.py) that the form, `hne evolve --dry-run` and the API show
+before a run starts.
+
+For each env: generation 0 of its default run (the CLI's defaults for its family, N = 64, C and
+E unset so sized by the rule) on a few seeds, in this process; the frames per training
+episode, and per validation episode of the elite candidates, averaged over the seeds' episodes.
+Writes worker/evolution/episode_priors.json.
+Usage: python bench/episode_priors.py [seeds]
+"""
+
+from __future__ import annotations
+
+import worker  # noqa: F401  (first: pins torch's CPU kernels, worker/numerics.py)
+
+# isort: split
+
+import json
+import subprocess
+import sys
+import time
+
+from worker.evolution.config import RunConfig
+from worker.evolution.environments import ENVIRONMENTS
+from worker.evolution.episode_priors import PRIORS
+from worker.evolution.evaluation import Evaluator
+from worker.evolution.ga import DeepGA
+from worker.evolution.loop import evaluate_task
+from worker.evolution.presets import defaults_for_env
+
+POPULATION = 64
+ATARI = ("ALE/Frostbite-v5",)  # the paper's game; other Atari games fall back to a rough guess
+ATARI_POPULATION = 12  # the studies' N: an Atari generation 0 takes minutes
+
+
+def generation_0(config: RunConfig) -> tuple[int, int, int, int]:
+    """(training episodes, their frames, validation episodes, their frames) of generation 0."""
+    algorithm, evaluator = DeepGA(config), Evaluator(config)
+    state = algorithm.init()
+    counts = []
+    for _ in range(2):  # evaluate, then validate
+        task = algorithm.ask(state)
+        result = evaluate_task(evaluator, task, config.chunk_size_for(task.phase))
+        counts += [sum(len(s) for s in task.seeds), result.frames]
+        state, _ = algorithm.tell(state, task, result)
+    evaluator.close()
+    return tuple(counts)
+
+
+def measure(env_id: str, seeds: int) -> dict:
+    overrides = defaults_for_env(env_id)
+    population = ATARI_POPULATION if env_id in ATARI else POPULATION
+    overrides.update(population_size=population, episodes_per_individual=1,
+                     truncation=min(overrides.get("truncation", 10), population),
+                     chunk_size=population, elite_candidates=None, validation_episodes=None)
+    totals = [0, 0, 0, 0]
+    start = time.perf_counter()
+    for seed in range(seeds):
+        config = RunConfig.model_validate({**overrides, "seed": seed}).resolved()
+        totals = [a + b for a, b in zip(totals, generation_0(config), strict=True)]
+    return {"train_episode_frames": round(totals[1] / totals[0], 1),
+            "validation_episode_frames": round(totals[3] / totals[2], 1),
+            "episode_cap_frames": config.env.step_limit * ENVIRONMENTS[env_id].frame_skip,
+            "population": population, "seeds": seeds,
+            "measured_s": round(time.perf_counter() - start, 1)}
+
+
+def main() -> None:
+    seeds = int(sys.argv[1]) if len(sys.argv) > 1 else 5
+    envs = [e for e, spec in ENVIRONMENTS.items() if not spec.is_atari or e in ATARI]
+    measured = {}
+    for env_id in envs:
+        measured[env_id] = measure(env_id, seeds if env_id not in ATARI else min(seeds, 3))
+        print(env_id, measured[env_id], flush=True)
+    commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
+                            text=True).stdout.strip()
+    PRIORS.write_text(json.dumps({
+        "about": "Frames per episode in generation 0 of each env's default run, training and "
+                 "validation (the elite candidates'); written by `python "
+                 f"bench/episode_priors.py {seeds}` at commit {commit}.",
+        "envs": measured}, indent=2) + "\n")
+
+
+if __name__ == "__main__":
+    main()
