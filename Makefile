@@ -10,7 +10,7 @@ STAMP  := $(VENV)/.installed-stamp
 TORCH  := torch==2.13.0
 PORT   ?= 8000
 
-.PHONY: venv up test lint bench study clean
+.PHONY: venv up test test-fast lint bench study clean
 
 venv: $(STAMP)
 
@@ -25,7 +25,13 @@ up: venv
 
 test: venv
 	$(VENV)/bin/ruff check .
-	$(PY) -m pytest
+	$(PY) -m pytest --durations=15
+
+# The developer's quick answer: everything but the browser, the system's processes and the
+# learning tests (tests/conftest.py). CI runs `make test`, all of it.
+test-fast: venv
+	$(VENV)/bin/ruff check .
+	$(PY) -m pytest -m "not browser and not processes and not slow" --durations=10
 
 lint: venv
 	$(VENV)/bin/ruff check .

@@ -10,6 +10,7 @@ from fastapi import Depends, HTTPException, Path, Request, status
 from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
 from sqlalchemy.orm import Session
 
+from .schemas import MAX_ID
 from .settings import Settings
 
 _bearer = HTTPBearer(auto_error=False)
@@ -24,7 +25,6 @@ def get_session(request: Request) -> Iterator[Session]:
         yield session
 
 
-MAX_ID = 2**31 - 1  # ids and generation indices are 32-bit integers in every database
 
 RunId = Annotated[int, Path(ge=1, le=MAX_ID, description="The run's id.")]
 GenerationIndex = Annotated[int, Path(ge=0, le=MAX_ID, description="A generation index.")]

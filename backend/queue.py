@@ -6,13 +6,17 @@ workers' reconciler enqueues it as soon as one runs, so the API never fails on i
 
 from __future__ import annotations
 
+import importlib
 import logging
+from typing import Any
 
 from .settings import Settings
 
 QUEUE_NAME = "hne"
 START_TASK = "worker.tasks.start_run"
 REPLAY_TASK = "worker.tasks.replay"
+# Without a queue the API plays a replay itself, in its thread pool: (sessions, replay id).
+LOCAL_REPLAY_TASK = "worker.replaying.execute_replay"
 REPLAY_TIMEOUT_S = 3600
 JOB_PREFIX = "hne"
 
@@ -98,6 +102,13 @@ def drop_jobs(settings: Settings, run_id: int) -> int:
 
 FAILED_SHOWN = 50
 TRACEBACK_CHARS = 4000
+
+
+def run_in_process(task: str, *args: Any) -> Any:
+    """Run a job function in this process, found by its dotted name as a worker finds it: what
+    a server without a queue does instead of enqueueing (the API imports no worker code)."""
+    module, name = task.rsplit(".", 1)
+    return getattr(importlib.import_module(module), name)(*args)
 
 
 def live_workers(settings: Settings) -> int:

@@ -8,12 +8,14 @@ from typing import Annotated, Any, Literal
 
 from pydantic import AliasChoices, BaseModel, ConfigDict, Field, computed_field
 
+from backend.comparison import DEFAULT_TEST, Test
 from worker.evolution.config import RunConfig
 from worker.evolution.cost import CostEstimate
 from worker.evolution.presets import PRESETS
 from worker.evolution.reports import InitialPolicies
 from worker.evolution.sizes import size_warnings
 
+MAX_ID = 2**31 - 1  # ids, seeds and generation indices are 32-bit integers in every database
 NAME_MAX = 200
 TAG_MAX = 64
 TAGS_MAX = 32
@@ -38,6 +40,9 @@ class RunCreate(_Body):
         "/schema/config).")
     repeats: int = Field(1, ge=1, description="Create this many runs with seeds seed, seed+1, "
                          "... sharing one group.")
+
+
+RunSortKey = Literal["id", "created_at", "name", "best_score", "frames_total", "status", "env"]
 
 
 class RunUpdate(_Body):
@@ -196,14 +201,14 @@ class WeightStatPublic(BaseModel):
 
 
 class CompareRequest(_Body):
-    runs: list[Annotated[int, Field(ge=1, le=2**31 - 1)]] = Field(
+    runs: list[Annotated[int, Field(ge=1, le=MAX_ID)]] = Field(
         default_factory=list, max_length=500,
                             description="Run ids; each run is its own group unless 'groups' "
                             "is used.")
     groups: list[str] = Field(default_factory=list, max_length=50,
                               description="Group names: all runs of each group.")
     points: int = Field(200, ge=2, le=2000, description="Points of the common frames grid.")
-    test: Literal["welch", "mannwhitney"] = Field("welch", description="Significance test.")
+    test: Test = Field(DEFAULT_TEST, description="Significance test.")
 
     # At least one run id or group: the document says so, so a client knows before sending.
     model_config = ConfigDict(extra="forbid", json_schema_extra={"anyOf": [
@@ -220,13 +225,13 @@ class HealthPublic(BaseModel):
 class ReplayCreate(_Body):
     elite: dict[str, Any] | None = Field(
         None, description="An elite document (as downloaded from /runs/{id}/elites/...).")
-    run_id: int | None = Field(None, ge=1, le=2**31 - 1,
+    run_id: int | None = Field(None, ge=1, le=MAX_ID,
                                description="Or: replay this run's elite...")
-    generation: int | None = Field(None, ge=0, le=2**31 - 1,
+    generation: int | None = Field(None, ge=0, le=MAX_ID,
                                    description="...of this generation (default: the latest).")
     episodes: int | None = Field(None, ge=1, description="Episodes to run (default: the "
                                  "recorded validation episodes).")
-    seeds: list[Annotated[int, Field(ge=0, le=2**31 - 1)]] | None = Field(
+    seeds: list[Annotated[int, Field(ge=0, le=MAX_ID)]] | None = Field(
         None, min_length=1, max_length=10_000,
         description="Episode seeds to use instead of the recorded.")
 

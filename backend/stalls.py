@@ -15,6 +15,7 @@ from datetime import UTC, datetime
 from typing import Any
 
 from .queue import run_job_prefix
+from .status import RunStatus
 
 STALL_FLOOR_S = 60.0
 STALL_FACTOR = 3.0
@@ -38,7 +39,7 @@ def judge(progress: list[dict[str, Any]], queue: dict[str, Any],
             bound = max(STALL_FLOOR_S, STALL_FACTOR * row["slowest_phase_s"])
         else:
             bound = UNMEASURED_BUSY_S if busy else STALL_FLOOR_S
-        stalled = row["status"] == "running" and idle_s > bound
+        stalled = row["status"] == RunStatus.RUNNING and idle_s > bound
         reason = None
         if stalled:
             if not queue.get("available"):

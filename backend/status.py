@@ -1,4 +1,5 @@
-"""The run status state machine: the only legal moves between statuses."""
+"""The run status state machine (the only legal moves between statuses), and a replay's
+statuses."""
 
 from __future__ import annotations
 
@@ -14,6 +15,16 @@ class RunStatus(StrEnum):
     COMPLETED = "completed"
     FAILED = "failed"
     CANCELLED = "cancelled"
+
+
+class ReplayStatus(StrEnum):
+    QUEUED = "queued"
+    RUNNING = "running"
+    COMPLETED = "completed"
+    FAILED = "failed"
+
+
+REPLAY_FINISHED = frozenset({ReplayStatus.COMPLETED, ReplayStatus.FAILED})
 
 
 TRANSITIONS: dict[RunStatus, frozenset[RunStatus]] = {

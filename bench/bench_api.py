@@ -92,7 +92,7 @@ def run_backend(url: str, generations: int, population: int) -> list[list[str]]:
                     store_synthetic(session, run_id,
                                     synthetic_report(g, 16, rng, 10_000 + run_id))
             for i in range(LIST_RUNS - COMPARE_RUNS):
-                session.add(crud._new_run(crud.resolve_config(None, {"seed": i}), f"x{i}",
+                session.add(crud.new_run(crud.resolve_config(None, {"seed": i}), f"x{i}",
                                           None, [], ""))
             session.commit()
             assert session.query(Run).count() == LIST_RUNS

@@ -148,7 +148,7 @@ def _fail(message: str) -> int:
 def _config_from_args(args: argparse.Namespace):
     from pydantic import ValidationError
 
-    from worker.evolution.config import RunConfig, _deep_merge
+    from worker.evolution.config import RunConfig, deep_merge
     from worker.evolution.presets import defaults_for_env, get_preset
 
     data: dict[str, Any] = {}
@@ -159,7 +159,7 @@ def _config_from_args(args: argparse.Namespace):
     else:
         data = get_preset("cartpole-quick").config.model_dump()
     if args.config:
-        data = _deep_merge(data, _read_mapping(args.config))
+        data = deep_merge(data, _read_mapping(args.config))
     overrides: dict[str, Any] = {}
     if args.env and args.preset:
         overrides["env"] = {"id": args.env}
@@ -168,15 +168,11 @@ def _config_from_args(args: argparse.Namespace):
     for flag, (field, _kind, _text) in _EVOLVE_FLAGS.items():
         value = getattr(args, flag)
         if value is not None:
-            node = overrides
-            *parents, leaf = field.split(".")
-            for p in parents:
-                node = node.setdefault(p, {})
-            node[leaf] = value
-            if parents == ["hyper"] and leaf in ("z_dim", "chunk_size"):
-                node["sizing"] = "explicit"  # sizes given: H is not sized automatically
+            set_dotted(overrides, field, value)
+            if field in ("hyper.z_dim", "hyper.chunk_size"):
+                overrides["hyper"]["sizing"] = "explicit"  # sizes given: H is not auto-sized
     try:  # as a new run stores it: every 'unset: auto' field given its value
-        return RunConfig.model_validate(_deep_merge(data, overrides)).resolved()
+        return RunConfig.model_validate(deep_merge(data, overrides)).resolved()
     except ValidationError as exc:
         raise ValueError(_format_validation(exc)) from None
 
@@ -387,47 +383,66 @@ def _runs(args: argparse.Namespace) -> int:
         return _fail(f"cannot reach the API: {exc}")
 
 
-def _run_action(client, args: argparse.Namespace) -> int:
-    action = args.action
-    if action == "submit":
-        config: dict[str, Any] = _read_mapping(args.config) if args.config else {}
-        for item in args.set:
-            key, _, value = item.partition("=")
-            node = config
-            *parents, leaf = key.split(".")
-            for p in parents:
-                node = node.setdefault(p, {})
-            node[leaf] = _parse_value(value)
-        run = client.submit(preset=args.preset, config=config or None, name=args.name,
-                            group=args.group, tags=args.tag, repeats=args.repeats)
-        print(f"submitted run {run['id']} ({run['status']}): {run['name']}")
-        for other in run["siblings"][1:]:
-            print(f"submitted run {other}")
-        return 0
-    if action == "list":
-        page = client.runs(status=args.status, env=args.env, algorithm=args.algorithm,
-                           encoding=args.encoding, group=args.group, tag=args.tag,
-                           limit=args.limit)
-        for run in page["items"]:
-            best = "-" if run["best_score"] is None else f"{run['best_score']:.1f}"
-            print(f"{run['id']:>6} {run['status']:10s} {run['algorithm']}/{run['encoding']:7s}"
-                  f" {run['env_id']:22s} gen {run['generations_done']:>5} best {best:>8}"
-                  f"  {run['name']}")
-        print(f"{len(page['items'])} of {page['total']} runs")
-        return 0
-    if action == "show":
-        print(json.dumps(client.run(args.id), indent=2))
-        return 0
-    if action in ("cancel", "pause", "resume", "clone"):
-        run = client.control(args.id, action)
-        print(f"run {run['id']}: {run['status']}")
-        return 0
+def set_dotted(tree: dict[str, Any], key: str, value: Any) -> None:
+    """``tree`` with ``value`` at the dotted ``key`` ("env.id"), nested dicts made on the way:
+    how `hne evolve`'s flags and `hne runs submit --set` name config fields."""
+    *parents, leaf = key.split(".")
+    for part in parents:
+        tree = tree.setdefault(part, {})
+    tree[leaf] = value
+
+
+def _submit(client, args: argparse.Namespace) -> int:
+    config: dict[str, Any] = _read_mapping(args.config) if args.config else {}
+    for item in args.set:
+        key, _, value = item.partition("=")
+        set_dotted(config, key, _parse_value(value))
+    run = client.submit(preset=args.preset, config=config or None, name=args.name,
+                        group=args.group, tags=args.tag, repeats=args.repeats)
+    print(f"submitted run {run['id']} ({run['status']}): {run['name']}")
+    for other in run["siblings"][1:]:
+        print(f"submitted run {other}")
+    return 0
+
+
+def _list(client, args: argparse.Namespace) -> int:
+    page = client.runs(status=args.status, env=args.env, algorithm=args.algorithm,
+                       encoding=args.encoding, group=args.group, tag=args.tag, limit=args.limit)
+    for run in page["items"]:
+        best = "-" if run["best_score"] is None else f"{run['best_score']:.1f}"
+        print(f"{run['id']:>6} {run['status']:10s} {run['algorithm']}/{run['encoding']:7s}"
+              f" {run['env_id']:22s} gen {run['generations_done']:>5} best {best:>8}"
+              f"  {run['name']}")
+    print(f"{len(page['items'])} of {page['total']} runs")
+    return 0
+
+
+def _show(client, args: argparse.Namespace) -> int:
+    print(json.dumps(client.run(args.id), indent=2))
+    return 0
+
+
+def _control(client, args: argparse.Namespace) -> int:
+    run = client.control(args.id, args.action)
+    print(f"run {run['id']}: {run['status']}")
+    return 0
+
+
+def _download(client, args: argparse.Namespace) -> int:
     text = client.elite(args.id, args.generation)
     out = args.out or Path(f"run-{args.id}-elite.json")
     out.write_text(text)
     print(f"wrote {out} (replay it with: hne replay {out})")
     return 0
 
+
+RUN_ACTIONS = {"submit": _submit, "list": _list, "show": _show, "cancel": _control,
+               "pause": _control, "resume": _control, "clone": _control,
+               "download": _download}
+
+
+def _run_action(client, args: argparse.Namespace) -> int:
+    return RUN_ACTIONS[args.action](client, args)
 
 if __name__ == "__main__":
     sys.exit(main())

@@ -12,6 +12,7 @@ import logging
 from sqlalchemy.orm import Session, sessionmaker
 
 from backend import crud
+from backend.status import ReplayStatus
 
 log = logging.getLogger("hne.replay")
 
@@ -43,11 +44,11 @@ def execute_replay(sessions: sessionmaker[Session], replay_id: int, render: bool
     except Exception as exc:  # stored on the replay, where the client reads it
         with sessions() as session:
             crud.finish_replay(session, replay_id, error=f"{type(exc).__name__}: {exc}")
-        return "failed"
+        return ReplayStatus.FAILED
     finally:
         if evaluator is not None:
             evaluator.close()
     with sessions() as session:
         crud.finish_replay(session, replay_id, returns=result.returns[0], frames=result.frames,
                            video=video, video_frames=video_frames)
-    return "completed"
+    return ReplayStatus.COMPLETED

@@ -30,6 +30,7 @@ from sqlalchemy.orm import Session, sessionmaker
 
 from backend import crud
 from backend.db import make_engine, session_factory
+from backend.exceptions import NotFoundError
 from backend.queue import (
     QUEUE_NAME,
     REPLAY_TASK,
@@ -53,6 +54,7 @@ CHUNK_TASK = "worker.tasks.evaluate_chunk"
 GATHER_TASK = "worker.tasks.gather"
 JOB_TIMEOUT_S = 24 * 3600  # Atari chunks can take long; lost ones are found by heartbeats
 RESULT_TTL_S = 600
+FAILURE_TTL_S = 7 * 24 * 3600  # a failed job's traceback stays on the queue page a week
 EVALUATORS_KEPT = 8  # evaluation setups whose envs and decode caches a worker keeps warm
 CACHE_BYTES = 256 * 1024 * 1024  # each one's decode cache: ~38 Nature-DQN parents
 PHASES_KEPT = 64  # parsed phases (state + task) a worker keeps, for runs that interleave
@@ -275,7 +277,7 @@ def _current(ctx: WorkerContext, run_id: int, generation: int, phase: str
     with ctx.sessions() as session:
         try:
             run = crud.get_run(session, run_id)
-        except crud.NotFoundError:
+        except NotFoundError:
             return f"skipped: run {run_id} was deleted"
         if run.status not in ACTIVE:
             return f"skipped: run {run_id} is {run.status}"
@@ -308,7 +310,7 @@ def _fail(ctx: WorkerContext, run_id: int, where: str) -> None:
     with ctx.sessions() as session:
         try:
             run = crud.get_run(session, run_id)
-        except crud.NotFoundError:
+        except NotFoundError:
             return
         if run.status in ACTIVE:
             crud.set_status(session, run_id, RunStatus.FAILED,
@@ -371,7 +373,7 @@ def _ensure(ctx: WorkerContext, job_id_: str, task: str, args: tuple[Any, ...],
             pipeline.execute()
         job.delete()
     return ctx.queue.enqueue_call(task, args=args, job_id=job_id_, timeout=JOB_TIMEOUT_S,
-                                  result_ttl=RESULT_TTL_S, failure_ttl=7 * 24 * 3600,
+                                  result_ttl=RESULT_TTL_S, failure_ttl=FAILURE_TTL_S,
                                   depends_on=depends_on or None), True
 
 

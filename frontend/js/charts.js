@@ -94,47 +94,42 @@ export function fitnessFan(generations, { x = "generations", start = 0 } = {}) {
   };
 }
 
-// Seconds per generation spent evaluating, validating and decoding (decoding is part of both).
-// Stacked bars while a run is short; past BAR_LIMIT generations stacked areas, which say the
-// same and which Plotly draws in a fraction of the time of a thousand SVG bars.
+// One stacked part per generation: a bar while a run is short; past BAR_LIMIT generations a
+// stacked area, which says the same and which Plotly draws in a fraction of the time of a
+// thousand SVG bars.
 export const BAR_LIMIT = 200;
-export function timingBreakdown(generations) {
-  const xs = generations.map((g) => g.index);
-  const bars = generations.length <= BAR_LIMIT;
-  const part = (name, key, color) => ({
-    name, x: xs, y: generations.map((g) => g[key]),
-    ...(bars ? { type: "bar", marker: { color } }
-      : { type: "scatter", mode: "lines", stackgroup: "time", line: { color, width: 1 } }),
-  });
+function stackedPart(generations, name, key, color, group) {
   return {
-    data: [part("evaluation", "evaluation_wall_s", COLORS[0]),
-      part("validation", "validation_wall_s", COLORS[4]),
-      { type: "scatter", mode: bars ? "lines+markers" : "lines", name: "of which decoding",
-        x: xs, y: generations.map((g) => g.decode_wall_s), line: { color: COLORS[8] } }],
-    layout: baseLayout("Time per generation", {
-      barmode: "stack", xaxis: { title: { text: "generation" } },
-      yaxis: { title: { text: "seconds (summed over chunks)" } },
-    }),
+    name, x: generations.map((g) => g.index), y: generations.map((g) => g[key]),
+    ...(generations.length <= BAR_LIMIT ? { type: "bar", marker: { color } }
+      : { type: "scatter", mode: "lines", stackgroup: group, line: { color, width: 1 } }),
   };
 }
 
-// Frames per generation, stacked: training evaluation and elite validation (what the budget
-// is spent on).
-export function framesSplit(generations) {
-  const xs = generations.map((g) => g.index);
+function stackedLayout(title, yTitle) {
+  return baseLayout(title, { barmode: "stack", xaxis: { title: { text: "generation" } },
+    yaxis: { title: { text: yTitle } } });
+}
+
+// Seconds per generation spent evaluating, validating and decoding (decoding is part of both).
+export function timingBreakdown(generations) {
   const bars = generations.length <= BAR_LIMIT;
-  const part = (name, key, color) => ({
-    name, x: xs, y: generations.map((g) => g[key]),
-    ...(bars ? { type: "bar", marker: { color } }
-      : { type: "scatter", mode: "lines", stackgroup: "frames", line: { color, width: 1 } }),
-  });
   return {
-    data: [part("evaluation", "frames_evaluation", COLORS[0]),
-      part("validation", "frames_validation", COLORS[4])],
-    layout: baseLayout("Frames per generation", {
-      barmode: "stack", xaxis: { title: { text: "generation" } },
-      yaxis: { title: { text: "frames" } },
-    }),
+    data: [stackedPart(generations, "evaluation", "evaluation_wall_s", COLORS[0], "time"),
+      stackedPart(generations, "validation", "validation_wall_s", COLORS[4], "time"),
+      { type: "scatter", mode: bars ? "lines+markers" : "lines", name: "of which decoding",
+        x: generations.map((g) => g.index), y: generations.map((g) => g.decode_wall_s),
+        line: { color: COLORS[8] } }],
+    layout: stackedLayout("Time per generation", "seconds (summed over chunks)"),
+  };
+}
+
+// Frames per generation: training evaluation and elite validation, what the budget is spent on.
+export function framesSplit(generations) {
+  return {
+    data: [stackedPart(generations, "evaluation", "frames_evaluation", COLORS[0], "frames"),
+      stackedPart(generations, "validation", "frames_validation", COLORS[4], "frames")],
+    layout: stackedLayout("Frames per generation", "frames"),
   };
 }
 

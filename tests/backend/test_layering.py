@@ -17,18 +17,41 @@ from worker.evolution.sizes import parameter_counts
 BACKEND = Path(__file__).resolve().parents[2] / "backend"
 
 
-def test_backend_never_imports_the_worker_tasks_module():
-    offenders = []
-    for path in BACKEND.rglob("*.py"):
-        for node in ast.walk(ast.parse(path.read_text())):
-            names = []
-            if isinstance(node, ast.Import):
-                names = [a.name for a in node.names]
-            elif isinstance(node, ast.ImportFrom) and node.module:
-                names = [node.module, *(f"{node.module}.{a.name}" for a in node.names)]
-            if any(n == "worker.tasks" or n.startswith("worker.tasks.") for n in names):
-                offenders.append(str(path))
-    assert offenders == []
+# The engine's torch-free modules: all that the backend may import from worker/.
+TORCH_FREE = {f"worker.evolution.{m}" for m in (
+    "architecture", "config", "cost", "elite_file", "environments", "episode_priors",
+    "exceptions", "genome", "hyper_layout", "presets", "reports", "seeding", "sizes")}
+# ...but one: the safetensors download decodes an elite in the API (torch, imported lazily
+# inside that route only).
+DECODES = {("api/routes/elites.py", "worker.evolution.decoding"),
+           ("api/routes/elites.py", "worker.evolution.encoding")}
+
+
+def _worker_imports(path: Path) -> set[str]:
+    """Every module of worker/ that ``path`` imports, at the top or inside a function."""
+    found = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Import):
+            found |= {a.name for a in node.names}
+        elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+            found.add(node.module)
+    return {name for name in found if name == "worker" or name.startswith("worker.")}
+
+
+def test_backend_imports_from_worker_only_the_engines_torch_free_modules():
+    offenders = sorted(
+        (str(path.relative_to(BACKEND)), name) for path in BACKEND.rglob("*.py")
+        for name in _worker_imports(path)
+        if name not in TORCH_FREE and (str(path.relative_to(BACKEND)), name) not in DECODES)
+    assert offenders == []  # worker.tasks and worker.replaying included: jobs go by name
+
+
+def test_the_engine_modules_the_backend_imports_load_neither_torch_nor_gymnasium():
+    code = "\n".join([*(f"import {m}" for m in sorted(TORCH_FREE)), "import sys",
+                      "print(sorted(m for m in ('torch', 'gymnasium') if m in sys.modules))"])
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          check=True)
+    assert done.stdout.strip() == "[]", done.stdout + done.stderr
 
 
 def test_serving_runs_loads_neither_torch_nor_gymnasium(tmp_path):

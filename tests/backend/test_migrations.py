@@ -37,8 +37,21 @@ def test_alembic_check_finds_no_drift_between_models_and_migrations(database_url
 
 
 def test_upgrading_twice_is_harmless(database_url):
+    from alembic.script import ScriptDirectory
+    from sqlalchemy import text
+
     upgrade(database_url)
-    upgrade(database_url)
+    engine = create_engine(database_url)
+    with engine.connect() as connection:
+        first = connection.execute(text("SELECT version_num FROM alembic_version")).all()
+    upgrade(database_url)  # nothing to do: the same single head, the same tables
+    with engine.connect() as connection:
+        second = connection.execute(text("SELECT version_num FROM alembic_version")).all()
+    engine.dispose()
+    head = ScriptDirectory.from_config(alembic_config(database_url)).get_current_head()
+    assert first == second == [(head,)]
+    assert _tables(database_url) == {t.name for t in Base.metadata.sorted_tables} | {
+        "alembic_version"}
 
 
 def test_configs_stored_before_hyper_forms_read_as_the_relu_form_after_upgrading(tmp_path):

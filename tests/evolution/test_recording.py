@@ -24,4 +24,8 @@ def test_long_episodes_are_thinned_to_at_most_max_frames(monkeypatch):
     assert len(played.frames) <= 10 and played.stride > 1
     assert len(played.frames) >= played.length // played.stride // 2
     assert all(isinstance(f, np.ndarray) for f in played.frames)
-    assert recording.DEFAULT_MAX_FRAMES >= 100
+    # By default a whole CartPole episode (up to 500 steps) fits in DEFAULT_MAX_FRAMES frames
+    # or is thinned to it, and scores what evaluation scores.
+    full = record_episode(evaluator, genome, 5)
+    assert len(full.frames) <= recording.DEFAULT_MAX_FRAMES
+    assert full.episode_return == evaluator.evaluate([genome], [[5]]).returns[0][0]

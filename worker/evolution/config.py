@@ -336,7 +336,7 @@ class RunConfig(_Strict):
 
     def with_overrides(self, overrides: dict) -> RunConfig:
         """A new validated config: this one with nested ``overrides`` merged in."""
-        return RunConfig.model_validate(_deep_merge(self.model_dump(), overrides))
+        return RunConfig.model_validate(deep_merge(self.model_dump(), overrides))
 
 
 # The unset C and E aim at validation frames of a third of the training frames, a quarter of
@@ -362,11 +362,13 @@ def auto_validation(population: int, episodes_per_individual: int = 1,
     return c, min(AUTO_MAX_VALIDATION_EPISODES, max(AUTO_MIN_VALIDATION_EPISODES, e))
 
 
-def _deep_merge(base: dict, overrides: dict) -> dict:
+def deep_merge(base: dict, overrides: dict) -> dict:
+    """``base`` with ``overrides`` merged in, nested dicts key by key (env options, a free-form
+    dict, are replaced whole): how presets, config files, flags and API overrides combine."""
     merged = dict(base)
     for key, value in overrides.items():
         if isinstance(value, dict) and isinstance(merged.get(key), dict) and key != "options":
-            merged[key] = _deep_merge(merged[key], value)
+            merged[key] = deep_merge(merged[key], value)
         else:
             merged[key] = value
     return merged

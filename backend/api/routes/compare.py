@@ -7,12 +7,10 @@ from typing import Any
 
 import numpy as np
 from fastapi import APIRouter
-from sqlalchemy import select
 
-from ... import compare as stats
+from ... import comparison, crud
 from ...deps import ReadAccess, SessionDep
-from ...exceptions import InvalidRequestError, NotFoundError, NotReadyError
-from ...models import Generation, Run
+from ...exceptions import InvalidRequestError, NotReadyError
 from ...schemas import CompareRequest
 from ..responses import errors
 
@@ -20,38 +18,18 @@ router = APIRouter(tags=["compare"])
 MAX_RUNS = 500
 
 
-def _curve(session, run_id: int) -> tuple[np.ndarray, np.ndarray]:
-    rows = session.execute(select(Generation.frames_total, Generation.elite_validation_mean)
-                           .where(Generation.run_id == run_id)
-                           .order_by(Generation.index)).all()
-    return (np.array([r[0] for r in rows], dtype=np.int64),
-            np.array([r[1] for r in rows], dtype=np.float64))
-
-
 @router.post("/compare", dependencies=[ReadAccess], responses=errors(404, 409))
 def compare(body: CompareRequest, session: SessionDep) -> dict[str, Any]:
     if not body.runs and not body.groups:
         raise InvalidRequestError("runs: give run ids or groups to compare", field="runs")
-    members: dict[str, list[Run]] = {}
-    if body.groups:
-        for group in body.groups:
-            runs = session.scalars(select(Run).where(Run.group_name == group)
-                                   .order_by(Run.id)).all()
-            if not runs:
-                raise NotFoundError(f"groups: no runs in group {group!r}", field="groups")
-            members[group] = list(runs)
-    for run_id in body.runs:
-        run = session.get(Run, run_id)
-        if run is None:
-            raise NotFoundError(f"runs: run {run_id} does not exist", field="runs")
-        members.setdefault(run.group_name or f"run {run.id}", []).append(run)
+    members = crud.compared_runs(session, body.runs, body.groups)
     if sum(len(v) for v in members.values()) > MAX_RUNS:
         raise InvalidRequestError(f"runs: at most {MAX_RUNS} runs at once", field="runs")
     curves: dict[str, list[tuple[np.ndarray, np.ndarray]]] = {}
     finals: dict[str, list[float]] = {}
     for name, runs in members.items():
         for run in runs:
-            frames, scores = _curve(session, run.id)
+            frames, scores = crud.elite_curve(session, run.id)
             if len(frames) == 0:
                 raise NotReadyError(f"runs: run {run.id} has no generations yet",
                                     field="runs")
@@ -62,13 +40,13 @@ def compare(body: CompareRequest, session: SessionDep) -> dict[str, Any]:
     # final scores to test: the curves are then null, with the reason beside them.
     result: dict[str, Any] = {"curves": None, "curves_note": None, "final_scores": None}
     try:
-        result["curves"] = stats.group_curves(curves, points=body.points)
-    except stats.ComparisonError as exc:
+        result["curves"] = comparison.group_curves(curves, points=body.points)
+    except comparison.ComparisonError as exc:
         result["curves_note"] = str(exc)
     try:
         if len(finals) >= 2 and all(len(v) >= 2 for v in finals.values()):
-            result["final_scores"] = stats.final_score_table(finals, test=body.test)
-    except stats.ComparisonError as exc:
+            result["final_scores"] = comparison.final_score_table(finals, test=body.test)
+    except comparison.ComparisonError as exc:
         raise NotReadyError(str(exc), field="runs") from None
     if result["curves"] is None and result["final_scores"] is None:
         raise NotReadyError(result["curves_note"], field="runs")

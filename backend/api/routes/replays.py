@@ -10,13 +10,12 @@ from __future__ import annotations
 from typing import Annotated
 
 from fastapi import APIRouter, BackgroundTasks, Path, Request, Response, status
-from sqlalchemy.orm import Session, sessionmaker
 
 from ... import crud
 from ...deps import MAX_ID, ReadAccess, SessionDep, SettingsDep, WriteAccess
 from ...exceptions import NotFoundError
 from ...models import Replay
-from ...queue import enqueue_replay
+from ...queue import LOCAL_REPLAY_TASK, enqueue_replay, run_in_process
 from ...schemas import ReplayCreate, ReplayPublic
 from ...settings import API_PREFIX
 from ..responses import errors
@@ -39,20 +38,14 @@ def _public(replay: Replay) -> ReplayPublic:
         video_url=f"{API_PREFIX}/replays/{replay.id}/video.gif" if replay.video_frames else None)
 
 
-def run_replay(sessions: sessionmaker[Session], replay_id: int) -> None:
-    """No queue on this server: the replay runs in the API's thread pool instead."""
-    from worker.replaying import execute_replay
-
-    execute_replay(sessions, replay_id)
-
-
 @router.post("", response_model=ReplayPublic, status_code=status.HTTP_202_ACCEPTED,
              dependencies=[WriteAccess], responses=errors(404, 409))
 def create_replay(body: ReplayCreate, request: Request, session: SessionDep,
                   settings: SettingsDep, background: BackgroundTasks) -> ReplayPublic:
     replay = crud.create_replay(session, body, settings)
-    if not enqueue_replay(settings, replay.id):
-        background.add_task(run_replay, request.app.state.sessions, replay.id)
+    if not enqueue_replay(settings, replay.id):  # no queue: the API's thread pool plays it
+        background.add_task(run_in_process, LOCAL_REPLAY_TASK, request.app.state.sessions,
+                            replay.id)
     return _public(replay)
 
 

@@ -8,7 +8,15 @@ from fastapi import APIRouter, Query, Response, status
 
 from ... import crud, queue
 from ...deps import MAX_ID, ReadAccess, RunId, SessionDep, SettingsDep, WriteAccess
-from ...schemas import RunCheckPublic, RunCreate, RunCreated, RunList, RunPublic, RunUpdate
+from ...schemas import (
+    RunCheckPublic,
+    RunCreate,
+    RunCreated,
+    RunList,
+    RunPublic,
+    RunSortKey,
+    RunUpdate,
+)
 from ...status import RunStatus
 from ..responses import errors
 
@@ -45,8 +53,7 @@ def list_runs(
     encoding: Literal["direct", "hyper"] | None = None,
     group: str | None = Query(None, max_length=200),
     tag: str | None = Query(None, max_length=64),
-    sort: Literal["id", "created_at", "name", "best_score", "frames_total", "status",
-                  "env"] = "id",
+    sort: RunSortKey = "id",
     order: Literal["asc", "desc"] = "desc",
     limit: int = Query(50, ge=1, le=MAX_PAGE),
     offset: int = Query(0, ge=0, le=MAX_ID),

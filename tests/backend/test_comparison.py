@@ -1,4 +1,4 @@
-"""backend.compare: curves on a common frame grid, bootstrap bands, final-score tests.
+"""backend.comparison: curves on a common frame grid, bootstrap bands, final-score tests.
 
 Expected values are exact or worked out by hand where the statistics allow it; where they
 do not (p-values), the result is checked against the scipy call it is documented to wrap.
@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from backend.compare import (
+from backend.comparison import (
     DEFAULT_GRID_POINTS,
     ComparisonError,
     bootstrap_ci,

@@ -1,0 +1,87 @@
+"""All reads and writes of the database, one module per resource; the store owns the commits.
+
+- ``runs``: create (a new run stores its config resolved), check, read, list, edit, status;
+- ``costs``: a run's expected cost, timed by the speed measured on stored runs;
+- ``results``: generations, elites and weight statistics;
+- ``progress``: the queue's bookkeeping (state, chunks, the step past a phase, pause/resume);
+- ``replays``: replays, from validation to their stored returns and video.
+
+Callers use ``crud.<function>``; what each module defines is re-exported here.
+"""
+
+from ..exceptions import NotFoundError
+from .costs import cost_estimate, measured_speed
+from .progress import (
+    active_progress,
+    active_runs,
+    advance_run,
+    init_state,
+    request_pause,
+    resume,
+    store_chunk,
+    stored_chunks,
+)
+from .replays import create_replay, finish_replay, get_replay, queued_replays, start_replay
+from .results import (
+    compared_runs,
+    elite_curve,
+    elite_document,
+    get_elite,
+    list_elites,
+    list_generations,
+    list_weight_stats,
+)
+from .runs import (
+    SORTABLE,
+    check_run,
+    clone_run,
+    create_runs,
+    delete_run,
+    get_run,
+    list_runs,
+    new_run,
+    resolve_config,
+    run_status,
+    set_status,
+    stored_config,
+    update_run,
+)
+
+__all__ = [
+    "SORTABLE",
+    "NotFoundError",
+    "active_progress",
+    "active_runs",
+    "advance_run",
+    "check_run",
+    "clone_run",
+    "compared_runs",
+    "cost_estimate",
+    "create_replay",
+    "create_runs",
+    "delete_run",
+    "elite_curve",
+    "elite_document",
+    "finish_replay",
+    "get_elite",
+    "get_replay",
+    "get_run",
+    "init_state",
+    "list_elites",
+    "list_generations",
+    "list_runs",
+    "list_weight_stats",
+    "measured_speed",
+    "new_run",
+    "queued_replays",
+    "request_pause",
+    "resolve_config",
+    "resume",
+    "run_status",
+    "set_status",
+    "start_replay",
+    "store_chunk",
+    "stored_chunks",
+    "stored_config",
+    "update_run",
+]

@@ -1,0 +1,147 @@
+"""The queue's bookkeeping: a run's state, its stored chunks, the atomic step past a phase,
+pause and resume, and what active runs have done lately."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+from sqlalchemy import delete, func, select
+from sqlalchemy.exc import IntegrityError
+from sqlalchemy.orm import Session
+
+from worker.evolution.reports import GenerationReport, TestReport
+
+from ..exceptions import (
+    NotFoundError,
+)
+from ..models import ChunkResult, Generation, Run
+from ..status import RunStatus
+from .results import add_generation, add_test
+from .runs import get_run, set_status, transition
+
+
+def init_state(session: Session, run_id: int, state: dict[str, Any],
+               initial_policies: dict[str, Any] | None = None) -> Run:
+    """Give a run its initial algorithm state (and generation 0's probe), unless it has one
+    already."""
+    run = session.scalar(select(Run).where(Run.id == run_id).with_for_update())
+    if run is None:
+        raise NotFoundError(f"run {run_id} does not exist", field="run_id")
+    if run.state is None:
+        run.state = state
+        run.initial_policies = initial_policies
+    if run.status == RunStatus.QUEUED:
+        transition(run, RunStatus.RUNNING)
+    session.commit()
+    return run
+
+
+def store_chunk(session: Session, run_id: int, generation: int, phase: str, chunk: int, *,
+                returns: list[list[float]], lengths: list[list[int]], frames: int, steps: int,
+                wall_s: float, decode_s: float, worker: str) -> bool:
+    """Keep one chunk's results; False if they were stored already (a duplicate job)."""
+    session.add(ChunkResult(run_id=run_id, generation=generation, phase=phase, chunk=chunk,
+                            returns=returns, lengths=lengths, frames=frames, steps=steps,
+                            wall_s=wall_s, decode_s=decode_s, worker=worker))
+    return _commit_unless_duplicate(session)
+
+
+def _commit_unless_duplicate(session: Session) -> bool:
+    """Commit; False (and nothing written) when a unique key says it was done already."""
+    try:
+        session.commit()
+    except IntegrityError:
+        session.rollback()
+        return False
+    return True
+
+
+def stored_chunks(session: Session, run_id: int, generation: int, phase: str
+                  ) -> dict[int, ChunkResult]:
+    rows = session.scalars(select(ChunkResult).where(
+        ChunkResult.run_id == run_id, ChunkResult.generation == generation,
+        ChunkResult.phase == phase))
+    return {row.chunk: row for row in rows}
+
+
+def advance_run(session: Session, run_id: int, generation: int, phase: str,
+                new_state: dict[str, Any], report: GenerationReport | TestReport | None,
+                numerics: dict[str, str] | None = None) -> bool:
+    """Move a run past one phase, atomically: new state, its report, its chunks dropped.
+
+    False when the run is no longer in that phase (another gather got there first): the
+    caller's duplicate work is dropped, never counted twice.
+    """
+    run = session.scalar(select(Run).where(Run.id == run_id).with_for_update())
+    if run is None:
+        raise NotFoundError(f"run {run_id} does not exist", field="run_id")
+    state = run.state or {}
+    if (state.get("generation"), state.get("phase")) != (generation, phase):
+        session.rollback()
+        return False
+    run.state = new_state
+    if isinstance(report, GenerationReport):
+        add_generation(session, run, report, numerics)
+    elif isinstance(report, TestReport):
+        add_test(run, report)
+    session.execute(delete(ChunkResult).where(
+        ChunkResult.run_id == run_id, ChunkResult.generation == generation,
+        ChunkResult.phase == phase))
+    if new_state.get("phase") == "done" and run.status == RunStatus.RUNNING:
+        transition(run, RunStatus.COMPLETED)
+    elif (run.pause_requested and run.status == RunStatus.RUNNING
+          and new_state.get("phase") == "evaluate"):  # pause between generations
+        transition(run, RunStatus.PAUSED)
+        run.pause_requested = False
+    return _commit_unless_duplicate(session)
+
+
+def request_pause(session: Session, run_id: int) -> Run:
+    """Queued runs pause at once; running ones after the phase in progress."""
+    run = get_run(session, run_id)
+    if run.status == RunStatus.RUNNING and run.state is not None:
+        run.pause_requested = True
+        session.commit()
+        return run
+    return set_status(session, run_id, RunStatus.PAUSED)
+
+
+def resume(session: Session, run_id: int) -> Run:
+    run = set_status(session, run_id, RunStatus.QUEUED)
+    run.pause_requested = False
+    session.commit()
+    return run
+
+
+def active_runs(session: Session) -> Sequence[Run]:
+    """Runs that should have work in the queue."""
+    return session.scalars(select(Run).where(Run.status.in_(
+        [RunStatus.QUEUED, RunStatus.RUNNING])).order_by(Run.id)).all()
+
+
+def active_progress(session: Session) -> list[dict[str, Any]]:
+    """For each queued or running run: when it last stored anything (a chunk, a generation,
+    a status) and how long its slowest stored phase took (None before any is measured)."""
+    runs = session.execute(select(Run.id, Run.status, Run.updated_at, Run.started_at).where(
+        Run.status.in_([RunStatus.QUEUED, RunStatus.RUNNING])).order_by(Run.id)).all()
+    if not runs:
+        return []
+    ids = [r.id for r in runs]
+    chunks = {row[0]: (row[1], row[2]) for row in session.execute(
+        select(ChunkResult.run_id, func.max(ChunkResult.created_at), func.max(ChunkResult.wall_s))
+        .where(ChunkResult.run_id.in_(ids)).group_by(ChunkResult.run_id))}
+    latest = select(Generation.run_id, func.max(Generation.index).label("index")).where(
+        Generation.run_id.in_(ids)).group_by(Generation.run_id).subquery()
+    phases = {row[0]: max(row[1], row[2]) for row in session.execute(
+        select(Generation.run_id, Generation.evaluation_wall_s, Generation.validation_wall_s)
+        .join(latest, (Generation.run_id == latest.c.run_id)
+              & (Generation.index == latest.c.index)))}
+    rows = []
+    for run in runs:
+        chunk_at, chunk_s = chunks.get(run.id, (None, None))
+        stamps = [t for t in (run.updated_at, run.started_at, chunk_at) if t is not None]
+        slowest = max([s for s in (phases.get(run.id), chunk_s) if s is not None], default=None)
+        rows.append({"run_id": run.id, "status": run.status,
+                     "last_progress_at": max(stamps), "slowest_phase_s": slowest})
+    return rows

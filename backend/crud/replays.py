@@ -1,0 +1,100 @@
+"""Replays: validated and queued by the API, started and finished by whoever runs them."""
+
+from __future__ import annotations
+
+from datetime import UTC, datetime, timedelta
+
+from sqlalchemy import select
+from sqlalchemy.orm import Session
+
+from worker.evolution.elite_file import load_elite
+
+from ..exceptions import (
+    InvalidRequestError,
+    LimitExceededError,
+    NotFoundError,
+)
+from ..models import Replay
+from ..schemas import (
+    ReplayCreate,
+)
+from ..settings import Settings
+from ..status import ReplayStatus
+from .results import elite_document
+
+
+def create_replay(session: Session, body: ReplayCreate, settings: Settings) -> Replay:
+    """Validate what to replay (an uploaded elite, or a run's) and queue it."""
+    from worker.evolution.exceptions import GenomeFormatError
+
+    if (body.elite is None) == (body.run_id is None):
+        raise InvalidRequestError("elite: give either an elite document or a run_id",
+                                  field="elite")
+    if body.elite is not None:
+        import json
+
+        try:
+            document = load_elite(json.dumps(body.elite))
+        except GenomeFormatError as exc:
+            raise InvalidRequestError(str(exc), field=str(exc).split(":", 1)[0]) from None
+        run_id = None
+    else:
+        assert body.run_id is not None
+        document = elite_document(session, body.run_id, body.generation)
+        run_id = body.run_id
+    recorded: list[float] | None = None
+    if body.seeds is not None:
+        seeds = list(body.seeds)
+    else:
+        seeds = list(document.validation.seeds)
+        recorded = list(document.validation.returns)
+    if body.episodes is not None:
+        seeds = seeds[: body.episodes]
+        recorded = recorded[: body.episodes] if recorded is not None else None
+    if not seeds:
+        raise InvalidRequestError("seeds: nothing to replay", field="seeds")
+    if len(seeds) > settings.max_replay_episodes:
+        raise LimitExceededError(f"episodes: at most {settings.max_replay_episodes} episodes "
+                                 "on this server", field="episodes")
+    replay = Replay(run_id=run_id, status=ReplayStatus.QUEUED,
+                    document=document.model_dump(mode="json"), seeds=seeds,
+                    recorded_returns=recorded)
+    session.add(replay)
+    session.commit()
+    return replay
+
+
+def get_replay(session: Session, replay_id: int) -> Replay:
+    replay = session.get(Replay, replay_id)
+    if replay is None:
+        raise NotFoundError(f"replay {replay_id} does not exist", field="replay_id")
+    return replay
+
+
+def queued_replays(session: Session, older_than_s: float) -> list[int]:
+    """Replays still waiting for a worker after ``older_than_s`` (the reconciler's to check)."""
+    cutoff = datetime.now(UTC) - timedelta(seconds=older_than_s)
+    return list(session.scalars(select(Replay.id).where(Replay.status == ReplayStatus.QUEUED,
+                                                        Replay.created_at < cutoff)))
+
+
+def start_replay(session: Session, replay_id: int) -> Replay | None:
+    """Mark a queued replay running; None when it is not queued (a duplicate job)."""
+    replay = get_replay(session, replay_id)
+    if replay.status != ReplayStatus.QUEUED:
+        return None
+    replay.status = ReplayStatus.RUNNING
+    session.commit()
+    return replay
+
+
+def finish_replay(session: Session, replay_id: int, *, returns: list[float] | None = None,
+                  frames: int | None = None, error: str | None = None,
+                  video: bytes | None = None, video_frames: int | None = None) -> Replay:
+    replay = get_replay(session, replay_id)
+    replay.status = ReplayStatus.FAILED if error is not None else ReplayStatus.COMPLETED
+    replay.returns, replay.frames, replay.error = returns, frames, error
+    replay.video, replay.video_frames = video, video_frames
+    replay.finished_at = datetime.now(UTC)
+    session.commit()
+    return replay

@@ -1,0 +1,85 @@
+// The run page's charts of its generations: the learning curve and the population's spread
+// (with their x-axis and log-y controls), then frames and time per generation, parameter
+// counts and HNE layer scales. ``extend`` grows every chart with new generations
+// (Plotly.extendTraces) instead of drawing it again.
+import {
+  extension, fitnessFan, framesSplit, layerScales, learningCurve, parameterCounts, timingBreakdown,
+} from "../../charts.js";
+import { h, plot } from "../../dom.js";
+
+// state: { run, generations, start }; downsampled: the page of generations the API thinned.
+export function chartsSection(state, page) {
+  const { run, generations, start } = state;
+  let xMode = "frames";
+  let logY = false;
+  const curve = h("div", { class: "chart", id: "curve" });
+  const fan = h("div", { class: "chart", id: "fan" });
+  const timing = h("div", { class: "chart", id: "timing" });
+  const frames = h("div", { class: "chart", id: "frames-split" });
+  const sizes = h("div", { class: "chart small", id: "sizes" });
+  const scales = h("div", { class: "chart", id: "scales" });
+  const hyper = run.encoding === "hyper";
+  const xSelect = h("select", { id: "x-axis", onchange: () => { xMode = xSelect.value; redrawCurves(); } },
+    [["frames", "frames"], ["generations", "generations"], ["wall", "wall time"]].map(([v, t]) => h("option", { value: v }, t)));
+  const logBox = h("input", { type: "checkbox", id: "log-y", onchange: () => { logY = logBox.checked; redrawCurves(); } });
+  const downsampled = page.downsampled ? h("small", { class: "muted" }, ` (${page.items.length} of ${page.total} generations shown)`) : "";
+  const element = h("div", {},
+    h("section", {},
+      h("div", { class: "chart-controls" }, h("label", {}, "x axis ", xSelect), " ",
+        h("label", {}, logBox, " log y"), downsampled),
+      h("div", { class: "grid-2" }, curve, fan)),
+    h("section", {}, h("div", { class: "grid-2" }, frames, timing),
+      h("div", { class: "grid-2" }, sizes, hyper ? scales : h("p", { class: "muted" },
+        "Layer scales apply to HNE runs (encoding 'hyper')."))));
+
+  const fanX = () => (xMode === "frames" ? "generations" : xMode);
+  const drawFan = () => plot(fan, fitnessFan(generations, { x: fanX(), start }));
+  function redrawCurves() {
+    plot(curve, learningCurve(generations, { x: xMode, logY, start }));
+    drawFan();
+  }
+  // Each first draw stamps the page's clock on its chart (read by bench/bench_dashboard.py).
+  const stamp = (el) => () => { el.dataset.drawnMs ??= String(Math.round(performance.now())); };
+  function drawSide() {
+    if (!generations.length) return;
+    plot(timing, timingBreakdown(generations)).then(stamp(timing));
+    plot(frames, framesSplit(generations));
+    if (hyper) plot(scales, layerScales(generations));
+  }
+
+  // The reward curve first; the other charts follow in the next task, so a long run's page
+  // shows its curve without waiting for 1,000-bar timing charts.
+  async function draw() {
+    if (generations.length) plot(curve, learningCurve(generations, { x: xMode, logY, start })).then(stamp(curve));
+    else curve.append(h("p", { class: "muted", id: "no-generations" }, "No generation yet: the curve appears with the first one."));
+    curve.dataset.points = String(generations.length);
+    await new Promise((resolve) => setTimeout(resolve, 0));
+    if (generations.length) drawFan();
+    plot(sizes, parameterCounts(run));
+    drawSide();
+  }
+
+  const grow = (el, figure) => {
+    const fresh = extension(figure);
+    window.Plotly.extendTraces(el, fresh.update, fresh.traces);
+  };
+  // New generations, already appended to state.generations.
+  function extend(fresh) {
+    if (generations.length === fresh.length) {  // the first ones: draw from scratch
+      document.getElementById("no-generations")?.remove();
+      redrawCurves();
+      drawSide();
+    } else {
+      grow(curve, learningCurve(fresh, { x: xMode, logY, start }));
+      grow(fan, fitnessFan(fresh, { x: fanX(), start }));
+      grow(timing, timingBreakdown(fresh));
+      grow(frames, framesSplit(fresh));
+      if (hyper) {
+        const scalesNew = extension(layerScales(fresh));
+        if (scalesNew.traces.length === scales.data?.length) window.Plotly.extendTraces(scales, scalesNew.update, scalesNew.traces);
+      }
+    }
+    curve.dataset.points = String(generations.length);
+  }
+  return { element, draw, extend };
+}

@@ -1,0 +1,57 @@
+// The run's elites, newest first, with their downloads (seed-list JSON, safetensors weights),
+// and replay: a worker decodes an elite, plays it and renders its first episode.
+import { api, urls } from "../../api.js";
+import { clear, errorBox, fmtCompression, fmtNumber, h } from "../../dom.js";
+
+const ELITES_SHOWN = 25;
+const REPLAY_POLL_MS = 500;
+
+export function elitesSection(state) {
+  const { run, runId } = state;
+  const body = h("tbody");
+  const replayBox = h("div", { id: "replay" });
+  const episodes = h("input", { type: "number", id: "replay-episodes", min: 1, value: 5, size: 4 });
+  const replayButton = h("button", { type: "button", id: "replay-button", onclick: () => replay() }, "Replay latest elite");
+  const element = h("section", { id: "elites" }, h("h2", {}, "Elites"),
+    h("p", { class: "muted", id: "elite-sizes" }, "A genome JSON is the elite's seed list with its config: it decodes to "
+      + `${run.genome_size.toLocaleString()} genome parameters, which generate the ${run.policy_params.toLocaleString()}`
+      + ` weights of the policy (${fmtCompression(run)}); "weights" downloads those as safetensors.`),
+    h("div", { class: "chart-controls" }, replayButton, " ", h("label", {}, "episodes ", episodes)), replayBox,
+    h("table", { class: "elites" }, h("thead", {}, h("tr", {},
+      ["generation", "validation mean", "± std", "genome (mutations)", "download"].map((t) => h("th", {}, t)))), body));
+
+  const row = (e) => h("tr", { dataset: { generation: e.generation } },
+    h("td", {}, e.generation), h("td", { class: "num" }, fmtNumber(e.validation_mean, 2)),
+    h("td", { class: "num" }, fmtNumber(e.validation_std, 2)), h("td", { class: "num" }, e.genome_length),
+    h("td", {}, h("a", { href: urls.elite(runId, e.generation), download: `run-${runId}-gen-${e.generation}-elite.json`,
+      class: "download-json" }, "genome JSON"), " · ",
+    h("a", { href: urls.weights(runId, e.generation), download: `run-${runId}-gen-${e.generation}.safetensors` }, "weights"),
+    " · ", h("button", { type: "button", class: "link", onclick: () => replay(e.generation) }, "replay")));
+  async function load() {
+    try {
+      const elites = await api.elites(runId);
+      clear(body).append(...elites.slice(-ELITES_SHOWN).reverse().map(row));
+      replayButton.disabled = !elites.length;
+      if (!elites.length) body.append(h("tr", {}, h("td", { colspan: 5, class: "muted" }, "No elite yet.")));
+    } catch (error) { replayBox.replaceChildren(errorBox(error)); }
+  }
+  async function replay(generation) {
+    replayBox.replaceChildren(h("p", { class: "muted" }, "Replay queued: a worker decodes the elite and plays it…"));
+    try {
+      let done = await api.createReplay({ run_id: runId, generation: generation ?? null, episodes: Number(episodes.value) || 5 });
+      while (!["completed", "failed"].includes(done.status)) {
+        await new Promise((r) => setTimeout(r, REPLAY_POLL_MS));
+        done = await api.getReplay(done.id);
+      }
+      if (done.status === "failed") { replayBox.replaceChildren(errorBox(done.error)); return; }
+      const same = done.matches_recorded === null ? "" : done.matches_recorded
+        ? "identical to the recorded validation returns" : "DIFFERENT from the recorded returns";
+      replayBox.replaceChildren(h("div", { class: "replay-result" },
+        done.video_url ? h("img", { src: done.video_url, alt: "the first replayed episode", class: "replay-video" }) : "",
+        h("div", {}, h("p", {}, `Mean return ${fmtNumber(done.mean_return, 2)} over ${done.returns.length} episodes`,
+          same ? ` — ${same}.` : "."),
+        h("p", { class: "muted returns" }, done.returns.map((r) => fmtNumber(r, 2)).join(", ")))));
+    } catch (error) { replayBox.replaceChildren(errorBox(error)); }
+  }
+  return { element, load };
+}

@@ -1,0 +1,82 @@
+// The run page's head: name and status, the controls, the stat cards, the warnings, and a
+// stall notice when the run stores nothing for longer than its work should take (judged by
+// the API from the database and the queue: GET /queue, "runs").
+import { api, urls } from "../../api.js";
+import { clear, errorBox, fmtAge, fmtCompression, fmtFrames, fmtNumber, h, statusBadge } from "../../dom.js";
+
+export const FINISHED = ["completed", "failed", "cancelled"];
+const STALL_CHECK_MS = 10000;
+
+function card(title, value, id) {
+  return h("div", { class: "card" }, h("div", { class: "card-title" }, title),
+    h("div", { class: "card-value", id }, value));
+}
+
+// state: { runId, run }; onRun(run) is called with the run after a control changed it.
+export function headSection(state, onRun) {
+  const { run } = state;
+  const status = h("span", { id: "run-status" });
+  const controls = h("div", { class: "controls" });
+  const message = h("div", { class: "form-message" });
+  const stallBox = h("div", { id: "run-stall" });
+  const warningsBox = h("div", { class: "warning", id: "run-warnings" });
+  const cards = {
+    gens: card("generations", run.generations_done, "card-gens"),
+    frames: card("frames", fmtFrames(run.frames_total), "card-frames"),
+    best: card("best elite", fmtNumber(run.best_score), "card-best"),
+    test: card("test score", fmtNumber(run.test_score), "card-test"),
+  };
+  const act = (label, call, id) => h("button", { type: "button", id, onclick: async () => {
+    message.replaceChildren();
+    try {
+      const result = await call();
+      if (result && result.id && result.id !== state.runId) { location.hash = `#/runs/${result.id}`; return; }
+      onRun(result || await api.getRun(state.runId));
+    } catch (error) { message.append(errorBox(error)); }
+  } }, label);
+
+  function draw() {
+    const current = state.run;
+    const id = state.runId;
+    clear(status).append(statusBadge(current.pause_requested && current.status === "running" ? "pausing" : current.status));
+    clear(controls).append(
+      ["queued", "running"].includes(current.status) && !current.pause_requested ? act("Pause", () => api.pauseRun(id), "pause") : "",
+      current.status === "paused" ? act("Resume", () => api.resumeRun(id), "resume") : "",
+      ["queued", "running", "paused"].includes(current.status) ? act("Cancel", () => api.cancelRun(id), "cancel") : "",
+      act("Clone", () => api.cloneRun(id), "clone"),
+      h("a", { class: "button", href: `#/new?from=${id}` }, "Edit as new"),
+      h("a", { class: "button", href: urls.csv(id), download: `run-${id}-generations.csv` }, "CSV"));
+    cards.gens.lastChild.textContent = current.generations_done;
+    cards.frames.lastChild.textContent = fmtFrames(current.frames_total);
+    cards.best.lastChild.textContent = fmtNumber(current.best_score);
+    cards.test.lastChild.textContent = fmtNumber(current.test_score);
+    warningsBox.replaceChildren(...current.warnings.map((w) => h("p", {}, w)));
+    warningsBox.hidden = !current.warnings.length;
+  }
+
+  let stallTimer = null;
+  async function checkStall() {
+    clearTimeout(stallTimer);
+    if (FINISHED.includes(state.run.status)) { stallBox.replaceChildren(); return; }
+    try {
+      const entry = ((await api.queue()).runs || []).find((r) => r.run_id === state.runId);
+      stallBox.replaceChildren(entry && entry.stalled ? h("p", { class: "error" },
+        h("strong", {}, "Stalled: "), `${entry.reason}. Last progress ${fmtAge(entry.last_progress_at)} ago.`) : "");
+    } catch { /* the next check tries again */ }
+    stallTimer = setTimeout(checkStall, STALL_CHECK_MS);
+  }
+
+  const method = `${run.algorithm.toUpperCase()} · ${run.encoding === "hyper" ? "HNE" : "DNE"}`;
+  const element = h("div", {},
+    h("div", { class: "page-head" },
+      h("h1", {}, `${run.name} `, h("span", { class: "muted" }, `#${run.id}`), " ", status), controls),
+    h("p", { class: "muted" }, `${run.env_id} · ${method} · seed ${run.seed}`,
+      run.group ? [" · group ", h("a", { href: `#/runs?group=${encodeURIComponent(run.group)}` }, run.group)] : ""),
+    message,
+    stallBox,
+    run.error ? h("details", { class: "error", open: true }, h("summary", {}, "The run failed"), h("pre", {}, run.error)) : "",
+    h("div", { class: "cards" }, cards.gens, cards.frames, cards.best, cards.test,
+      card("genome / policy parameters", `${run.genome_size.toLocaleString()} / ${run.policy_params.toLocaleString()} (${fmtCompression(run)})`, "card-params")),
+    warningsBox);
+  return { element, draw, checkStall, close: () => clearTimeout(stallTimer) };
+}

@@ -1,0 +1,31 @@
+// What generation 0's policies do with their inputs, probed when the run starts: the figures
+// that showed relu hypernetworks' Nature-DQNs press one button whatever the screen.
+import { fmtNumber, h } from "../../dom.js";
+import { FINISHED } from "./head.js";
+
+export function probeSection(state) {
+  const element = h("section", { id: "initial-policies" });
+  function draw() {
+    const { run } = state;
+    const probe = run.initial_policies;
+    if (!probe) {
+      element.replaceChildren(h("h2", {}, "Initial policies"), h("p", { class: "muted" },
+        FINISHED.includes(run.status) ? "Not probed: the run started before probing existed."
+          : "Probed when the run starts."));
+      return;
+    }
+    const actions = probe.single_action === null ? "Continuous actions: no single-action count."
+      : `${probe.single_action} of ${probe.policies} pick the same action on every observation `
+        + `(median ${fmtNumber(probe.distinct_actions)} distinct actions).`;
+    element.replaceChildren(h("h2", {}, "Initial policies"),
+      h("p", { class: "muted" }, `The first ${probe.policies} policies of generation 0, each shown the same `
+        + `${probe.observations} observations of random play. ${actions} Independently drawn weights `
+        + "have chunks that correlate about 0; the direct init's pre-activations are about 0.3–1."),
+      h("table", { class: "probe" }, h("thead", {}, h("tr", {},
+        ["layer", `chunk correlation (chunks of ${probe.chunk_size})`, "mean |pre-activation|"].map((t) => h("th", {}, t)))),
+      h("tbody", {}, probe.layers.map((l) => h("tr", { dataset: { layer: l.name } }, h("td", {}, l.name),
+        h("td", { class: "num" }, fmtNumber(l.chunk_correlation, 3)),
+        h("td", { class: "num" }, fmtNumber(l.mean_abs_preactivation, 3)))))));
+  }
+  return { element, draw };
+}
