@@ -10,6 +10,9 @@ A run's learning curve is its elite's validation mean per generation, indexed by
 frames used so far (frames strictly increasing). Runs are compared at equal frames, not equal
 generations, because frames are the budget: generations of different population sizes or
 episode lengths cost different amounts of simulation.
+
+Longer than most modules: each statistic carries its derivation and references in its
+docstring, and splitting curves from tests would split one comparison a reader checks whole.
 """
 
 from __future__ import annotations

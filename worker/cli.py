@@ -1,5 +1,9 @@
 """The ``hne`` command line. Each verb imports what it needs when it runs, so ``hne --help``
-stays instant and no verb pays for another's dependencies."""
+stays instant and no verb pays for another's dependencies.
+
+Longer than most modules because it holds the one parser of every verb, beside the small
+function that runs each (those that talk to a running API are in ``cli_runs.py``): reading
+the flags and their verb together is what a reader of a command line wants."""
 
 from __future__ import annotations
 
@@ -140,7 +144,7 @@ def _describe_cost(config) -> str:
     return "\n".join(lines)
 
 
-def _fail(message: str) -> int:
+def fail(message: str) -> int:
     print(f"hne: error: {message}", file=sys.stderr)
     return 2
 
@@ -159,7 +163,7 @@ def _config_from_args(args: argparse.Namespace):
     else:
         data = get_preset("cartpole-quick").config.model_dump()
     if args.config:
-        data = deep_merge(data, _read_mapping(args.config))
+        data = deep_merge(data, read_mapping(args.config))
     overrides: dict[str, Any] = {}
     if args.env and args.preset:
         overrides["env"] = {"id": args.env}
@@ -185,7 +189,7 @@ def _format_validation(exc) -> str:
     return "invalid config:\n  " + "\n  ".join(lines)
 
 
-def _read_mapping(path: Path) -> dict[str, Any]:
+def read_mapping(path: Path) -> dict[str, Any]:
     text = path.read_text()
     if path.suffix in (".yaml", ".yml"):
         import yaml
@@ -211,11 +215,11 @@ def _evolve(args: argparse.Namespace) -> int:
         try:
             config = _config_from_args(args)
         except (ValueError, KeyError, OSError, EvolutionError) as exc:
-            return _fail(str(exc).strip("'\""))
+            return fail(str(exc).strip("'\""))
         print(_describe_cost(config))
         return 0
     if args.out is None:
-        return _fail("--out: the directory for the results is required")
+        return fail("--out: the directory for the results is required")
     out = RunDirectory(args.out)
     try:
         if args.resume:
@@ -227,7 +231,7 @@ def _evolve(args: argparse.Namespace) -> int:
             state = None
             out.start(config)
     except (ValueError, KeyError, OSError, EvolutionError) as exc:
-        return _fail(str(exc).strip("'\""))
+        return fail(str(exc).strip("'\""))
     from worker.evolution import loop
     from worker.progress import Progress
 
@@ -252,7 +256,7 @@ def _evolve(args: argparse.Namespace) -> int:
                 out.append(report, config)
                 progress.add(report)
     except EvolutionError as exc:
-        return _fail(str(exc))
+        return fail(str(exc))
     progress.summary(out.root)
     return 0
 
@@ -270,7 +274,7 @@ def _replay(args: argparse.Namespace) -> int:
         document = load_elite(args.file.read_bytes())
         genome = document.genome_object()
     except (OSError, EvolutionError) as exc:
-        return _fail(str(exc))
+        return fail(str(exc))
     recorded: list[float] | None = None
     if args.seeds:
         seeds = [int(s) for s in args.seeds.split(",") if s.strip()]
@@ -285,7 +289,7 @@ def _replay(args: argparse.Namespace) -> int:
     try:
         result = evaluator.evaluate([genome], [seeds])
     except EvolutionError as exc:
-        return _fail(str(exc))
+        return fail(str(exc))
     returns = result.returns[0]
     for seed, value in zip(seeds, returns, strict=True):
         print(f"episode seed {seed}: return {value:g}")
@@ -362,27 +366,6 @@ def _serve(args: argparse.Namespace) -> int:
     return 0
 
 
-def _parse_value(text: str) -> Any:
-    try:
-        return json.loads(text)
-    except json.JSONDecodeError:
-        return text
-
-
-def _runs(args: argparse.Namespace) -> int:
-    import httpx
-
-    from backend.client import ClientError, HNEClient
-
-    try:
-        with HNEClient(args.api) as client:
-            return _run_action(client, args)
-    except ClientError as exc:
-        return _fail(str(exc))
-    except (OSError, httpx.HTTPError) as exc:
-        return _fail(f"cannot reach the API: {exc}")
-
-
 def set_dotted(tree: dict[str, Any], key: str, value: Any) -> None:
     """``tree`` with ``value`` at the dotted ``key`` ("env.id"), nested dicts made on the way:
     how `hne evolve`'s flags and `hne runs submit --set` name config fields."""
@@ -392,57 +375,10 @@ def set_dotted(tree: dict[str, Any], key: str, value: Any) -> None:
     tree[leaf] = value
 
 
-def _submit(client, args: argparse.Namespace) -> int:
-    config: dict[str, Any] = _read_mapping(args.config) if args.config else {}
-    for item in args.set:
-        key, _, value = item.partition("=")
-        set_dotted(config, key, _parse_value(value))
-    run = client.submit(preset=args.preset, config=config or None, name=args.name,
-                        group=args.group, tags=args.tag, repeats=args.repeats)
-    print(f"submitted run {run['id']} ({run['status']}): {run['name']}")
-    for other in run["siblings"][1:]:
-        print(f"submitted run {other}")
-    return 0
+def _runs(args: argparse.Namespace) -> int:
+    from worker.cli_runs import runs_verb
 
-
-def _list(client, args: argparse.Namespace) -> int:
-    page = client.runs(status=args.status, env=args.env, algorithm=args.algorithm,
-                       encoding=args.encoding, group=args.group, tag=args.tag, limit=args.limit)
-    for run in page["items"]:
-        best = "-" if run["best_score"] is None else f"{run['best_score']:.1f}"
-        print(f"{run['id']:>6} {run['status']:10s} {run['algorithm']}/{run['encoding']:7s}"
-              f" {run['env_id']:22s} gen {run['generations_done']:>5} best {best:>8}"
-              f"  {run['name']}")
-    print(f"{len(page['items'])} of {page['total']} runs")
-    return 0
-
-
-def _show(client, args: argparse.Namespace) -> int:
-    print(json.dumps(client.run(args.id), indent=2))
-    return 0
-
-
-def _control(client, args: argparse.Namespace) -> int:
-    run = client.control(args.id, args.action)
-    print(f"run {run['id']}: {run['status']}")
-    return 0
-
-
-def _download(client, args: argparse.Namespace) -> int:
-    text = client.elite(args.id, args.generation)
-    out = args.out or Path(f"run-{args.id}-elite.json")
-    out.write_text(text)
-    print(f"wrote {out} (replay it with: hne replay {out})")
-    return 0
-
-
-RUN_ACTIONS = {"submit": _submit, "list": _list, "show": _show, "cancel": _control,
-               "pause": _control, "resume": _control, "clone": _control,
-               "download": _download}
-
-
-def _run_action(client, args: argparse.Namespace) -> int:
-    return RUN_ACTIONS[args.action](client, args)
+    return runs_verb(args)
 
 if __name__ == "__main__":
     sys.exit(main())

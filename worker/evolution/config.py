@@ -2,7 +2,9 @@
 
 The engine, the API's validation, its OpenAPI schema and the web form all use these models.
 Every field has a description, bounds and a default; unknown fields are refused, so a typo never
-silently falls back to a default.
+silently falls back to a default. It is long because every field's description is the
+documentation a user reads in the form, the OpenAPI schema and ``--help``; the rules that
+resolve unset fields (C and E, H's sizes) live beside the fields they fill.
 """
 
 from __future__ import annotations

@@ -1,0 +1,93 @@
+"""What a worker process holds between jobs: its settings, connections, warm evaluators and
+parsed phases (``WorkerContext``), set once by ``hne worker`` (``configure``)."""
+
+from __future__ import annotations
+
+import threading
+from collections import OrderedDict
+from dataclasses import dataclass, field
+from typing import NamedTuple
+
+from redis import Redis
+from rq import Queue
+from sqlalchemy.orm import Session, sessionmaker
+
+from backend.db import make_engine, session_factory
+from backend.queue import QUEUE_NAME
+from backend.settings import Settings, get_settings
+from worker.evolution.config import RunConfig
+from worker.evolution.evaluation import Evaluator
+from worker.evolution.ga import DeepGA, EvaluationTask, GAState
+
+EVALUATORS_KEPT = 8  # evaluation setups whose envs and decode caches a worker keeps warm
+CACHE_BYTES = 256 * 1024 * 1024  # each one's decode cache: ~38 Nature-DQN parents
+PHASES_KEPT = 64  # parsed phases (state + task) a worker keeps, for runs that interleave
+# The config fields an Evaluator depends on (worker/evolution/evaluation.py): all else (seed,
+# population, sigma, budgets) changes which genomes and seeds it is given, never how it plays.
+EVALUATION_FIELDS = {"env", "policy", "encoding", "hyper", "eval_slots", "device"}
+
+
+class ParsedPhase(NamedTuple):
+    """One phase of one run, parsed: what its chunk jobs and its gather work from."""
+
+    config: RunConfig
+    algorithm: DeepGA
+    state: GAState
+    task: EvaluationTask
+
+
+
+@dataclass
+class WorkerContext:
+    """What a worker process holds between jobs: connections and warm evaluators."""
+
+    settings: Settings
+    connection: Redis
+    sessions: sessionmaker[Session]
+    name: str = "local"
+    evaluators: OrderedDict[str, Evaluator] = field(default_factory=OrderedDict)
+    phases: OrderedDict[tuple[int, str, int, str], ParsedPhase] = field(
+        default_factory=OrderedDict)
+    # Set on SIGTERM: the chunk in progress stops within tenths of a second, unstored, and is
+    # run again later by whichever worker takes it (as after a kill), so stopping is quick.
+    stopping: threading.Event = field(default_factory=threading.Event)
+
+    @property
+    def queue(self) -> Queue:
+        return Queue(QUEUE_NAME, connection=self.connection)
+
+    def evaluator(self, config: RunConfig) -> Evaluator:
+        """A warm evaluator for this config, shared by every run that evaluates the same way.
+
+        Keyed by what evaluation depends on (env, policy, encoding, slots, device), not the
+        whole config: runs that differ only in seed, population or sigma (a study's seeds and
+        methods, interleaved on the queue) reuse one set of envs and one decode cache. Sharing
+        the cache is safe: a decoded genome depends only on its seed list and the encoding."""
+        key = config.model_dump_json(include=EVALUATION_FIELDS)
+        evaluator = self.evaluators.get(key)
+        if evaluator is None:
+            evaluator = self.evaluators[key] = Evaluator(config, cache_bytes=CACHE_BYTES)
+            while len(self.evaluators) > EVALUATORS_KEPT:
+                self.evaluators.popitem(last=False)[1].close()
+        self.evaluators.move_to_end(key)
+        return evaluator
+
+
+_context: WorkerContext | None = None
+
+
+def configure(settings: Settings, connection: Redis, name: str = "local") -> WorkerContext:
+    """Set this process's context (``hne worker`` does, before it takes jobs)."""
+    global _context
+    _context = WorkerContext(settings, connection,
+                             session_factory(make_engine(settings.resolved_database_url)), name)
+    return _context
+
+
+def context() -> WorkerContext:
+    if _context is None:  # a plain `rq worker`: settings from the environment
+        settings = get_settings()
+        if not settings.redis_url:
+            raise RuntimeError("REDIS_URL is not set")
+        return configure(settings, Redis.from_url(settings.redis_url))
+    return _context
