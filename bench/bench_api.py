@@ -24,7 +24,7 @@ from backend import crud
 from backend.main import create_app
 from backend.models import Run
 from backend.settings import Settings
-from tests.backend.factories import postgres_database
+from harness.databases import postgres_database
 from worker.evolution.genome import Genome
 from worker.evolution.reports import FitnessSummary, GenerationReport
 

@@ -1,6 +1,6 @@
 """Chaos soak: seeded schedules of faults through the real processes, one table of recoveries.
 
-The harness is the suite's (tests/worker/chaos.py): every fault of each system — a worker
+The harness is the suite's (harness/chaos.py): every fault of each system — a worker
 SIGKILLed mid-chunk, twice in a row, both at once; the API SIGKILLed; FLUSHALL; Redis
 SIGKILLed; through ``hne up`` also the supervisor stopped and started again — lands while a
 chunk runs, in an order and with pauses drawn from the schedule's seed. Recovery is the time
@@ -20,8 +20,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from tests.backend.factories import postgres_database
-from tests.worker.chaos import (
+from harness.chaos import (
     CONFIG,
     RECOVERY_LIMIT_S,
     Outcome,
@@ -30,6 +29,7 @@ from tests.worker.chaos import (
     reference_run,
     run_schedule,
 )
+from harness.databases import postgres_database
 
 from _markdown import table, write_section
 

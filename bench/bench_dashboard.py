@@ -25,8 +25,8 @@ from fastapi.testclient import TestClient
 
 from backend.main import create_app
 from backend.settings import Settings
-from tests.frontend.factories import chromium
-from tests.worker.factories import free_port, wait_healthy
+from harness.processes import free_port, wait_healthy
+from harness.system import chromium
 
 from _markdown import table, write_section
 from bench_api import store_synthetic, synthetic_report

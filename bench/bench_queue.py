@@ -22,7 +22,7 @@ from fastapi.testclient import TestClient
 
 from backend.main import create_app
 from backend.settings import Settings
-from tests.worker.factories import redis_server, start_worker, stop, wait_for
+from harness.processes import redis_server, start_worker, stop, wait_for
 from worker.evolution import loop
 from worker.evolution.config import RunConfig
 

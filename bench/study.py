@@ -28,7 +28,7 @@ from dataclasses import dataclass, field
 from datetime import datetime
 from pathlib import Path
 
-from tests.frontend.factories import chromium, running_system
+from harness.system import chromium, running_system
 from worker.evolution.config import DEFAULT_HYPER_FORM, LEGACY_HYPER
 from worker.evolution.presets import get_preset
 

@@ -14,6 +14,7 @@ import worker  # noqa: F401  (first: pins torch's CPU kernels, worker/numerics.p
 
 # isort: split
 
+import json
 import statistics
 import sys
 import time
@@ -26,6 +27,8 @@ from worker.evolution.presets import defaults_for_env
 from worker.evolution.reports import GenerationReport, TestReport
 
 from _markdown import RESULTS, RESULTS_HEADER, table, write_section
+
+OUT = RESULTS.parent / "results" / "validation-split.json"
 
 ENVS = ("BipedalWalker-v3", "LunarLander-v3")
 SEEDS = 3
@@ -77,12 +80,15 @@ def main() -> None:
     start = time.perf_counter()
     with get_context("spawn").Pool(2) as pool:
         results = pool.map(one_run, jobs, chunksize=1)
+    OUT.write_text(json.dumps(results, indent=1) + "\n")  # every run's figures, kept
     rows = []
     for env in ENVS:
         for label in settings(env):
             mine = [r for r in results if r["env"] == env and r["setting"] == label]
             scores = [r["test"] for r in mine]
-            rows.append([env, label, mine[0]["split"], f"{mine[0]['cap']:,}",
+            cap = mine[0]["cap"]
+            rows.append([env, label, mine[0]["split"],
+                         "time limit" if cap is None else f"{cap:,}",
                          ", ".join(str(r["generations"]) for r in mine),
                          f"{statistics.mean(r['validation_share'] for r in mine):.0%}",
                          f"{statistics.mean(scores):.1f}",
@@ -91,7 +97,8 @@ def main() -> None:
                   "generations reached (seeds 0, 1, 2)", "validation's share of the frames",
                   f"final elite's test mean ({TEST_EPISODES} episodes), mean of seeds",
                   "per seed"], rows)
-    body += (f"\n\nN = {POPULATION}, the CLI's box2d defaults otherwise (T = 20, sigma = 0.02, "
+    body += (f"\n\nPer-run figures: [results/{OUT.name}](results/{OUT.name}). "
+             f"N = {POPULATION}, the CLI's box2d defaults otherwise (T = 20, sigma = 0.02, "
              f"2 episodes per individual), a budget of {budget:,} training frames per run "
              "(validation included; the test episodes are not counted), in-process runs two at "
              f"a time; {len(jobs)} runs in {(time.perf_counter() - start) / 60:.0f} minutes. "

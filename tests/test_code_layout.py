@@ -50,3 +50,14 @@ def test_no_module_reaches_for_another_modules_private_names():
                 offenders += [f"{path.relative_to(ROOT)}: {node.module}.{a.name}"
                               for a in node.names if a.name.startswith("_")]
     assert offenders == []
+
+
+def test_the_product_never_imports_the_tests_or_their_harness():
+    offenders = []
+    for path in _modules():
+        for node in ast.walk(ast.parse(path.read_text())):
+            names = ([a.name for a in node.names] if isinstance(node, ast.Import) else
+                     [node.module] if isinstance(node, ast.ImportFrom) and node.module else [])
+            offenders += [f"{path.relative_to(ROOT)}: {n}" for n in names
+                          if n.split(".")[0] in ("tests", "harness")]
+    assert offenders == []

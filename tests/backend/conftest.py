@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 
 from backend.models import Base
-from tests.backend.factories import postgres_database
+from harness.databases import postgres_database
 
 
 @pytest.fixture(scope="session")

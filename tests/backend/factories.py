@@ -3,11 +3,9 @@
 from __future__ import annotations
 
 import time
-import uuid
 from collections.abc import Iterator
 from contextlib import contextmanager
 
-import psycopg
 from fastapi.testclient import TestClient
 from sqlalchemy.orm import Session, sessionmaker
 
@@ -18,21 +16,6 @@ from worker.evolution.config import RunConfig
 from worker.evolution.evaluation import Evaluator
 from worker.evolution.ga import DeepGA
 from worker.evolution.reports import GenerationReport
-
-POSTGRES_ADMIN = "postgresql://root@127.0.0.1:5432/test"
-
-
-@contextmanager
-def postgres_database() -> Iterator[str]:
-    """A fresh, empty Postgres database for one test session, dropped afterwards."""
-    name = f"hne_test_{uuid.uuid4().hex[:12]}"
-    with psycopg.connect(POSTGRES_ADMIN, autocommit=True) as admin:
-        admin.execute(f'CREATE DATABASE "{name}"')
-    try:
-        yield f"postgresql+psycopg://root@127.0.0.1:5432/{name}"
-    finally:
-        with psycopg.connect(POSTGRES_ADMIN, autocommit=True) as admin:
-            admin.execute(f'DROP DATABASE IF EXISTS "{name}" WITH (FORCE)')
 
 
 def make_settings(database_url: str, **overrides) -> Settings:

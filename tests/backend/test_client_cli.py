@@ -6,16 +6,14 @@ import json
 import os
 import subprocess
 import sys
-import time
 from pathlib import Path
 
-import httpx
 import pytest
 
 from backend.client import ClientError, HNEClient
 from backend.db import make_engine, session_factory
+from harness.processes import free_port, wait_healthy
 from tests.backend.factories import evolve_into, tiny_config
-from tests.worker.factories import free_port
 
 HNE = [sys.executable, "-m", "worker.cli"]
 TOKEN = "t0ken"
@@ -30,16 +28,11 @@ def server(tmp_path):
     process = subprocess.Popen([*HNE, "serve", "--port", str(port)], env=env,
                                stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     base = f"http://127.0.0.1:{port}"
-    deadline = time.monotonic() + 60
-    while time.monotonic() < deadline:
-        try:
-            if httpx.get(f"{base}/api/v1/health", timeout=1).status_code == 200:
-                break
-        except httpx.HTTPError:
-            time.sleep(0.2)
-    else:
+    try:
+        wait_healthy(f"{base}/api/v1", timeout=60)
+    except AssertionError:
         process.kill()
-        raise AssertionError(process.stderr.read().decode())
+        raise AssertionError(process.stderr.read().decode()) from None
     yield base, url
     process.terminate()
     process.wait(timeout=30)

@@ -8,8 +8,8 @@ import random
 
 import pytest
 
+from harness.processes import redis_server
 from tests.backend.factories import make_client, tiny_config
-from tests.worker.factories import redis_server
 
 CONTROL = {"cancel": 4, "pause": 4, "resume": 4, "clone": 2, "delete": 1, "get": 2}
 

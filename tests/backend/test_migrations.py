@@ -8,7 +8,7 @@ from sqlalchemy import create_engine, inspect
 
 from backend.migrate import alembic_config, upgrade
 from backend.models import Base
-from tests.backend.factories import postgres_database
+from harness.databases import postgres_database
 
 
 def _tables(url: str) -> set[str]:

@@ -23,8 +23,8 @@ import xml.etree.ElementTree as ET
 
 from backend.db import make_engine, session_factory
 from backend.migrate import upgrade
+from harness.processes import free_port, redis_server, stop, wait_healthy
 from tests.backend.factories import evolve_into, tiny_config
-from tests.worker.factories import free_port, redis_server, stop, wait_healthy
 
 SEED = 20261213
 EXAMPLES = 30

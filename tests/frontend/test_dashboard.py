@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-from tests.frontend.factories import SCREENSHOTS, chromium, running_system
+from harness.system import SCREENSHOTS, chromium, running_system
 from worker.evolution.elite_file import load_elite
 
 HERE = Path(__file__).parent
@@ -224,7 +224,7 @@ def test_a_run_whose_only_worker_hangs_is_shown_stalled_with_the_reason(browser,
     from sqlalchemy import create_engine, update
 
     from backend.models import Run
-    from tests.worker.factories import children
+    from harness.processes import children
 
     (worker,) = [pid for pid, cmd in children(system.process.pid).items()
                  if b"\0worker\0" in cmd]

@@ -1,6 +1,6 @@
 """Faults at random moments through the real processes cost time, never results.
 
-Each schedule (tests/worker/chaos.py) lands every fault of its system while a chunk is in
+Each schedule (harness/chaos.py) lands every fault of its system while a chunk is in
 progress — a worker SIGKILLed, twice in a row, both at once; the API SIGKILLed; Redis flushed
 and Redis SIGKILLed; through ``hne up`` also the supervisor stopped and started again — in an
 order and with pauses drawn from the schedule's seed. The run must end bit-identical to the
@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import pytest
 
-from tests.worker.chaos import (
+from harness.chaos import (
     RECOVERY_LIMIT_S,
     UP_STOP_LIMIT_S,
     Outcome,
@@ -54,7 +54,7 @@ def test_hne_up_survives_a_seeded_schedule_of_faults_bit_identically(tmp_path, r
 @pytest.mark.parametrize("seed", [4, 5])
 def test_separate_workers_on_postgres_survive_a_seeded_schedule_of_faults(tmp_path, reference,
                                                                           seed):
-    from tests.backend.factories import postgres_database
+    from harness.databases import postgres_database
 
     with postgres_database() as database_url:
         system = SeparateSystem(tmp_path, database_url)

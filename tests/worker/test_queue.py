@@ -18,7 +18,7 @@ from rq.registry import StartedJobRegistry
 
 from backend.main import create_app
 from backend.settings import Settings
-from tests.worker.factories import (
+from harness.processes import (
     free_port,
     redis_server,
     start_worker,
@@ -266,7 +266,7 @@ def test_two_runs_share_one_worker_generation_by_generation(system):
 
 
 def test_run_through_workers_on_postgres_equals_the_in_process_evolution(tmp_path):
-    from tests.backend.factories import postgres_database
+    from harness.databases import postgres_database
 
     with postgres_database() as database_url, redis_server(tmp_path) as redis_url:
         app = create_app(Settings(database_url=database_url, redis_url=redis_url))

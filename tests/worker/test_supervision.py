@@ -13,7 +13,7 @@ import time
 from redis import Redis
 from rq import Worker
 
-from tests.worker.factories import redis_server, start_worker, stop, wait_for
+from harness.processes import redis_server, start_worker, stop, wait_for
 from worker.up import BACKOFF_FIRST_S, Supervisor
 
 

@@ -12,7 +12,7 @@ from rq.job import Job, JobStatus
 from backend import crud
 from backend.main import create_app
 from backend.settings import Settings
-from tests.worker.factories import redis_server
+from harness.processes import redis_server
 from worker import tasks
 from worker.evolution.config import RunConfig
 from worker.evolution.evaluation import Evaluator

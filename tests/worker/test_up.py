@@ -11,7 +11,7 @@ from pathlib import Path
 
 import httpx
 
-from tests.worker.factories import alive, children, free_port, wait_for, wait_healthy
+from harness.processes import alive, children, free_port, wait_for, wait_healthy
 
 HNE = [sys.executable, "-m", "worker.cli"]
 
@@ -65,8 +65,8 @@ def test_children_die_with_a_killed_supervisor(tmp_path):
 
 
 def test_up_uses_the_redis_and_database_it_is_given(tmp_path):
-    from tests.backend.factories import postgres_database
-    from tests.worker.factories import redis_server
+    from harness.databases import postgres_database
+    from harness.processes import redis_server
 
     with postgres_database() as database_url, redis_server(tmp_path) as redis_url:
         port = free_port()

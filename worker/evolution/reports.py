@@ -106,7 +106,7 @@ class TestReport(BaseModel):
 
 # Above these, generation 0 is handicapped (docs/RESULTS.md, "What the initial policies do"):
 CORRELATED_CHUNKS = 0.25  # a relu hypernetwork's chunks correlate ~0.5, independent ones 0
-SATURATED = 5.0  # mean |pre-activation|: the direct init gives ~0.3-1; tanh(5) = 0.9999
+SATURATED = 3.0  # mean |pre-activation|: the direct init gives ~0.3-1; tanh(3) = 0.995
 
 
 class LayerProbe(BaseModel):

@@ -14,11 +14,11 @@ from pathlib import Path
 
 import httpx
 
-from tests.worker.factories import free_port, stop, wait_for, wait_healthy
+from harness.processes import free_port, stop, wait_for, wait_healthy
 
 CHROMIUM = os.environ.get("HNE_CHROMIUM", "/usr/bin/chromium")
 CHROMIUM_ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking"]
-SCREENSHOTS = Path(__file__).resolve().parents[2] / "docs" / "screenshots"
+SCREENSHOTS = Path(__file__).resolve().parents[1] / "docs" / "screenshots"
 VIEWPORT = {"width": 1400, "height": 900}
 
 

@@ -30,7 +30,7 @@ from sqlalchemy import create_engine, select
 from sqlalchemy.orm import Session
 
 from backend.models import Elite, Generation, Run
-from tests.worker.factories import (
+from harness.processes import (
     RedisProcess,
     alive,
     children,
