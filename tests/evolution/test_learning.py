@@ -1,4 +1,6 @@
-"""The algorithms learn: exact outcomes of fixed seeds, not 'roughly improves'."""
+"""The algorithms learn: fixed seeds, each run to a stated threshold within a stated budget,
+and a stated number of the seeds must get there (deterministic: the same seeds give the same
+count on every run of the suite)."""
 
 import pytest
 
