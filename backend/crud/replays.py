@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import json
 from datetime import UTC, datetime, timedelta
 
 from sqlalchemy import select
 from sqlalchemy.orm import Session
 
 from worker.evolution.elite_file import load_elite
+from worker.evolution.exceptions import GenomeFormatError
 
 from ..exceptions import (
     InvalidRequestError,
@@ -25,14 +27,10 @@ from .results import elite_document
 
 def create_replay(session: Session, body: ReplayCreate, settings: Settings) -> Replay:
     """Validate what to replay (an uploaded elite, or a run's) and queue it."""
-    from worker.evolution.exceptions import GenomeFormatError
-
     if (body.elite is None) == (body.run_id is None):
         raise InvalidRequestError("elite: give either an elite document or a run_id",
                                   field="elite")
     if body.elite is not None:
-        import json
-
         try:
             document = load_elite(json.dumps(body.elite))
         except GenomeFormatError as exc:

@@ -77,6 +77,14 @@ export const api = {
   compare: (body) => post("/compare", body),
   createReplay: (body) => post("/replays", body),
   getReplay: (id) => get(`/replays/${id}`),
+  // A replay polled until it has completed or failed (a worker plays it in the background).
+  finishedReplay: async (id, everyMs = 500) => {
+    for (;;) {
+      const replay = await get(`/replays/${id}`);
+      if (["completed", "failed"].includes(replay.status)) return replay;
+      await new Promise((resolve) => setTimeout(resolve, everyMs));
+    }
+  },
 };
 
 // Live updates. Server-sent events where the browser can open them; where it cannot (a proxy

@@ -4,7 +4,6 @@ import { api, urls } from "../../api.js";
 import { clear, errorBox, fmtCompression, fmtNumber, h } from "../../dom.js";
 
 const ELITES_SHOWN = 25;
-const REPLAY_POLL_MS = 500;
 
 export function elitesSection(state) {
   const { run, runId } = state;
@@ -38,11 +37,8 @@ export function elitesSection(state) {
   async function replay(generation) {
     replayBox.replaceChildren(h("p", { class: "muted" }, "Replay queued: a worker decodes the elite and plays it…"));
     try {
-      let done = await api.createReplay({ run_id: runId, generation: generation ?? null, episodes: Number(episodes.value) || 5 });
-      while (!["completed", "failed"].includes(done.status)) {
-        await new Promise((r) => setTimeout(r, REPLAY_POLL_MS));
-        done = await api.getReplay(done.id);
-      }
+      const queued = await api.createReplay({ run_id: runId, generation: generation ?? null, episodes: Number(episodes.value) || 5 });
+      const done = await api.finishedReplay(queued.id);
       if (done.status === "failed") { replayBox.replaceChildren(errorBox(done.error)); return; }
       const same = done.matches_recorded === null ? "" : done.matches_recorded
         ? "identical to the recorded validation returns" : "DIFFERENT from the recorded returns";
