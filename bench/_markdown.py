@@ -45,8 +45,10 @@ RESULTS_HEADER = """# Results: DNE vs HNE vs random search
 
 Written by `bench/study.py`: every run below went through the real system (`hne up`: the API,
 an embedded Redis, the queue workers), and the statistics are the ones the dashboard's compare
-page shows (`POST /api/v1/compare`). The last section, by `bench/hne_initial_policies.py`, looks
-inside the policies that evolution starts from. Rerun the command above a section to refresh it.
+page shows (`POST /api/v1/compare`). The section by `bench/hne_initial_policies.py` looks
+inside the policies that evolution starts from; the last, by `bench/validation_split.py`,
+compares the old and new defaults of elite validation at one frame budget. Rerun the command
+above a section to refresh it.
 """
 
 
