@@ -10,3 +10,4 @@ __all__ = ["API_PREFIX", "api_router"]
 api_router = APIRouter(prefix=API_PREFIX)
 for module in (meta, runs, generations, elites, replays, compare, events):
     api_router.include_router(module.router)
+api_router.include_router(runs.checks)

@@ -259,9 +259,9 @@ def test_a_downloaded_elite_says_how_much_its_genome_compresses_the_policy(datab
 def test_the_cost_estimate_is_timed_by_the_speed_measured_on_stored_runs(database_url):
     body = {"config": {"env": {"id": "CartPole-v1"}, "population_size": 64, "max_frames": 10**6}}
     with make_client(database_url) as client:
-        before = client.post("/api/v1/runs/check", json=body).json()["estimate"]
+        before = client.post("/api/v1/runs-check", json=body).json()["estimate"]
         _, reports = _run_with_results(client, tiny_config())
-        after = client.post("/api/v1/runs/check", json=body).json()["estimate"]
+        after = client.post("/api/v1/runs-check", json=body).json()["estimate"]
         created = client.post("/api/v1/runs", json=body).json()
     assert before["frames_per_second"] is None and before["total_wall_s"] is None
     frames = sum(r.frames_generation for r in reports)

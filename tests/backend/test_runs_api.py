@@ -189,11 +189,11 @@ def test_an_hne_run_whose_genome_outgrows_its_policy_comes_with_a_warning(databa
 def test_checking_a_create_body_answers_what_the_run_would_be_and_stores_nothing(database_url):
     paper_sizes = {"encoding": "hyper", "hyper": {"sizing": "explicit"}}
     with make_client(database_url) as client:
-        big = client.post("/api/v1/runs/check", json={"config": paper_sizes, "repeats": 3})
-        auto = client.post("/api/v1/runs/check", json={"preset": "cartpole-quick",
+        big = client.post("/api/v1/runs-check", json={"config": paper_sizes, "repeats": 3})
+        auto = client.post("/api/v1/runs-check", json={"preset": "cartpole-quick",
                                                        "config": {"encoding": "hyper"}}).json()
-        bad = client.post("/api/v1/runs/check", json={"config": {"sigma": -1}})
-        too_many = client.post("/api/v1/runs/check", json={"repeats": 10**6})
+        bad = client.post("/api/v1/runs-check", json={"config": {"sigma": -1}})
+        too_many = client.post("/api/v1/runs-check", json={"repeats": 10**6})
         stored = client.get("/api/v1/runs").json()["total"]
         created = client.post("/api/v1/runs", json={"config": paper_sizes}).json()
     assert big.status_code == 200, big.text
@@ -246,8 +246,8 @@ def test_a_check_warns_when_validation_would_eat_most_of_a_generation(database_u
     heavy = {"config": {"population_size": 64, "elite_candidates": 10,
                         "validation_episodes": 30}}
     with make_client(database_url) as client:
-        answer = client.post("/api/v1/runs/check", json=heavy).json()
-        sized = client.post("/api/v1/runs/check", json={"config": {"population_size": 64}}).json()
+        answer = client.post("/api/v1/runs-check", json=heavy).json()
+        sized = client.post("/api/v1/runs-check", json={"config": {"population_size": 64}}).json()
     assert answer["estimate"]["validation_share"] > 0.5
     assert [w for w in answer["warnings"] if w.startswith("validation_episodes: validation")]
     assert sized["warnings"] == [] and sized["estimate"]["validation_share"] < 0.5

@@ -21,6 +21,9 @@ from ...status import RunStatus
 from ..responses import errors
 
 router = APIRouter(prefix="/runs", tags=["runs"])
+# Beside /runs, not under it: /runs/{run_id} takes GET, PATCH and DELETE, and a check must not
+# look like a run to them (like /runs-events).
+checks = APIRouter(tags=["runs"])
 MAX_PAGE = 500
 
 
@@ -36,7 +39,7 @@ def create_run(body: RunCreate, session: SessionDep, settings: SettingsDep) -> R
     return RunCreated(**first.model_dump(), siblings=[r.id for r in runs], estimate=cost)
 
 
-@router.post("/check", response_model=RunCheckPublic, dependencies=[ReadAccess])
+@checks.post("/runs-check", response_model=RunCheckPublic, dependencies=[ReadAccess])
 def check_run(body: RunCreate, session: SessionDep, settings: SettingsDep) -> RunCheckPublic:
     """Check a create body without creating anything: the full config, the genome's and the
     policy's sizes, the expected cost (timed by this installation's measured speed and its

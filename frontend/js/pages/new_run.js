@@ -51,7 +51,7 @@ export async function newRunPage(view, params) {
   const message = h("div", { class: "form-message" });
   const submit = h("button", { type: "submit", id: "submit-run" }, "Start run");
 
-  // What the API would create from the form as it stands (POST /runs/check), shown before
+  // What the API would create from the form as it stands (POST /runs-check), shown before
   // submitting: the genome's and policy's sizes and any warning (a hypernetwork that
   // compresses nothing, ...). Asked a moment after the last edit; a stale answer is dropped.
   const checkBox = h("div", { id: "run-check", class: "muted" });
