@@ -24,7 +24,8 @@ TORCH_FREE = {f"worker.evolution.{m}" for m in (
 # ...but one: the safetensors download decodes an elite in the API (torch, imported lazily
 # inside that route only).
 DECODES = {("api/routes/elites.py", "worker.evolution.decoding"),
-           ("api/routes/elites.py", "worker.evolution.encoding")}
+           ("api/routes/elites.py", "worker.evolution.encoding"),
+           ("api/routes/elites.py", "worker.evolution.export")}
 
 
 def _worker_imports(path: Path) -> set[str]:

@@ -7,6 +7,7 @@ import io
 import json
 import threading
 import time
+from pathlib import Path
 
 import pytest
 import torch
@@ -95,19 +96,44 @@ def test_downloaded_elite_replays_to_its_recorded_returns(database_url):
     assert result.returns[0] == document.validation.returns == reports[-1].elite_validation_returns
 
 
-def test_elite_weights_download_as_safetensors_of_the_decoded_policy(database_url):
+README = Path(__file__).resolve().parents[2] / "README.md"
+
+
+def _readme_snippet(name: str) -> str:
+    text = README.read_text()
+    block = text.split(f"<!-- snippet:{name} -->", 1)[1].split(f"<!-- /snippet:{name} -->")[0]
+    return block.split("```python", 1)[1].split("```", 1)[0]
+
+
+def test_the_readmes_lines_play_a_downloaded_elite_in_plain_torch_as_it_was_recorded(
+        database_url, tmp_path):
+    with make_client(database_url) as client:
+        run_id, _ = _run_with_results(client, tiny_config(max_generations=2))
+        document = load_elite(client.get(f"/api/v1/runs/{run_id}/elites/1").text)
+        raw = client.get(f"/api/v1/runs/{run_id}/elites/1/weights.safetensors").content
+    path = tmp_path / "elite.safetensors"
+    path.write_bytes(raw)
+    code = _readme_snippet("play-elite")
+    assert 'path, seed = "run-1-gen-29.safetensors", 12345' in code
+    for seed, recorded in zip(document.validation.seeds, document.validation.returns,
+                              strict=True):
+        scope: dict = {}
+        exec(code.replace('"run-1-gen-29.safetensors", 12345', f'"{path}", {seed}'), scope)
+        assert scope["total"] == recorded, (seed, scope["total"], recorded)
+
+
+def test_downloaded_weights_are_the_decoded_policy_in_pytorchs_layout(database_url):
     with make_client(database_url) as client:
         run_id, _ = _run_with_results(client, tiny_config(encoding="hyper"))
         document = load_elite(client.get(f"/api/v1/runs/{run_id}/elites/1").text)
-        raw = client.get(f"/api/v1/runs/{run_id}/elites/1/weights.safetensors").content
-    tensors = load(raw)
+        response = client.get(f"/api/v1/runs/{run_id}/elites/1/weights.safetensors")
+    tensors = load(response.content)
     encoding = build_encoding(document.config)
     params = Decoder(encoding).policy_params([document.genome_object()])[0]
-    arch = encoding.architecture
-    assert set(tensors) == {f"{layer.name}.{part}" for layer in arch.layers
-                            for part in ("weight", "bias")}
-    w0, b0, _ = arch.offsets()[1]
-    assert torch.equal(tensors["fc2.weight"], params[w0:b0].reshape(64, 64))
+    w0, b0, _ = encoding.architecture.offsets()[0]  # fc1: 4 inputs, 64 outputs
+    assert tensors["0.weight"].shape == (64, 4)  # torch.nn.Linear's (out, in)
+    assert torch.equal(tensors["0.weight"], params[w0:b0].reshape(4, 64).T)
+    assert set(tensors) == {f"{i}.{part}" for i in (0, 2, 4) for part in ("weight", "bias")}
 
 
 def test_weight_statistics_per_generation_with_the_direct_init_reference(database_url):

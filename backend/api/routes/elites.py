@@ -38,22 +38,21 @@ def get_elite(run_id: RunId, generation: GenerationIndex, session: SessionDep) -
 @router.get("/{generation}/weights.safetensors", dependencies=[ReadAccess],
             responses={200: {"content": {"application/octet-stream": {}}}, **errors(409)})
 def elite_weights(run_id: RunId, generation: GenerationIndex, session: SessionDep) -> Response:
-    """The decoded policy weights, one tensor per layer (the API decodes on demand)."""
+    """The decoded policy as a ``torch.nn.Sequential`` state dict (PyTorch's layouts), with the
+    modules that rebuild it in the file's metadata (the API decodes on demand)."""
     from safetensors.torch import save
 
     from worker.evolution.decoding import Decoder
     from worker.evolution.encoding import build_encoding
+    from worker.evolution.export import metadata, sequential_tensors
 
     document = crud.elite_document(session, run_id, generation)
     encoding = build_encoding(document.config)
     params = Decoder(encoding).policy_params([document.genome_object()])[0]
     arch = encoding.architecture
-    tensors = {}
-    for layer, (w0, b0, end) in zip(arch.layers, arch.offsets(), strict=True):
-        tensors[f"{layer.name}.weight"] = params[w0:b0].reshape(layer.weight_shape).clone()
-        tensors[f"{layer.name}.bias"] = params[b0:end].clone()
-    body = save(tensors, metadata={"run_id": str(run_id), "generation": str(generation),
-                                   "policy": arch.kind})
+    body = save(sequential_tensors(arch, params),
+                metadata={"run_id": str(run_id), "generation": str(generation),
+                          **metadata(arch, document.config.env.id)})
     return Response(body, media_type="application/octet-stream", headers={
         "Content-Disposition":
             f'attachment; filename="run-{run_id}-gen-{generation}.safetensors"'})
