@@ -182,10 +182,9 @@ def _config_from_args(args: argparse.Namespace):
 
 
 def _format_validation(exc) -> str:
-    lines = []
-    for err in exc.errors():
-        where = ".".join(str(p) for p in err["loc"]) or "config"
-        lines.append(f"{where}: {err['msg']}")
+    from worker.evolution.config import config_errors
+
+    lines = [f"{e['field'] or 'config'}: {e['message']}" for e in config_errors(exc)]
     return "invalid config:\n  " + "\n  ".join(lines)
 
 

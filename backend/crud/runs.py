@@ -11,7 +11,7 @@ from pydantic import ValidationError
 from sqlalchemy import func, select
 from sqlalchemy.orm import Session, load_only
 
-from worker.evolution.config import RunConfig, deep_merge
+from worker.evolution.config import RunConfig, config_errors, deep_merge
 from worker.evolution.presets import PRESETS
 from worker.evolution.sizes import parameter_counts, size_warnings
 
@@ -44,9 +44,8 @@ def resolve_config(preset: str | None, overrides: dict[str, Any] | None) -> RunC
     try:
         return RunConfig.model_validate(deep_merge(base, overrides or {})).resolved()
     except ValidationError as exc:
-        raise ConfigValidationError([
-            {"field": ".".join(["config", *(str(p) for p in e["loc"])]), "message": e["msg"],
-             "type": e["type"]} for e in exc.errors()]) from None
+        raise ConfigValidationError([{**e, "field": f"config.{e['field']}".rstrip(".")}
+                                     for e in config_errors(exc)]) from None
 
 
 def _check_limits(config: RunConfig, settings: Settings, repeats: int) -> None:

@@ -163,13 +163,16 @@ export function parameterCounts(run) {
 }
 
 // One layer's weight statistics over generations: mean ± std, 5–95% quantiles, min and max.
+export const MARKERS_BELOW = 20;
 export function weightsOverTime(stats, name, kind = "policy") {
   const rows = stats.filter((s) => s.kind === kind && s.name === name)
     .sort((a, b) => a.generation - b.generation);
   const xs = rows.map((r) => r.generation);
   const v = (f) => rows.map((r) => f(r.stats));
+  // Markers while there are few generations: one point drawn as a line is invisible.
+  const mode = xs.length < MARKERS_BELOW ? "lines+markers" : "lines";
   const trace = (label, ys, color, extra = {}) => ({
-    type: "scatter", mode: "lines", name: label, x: xs, y: ys, line: { color, width: 1.5 }, ...extra,
+    type: "scatter", mode, name: label, x: xs, y: ys, line: { color, width: 1.5 }, ...extra,
   });
   const quantile = (s, key) => (s.quantiles || {})[key] ?? null;
   return {

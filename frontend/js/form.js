@@ -50,7 +50,10 @@ function field(path, name, rawSchema, root, choices) {
   } else if (schema.type === "integer" || schema.type === "number") {
     input = h("input", { id, type: "number", step: schema.type === "integer" ? 1 : "any", ...bounds(schema),
       placeholder: nullable ? (schema.unset || "none") : "" });
-    read = () => (input.value === "" ? (nullable ? null : undefined) : Number(input.value));
+    // "6e" is no number: the browser shows it but reports "" (badInput). It is sent as typed
+    // text, so that the API refuses it at its field instead of the preset's value going in.
+    read = () => (input.validity.badInput ? "not a number"
+      : input.value === "" ? (nullable ? null : undefined) : Number(input.value));
     write = (v) => { input.value = v ?? ""; };
   } else if (schema.type === "array") {
     input = h("input", { id, type: "text", placeholder: nullable ? "none" : "comma-separated, e.g. 64, 64" });
@@ -81,7 +84,7 @@ function field(path, name, rawSchema, root, choices) {
     h("small", { class: "help" }, help),
     h("small", { class: "field-error", role: "alert" }));
   write(schema.default);
-  return { row, read, write };
+  return { row, read, write, reset: () => write(schema.default) };
 }
 
 // The whole form for an object schema. `choices` maps a path to suggested values (env ids).
@@ -128,7 +131,12 @@ export function schemaForm(root, { prefix = "config", choices = {} } = {}) {
     }
   }
 
-  return { element, read, write, fields };
+  // Every field back to the schema's default: the form as it is before any preset.
+  function reset() {
+    for (const f of fields.values()) f.reset();
+  }
+
+  return { element, read, write, reset, fields };
 }
 
 // Show the API's 4xx detail next to the fields it names ("config.policy.hidden_sizes.0" goes

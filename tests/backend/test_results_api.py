@@ -81,6 +81,19 @@ def test_csv_export_has_one_row_per_generation(database_url):
     assert [float(r["fitness_max"]) for r in rows] == [r.summary.max for r in reports]
 
 
+def test_csv_export_gives_every_summary_statistic_its_own_number_column(database_url):
+    with make_client(database_url) as client:
+        run_id, reports = _run_with_results(client, tiny_config(encoding="hyper"))
+        text = client.get(f"/api/v1/runs/{run_id}/generations.csv").text
+    rows = list(csv.DictReader(io.StringIO(text)))
+    for row, report in zip(rows, reports, strict=True):
+        for key, value in report.summary.model_dump().items():
+            assert float(row[f"summary.{key}"]) == value
+        assert {k for k in row if k.startswith("layer_scales.")} == {
+            f"layer_scales.{name}" for name in report.layer_scales}
+    assert "summary" not in rows[0]
+
+
 def test_downloaded_elite_replays_to_its_recorded_returns(database_url):
     with make_client(database_url) as client:
         run_id, reports = _run_with_results(client, tiny_config())

@@ -252,3 +252,20 @@ def test_a_check_warns_when_validation_would_eat_most_of_a_generation(database_u
     assert [w for w in answer["warnings"] if w.startswith("validation_episodes: validation")]
     assert sized["warnings"] == [] and sized["estimate"]["validation_share"] < 0.5
     assert sized["config"]["elite_candidates"] == 3  # round(sqrt(64) / 3)
+
+
+def test_cross_field_errors_name_their_fields_and_carry_no_pydantic_prefix(database_url):
+    bodies = {"config.truncation": {"population_size": 4, "truncation": 5},
+              "config.elite_candidates": {"population_size": 64, "elite_candidates": 999},
+              "config.env.sticky_actions": {"env": {"id": "CartPole-v1",
+                                                    "sticky_actions": True}},
+              "config.policy.kind": {"policy": {"kind": "nature_cnn"}}}
+    with make_client(database_url) as client:
+        for field, config in bodies.items():
+            for path in ("/api/v1/runs", "/api/v1/runs-check"):
+                response = client.post(path, json={"config": config})
+                assert response.status_code == 422, (path, response.text)
+                detail = response.json()["detail"]
+                assert [d["field"] for d in detail] == [field], detail
+                assert not detail[0]["message"].startswith("Value error")
+        assert client.get("/api/v1/runs").json()["total"] == 0

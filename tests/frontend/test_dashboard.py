@@ -50,6 +50,8 @@ def test_a_run_submitted_through_the_form_gains_points_live(browser, system):
     page.select_option("#preset", "cartpole-quick")
     page.fill("[data-field='config.max_generations'] input", "12")
     page.fill("#run-name", "from the form")
+    page.fill("#run-tags", "quick, form")
+    page.fill("#run-notes", "submitted by the browser test")
     browser.screenshot("new-run")
     page.click("#submit-run")
     page.wait_for_url("**/#/runs/*")
@@ -59,7 +61,16 @@ def test_a_run_submitted_through_the_form_gains_points_live(browser, system):
     first = _points(page)
     page.wait_for_function(f"() => document.getElementById('curve').data[5].x.length > {first}",
                            timeout=120_000)
+    # The elites table and the weight statistics grow too, without a reload (the page opened
+    # before generation 0 was stored; only the stream can have brought them).
+    page.wait_for_function("() => document.querySelectorAll('#elites tr[data-generation]')"
+                           ".length >= 2 && document.querySelectorAll("
+                           "'#histogram-generation option').length >= 2", timeout=120_000)
+    assert page.evaluate("() => document.getElementById('weights-over-time').data[2].x.length"
+                         ) >= 2
     assert system.api.get(f"/runs/{run_id}").json()["name"] == "from the form"
+    assert page.locator("#run-page-tags .chip").all_inner_texts() == ["quick", "form"]
+    assert page.inner_text("#run-page-notes") == "submitted by the browser test"
     system.api.post(f"/runs/{run_id}/cancel")  # the rest of the run is not needed
     browser.assert_no_console_errors()
 
@@ -123,6 +134,42 @@ def test_the_run_page_shows_how_generation_0s_policies_use_their_inputs(browser,
     assert "pick the same action on every observation" in text
     assert "smaller" in page.inner_text("#elite-sizes")
     page.locator("#initial-policies").screenshot(path=str(SCREENSHOTS / "initial-policies.png"))
+    browser.assert_no_console_errors()
+
+
+def test_the_form_refuses_6e_and_shows_cross_field_errors_beside_their_fields(browser):
+    page = browser.open("#/new")
+    page.select_option("#preset", "cartpole-quick")
+    sigma = page.locator("[data-field='config.sigma'] input")
+    sigma.fill("")
+    sigma.press_sequentially("6e")  # a browser shows it, but reports no number
+    page.fill("[data-field='config.population_size'] input", "4")
+    page.fill("[data-field='config.truncation'] input", "5")
+    page.click("#submit-run")
+    error = page.locator(".field[data-field='config.sigma'] .field-error")
+    error.wait_for()
+    assert "valid number" in error.inner_text()
+    assert page.url.endswith("#/new")
+    sigma.fill("0.05")
+    page.click("#submit-run")
+    truncation = page.locator(".field[data-field='config.truncation'] .field-error")
+    page.wait_for_function("() => document.querySelector(\".field[data-field='config.truncation']"
+                           " .field-error\").textContent.length > 0")
+    assert truncation.inner_text() == "must not exceed population_size"
+    assert page.url.endswith("#/new")
+    assert [e for e in browser.errors if "422" not in e] == []
+
+
+def test_choosing_no_preset_resets_the_form_to_the_defaults(browser):
+    page = browser.open("#/new")
+    page.select_option("#preset", "frostbite-paper-dne")
+    env = page.locator("[data-field='config.env.id'] input")
+    page.wait_for_function("() => document.querySelector(\"[data-field='config.env.id'] input\")"
+                           ".value === 'ALE/Frostbite-v5'")
+    page.select_option("#preset", "")
+    assert env.input_value() == "CartPole-v1"
+    assert page.locator("[data-field='config.population_size'] input").input_value() == "64"
+    assert page.locator("[data-field='config.max_generations'] input").input_value() == "100"
     browser.assert_no_console_errors()
 
 

@@ -10,12 +10,14 @@ resolve unset fields (C and E, H's sizes) live beside the fields they fill.
 from __future__ import annotations
 
 import math
+import re
 from typing import Annotated, Any, Literal, Self
 
 from pydantic import (
     BaseModel,
     ConfigDict,
     Field,
+    ValidationError,
     ValidationInfo,
     field_validator,
     model_validator,
@@ -362,6 +364,30 @@ def auto_validation(population: int, episodes_per_individual: int = 1,
     e = math.floor(population * episodes_per_individual * length_ratio
                    / (TRAINING_PER_VALIDATION * (c + 1)) + 1e-9)
     return c, min(AUTO_MAX_VALIDATION_EPISODES, max(AUTO_MIN_VALIDATION_EPISODES, e))
+
+
+_NAMED = re.compile(r"^([a-z_][a-z0-9_]*(?:\.[a-z0-9_]+)*): (.+)$", re.S)
+
+
+def config_errors(exc: ValidationError) -> list[dict[str, str]]:
+    """A config's validation errors, each at the field it is about: ``{field, message,
+    type}`` with dotted paths from the config's root. A cross-field check (a model validator,
+    which pydantic reports at the model) names its field at the start of its message
+    ("truncation: must not exceed population_size"): that field is the error's place."""
+    found = []
+    for error in exc.errors():
+        path = [str(p) for p in error["loc"]]
+        message = error["msg"]
+        if error["type"] == "value_error":
+            message = message.removeprefix("Value error, ")  # pydantic's, not ours
+        named = _NAMED.match(message) if error["type"] == "value_error" else None
+        if named:
+            named_path = named.group(1).split(".")
+            if path[-len(named_path):] != named_path:  # else it names the field it is at
+                path = [*path, *named_path]
+            message = named.group(2)
+        found.append({"field": ".".join(path), "message": message, "type": error["type"]})
+    return found
 
 
 def deep_merge(base: dict, overrides: dict) -> dict:

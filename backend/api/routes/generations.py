@@ -42,18 +42,29 @@ def generations(
     return GenerationList(items=items, total=total, downsampled=downsampled)
 
 
+def _flat(row: dict) -> dict:
+    """One CSV row: a dict field (summary, layer_scales) as one column per key
+    ("summary.q05"), a list (fitness) joined with ';', so that pandas reads every number."""
+    out = {}
+    for key, value in row.items():
+        if isinstance(value, dict):
+            out.update({f"{key}.{k}": v for k, v in value.items()})
+        else:
+            out[key] = ";".join(map(str, value)) if isinstance(value, list) else value
+    return out
+
+
 @router.get("/generations.csv", dependencies=[ReadAccess],
             responses={200: {"content": {"text/csv": {}}}})
 def generations_csv(run_id: RunId, session: SessionDep,
                     fields: Fields = None) -> Response:
     items, _total, _ = crud.list_generations(session, run_id, fields=_fields(fields))
+    rows = [_flat(row) for row in items]
     out = io.StringIO()
-    columns = list(items[0]) if items else (_fields(fields) or ["index"])
+    columns = list(rows[0]) if rows else (_fields(fields) or ["index"])
     writer = csv.DictWriter(out, fieldnames=columns, extrasaction="ignore")
     writer.writeheader()
-    for row in items:
-        writer.writerow({k: (";".join(map(str, v)) if isinstance(v, list) else v)
-                         for k, v in row.items()})
+    writer.writerows(rows)
     return Response(out.getvalue(), media_type="text/csv", headers={
         "Content-Disposition": f'attachment; filename="run-{run_id}-generations.csv"'})
 

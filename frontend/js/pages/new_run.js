@@ -37,6 +37,7 @@ export async function newRunPage(view, params) {
     const preset = presets.find((p) => p.name === presetSelect.value);
     presetHelp.textContent = preset ? `${preset.description} ${preset.validation_split}` : "";
     if (preset) form.write(preset.config);
+    else form.reset(); // "(none: the defaults below)" means the defaults, not the last preset
   };
   presetSelect.addEventListener("change", applyPreset);
 

@@ -16,6 +16,7 @@ const FIELDS = ["index", "frames_total", "frames_evaluation", "frames_validation
   "fitness_mean", "fitness_median", "elite_validation_mean", "elite_validation_std",
   "evaluation_wall_s", "validation_wall_s", "decode_wall_s", "summary", "layer_scales", "created_at"];
 const RUN_REFRESH_MS = 300; // events come in bursts: the run is read again once per burst
+const RESULTS_REFRESH_MS = 1000; // elites and weight statistics: heavier, read less often
 
 function flatten(config, prefix = "") {
   return Object.entries(config).flatMap(([key, value]) =>
@@ -59,7 +60,14 @@ export async function runPage(view, runId) {
     if (!fresh.length) return;
     state.generations.push(...fresh);
     charts.extend(fresh);
+    reloadResults();
   }
+  // The weight statistics and the elites grow with the run too: read again once per burst.
+  let resultsTimer = null;
+  const reloadResults = () => {
+    clearTimeout(resultsTimer);
+    resultsTimer = setTimeout(() => { elites.load(); weights.load(); }, RESULTS_REFRESH_MS);
+  };
   let refreshTimer = null;
   const refreshRun = () => {
     clearTimeout(refreshTimer);
@@ -76,5 +84,8 @@ export async function runPage(view, runId) {
 
   await Promise.all([elites.load(), weights.load()]);
   head.checkStall();
-  return () => { close(); head.close(); clearTimeout(refreshTimer); if (frame) cancelAnimationFrame(frame); };
+  return () => {
+    close(); head.close(); clearTimeout(refreshTimer); clearTimeout(resultsTimer);
+    if (frame) cancelAnimationFrame(frame);
+  };
 }

@@ -72,6 +72,9 @@ export function headSection(state, onRun) {
       h("h1", {}, `${run.name} `, h("span", { class: "muted" }, `#${run.id}`), " ", status), controls),
     h("p", { class: "muted" }, `${run.env_id} · ${method} · seed ${run.seed}`,
       run.group ? [" · group ", h("a", { href: `#/runs?group=${encodeURIComponent(run.group)}` }, run.group)] : ""),
+    run.tags.length ? h("p", { id: "run-page-tags" }, run.tags.map((t) =>
+      h("a", { class: "chip", href: `#/runs?tag=${encodeURIComponent(t)}` }, t))) : "",
+    run.notes ? h("p", { id: "run-page-notes", class: "notes" }, run.notes) : "",
     message,
     stallBox,
     run.error ? h("details", { class: "error", open: true }, h("summary", {}, "The run failed"), h("pre", {}, run.error)) : "",
