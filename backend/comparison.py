@@ -23,7 +23,6 @@ import warnings
 from typing import Any, Literal
 
 import numpy as np
-from scipy import stats
 
 Curve = tuple[np.ndarray, np.ndarray]
 """One run's learning curve: (frames, scores), equal lengths, frames strictly increasing."""
@@ -299,6 +298,10 @@ def compare_final_scores(
         result.update(statistic=0.0, p_value=1.0, effect_size=0.0)
         result["note"] = "both groups are the same constant: no difference"
         return result
+
+    # scipy when a test runs, not on import: the request schemas name these tests, and every
+    # process that loads them (each queue worker) would otherwise pay half a second for scipy.
+    from scipy import stats
 
     if test == "welch":
         if both_constant:

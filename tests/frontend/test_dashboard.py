@@ -41,6 +41,11 @@ def browser(system):
         yield session
 
 
+def _field_error(page, field: str):
+    """The error box beside a form field (the API's 4xx names the field)."""
+    return page.locator(f".field[data-field='{field}'] .field-error")
+
+
 def _points(page) -> int:
     return page.evaluate("() => (document.getElementById('curve').data || [])[5]?.x.length ?? 0")
 
@@ -81,10 +86,10 @@ def test_a_bad_value_in_the_form_shows_the_fields_error(browser):
     page.fill("[data-field='config.sigma'] input", "-1")
     page.fill("[data-field='config.policy.hidden_sizes'] input", "64, 0")
     page.click("#submit-run")
-    sigma = page.locator(".field[data-field='config.sigma'] .field-error")
+    sigma = _field_error(page, "config.sigma")
     sigma.wait_for()
     assert "greater than 0" in sigma.inner_text()
-    hidden = page.locator(".field[data-field='config.policy.hidden_sizes'] .field-error")
+    hidden = _field_error(page, "config.policy.hidden_sizes")
     assert "greater than or equal to 1" in hidden.inner_text()
     assert page.url.endswith("#/new")
     browser.screenshot("new-run-error")
@@ -146,15 +151,14 @@ def test_the_form_refuses_6e_and_shows_cross_field_errors_beside_their_fields(br
     page.fill("[data-field='config.population_size'] input", "4")
     page.fill("[data-field='config.truncation'] input", "5")
     page.click("#submit-run")
-    error = page.locator(".field[data-field='config.sigma'] .field-error")
+    error = _field_error(page, "config.sigma")
     error.wait_for()
     assert "valid number" in error.inner_text()
     assert page.url.endswith("#/new")
     sigma.fill("0.05")
     page.click("#submit-run")
-    truncation = page.locator(".field[data-field='config.truncation'] .field-error")
-    page.wait_for_function("() => document.querySelector(\".field[data-field='config.truncation']"
-                           " .field-error\").textContent.length > 0")
+    truncation = _field_error(page, "config.truncation")
+    truncation.wait_for()
     assert truncation.inner_text() == "must not exceed population_size"
     assert page.url.endswith("#/new")
     assert [e for e in browser.errors if "422" not in e] == []
