@@ -1,9 +1,17 @@
-"""Frostbite with the Nature-DQN: evaluation frames/s of 16 different nets vs random actions.
+"""Frostbite with the Nature-DQN: evaluation frames/s of different nets against random actions.
 
-Both loops drive the same preprocessed environments (noop starts, frame-skip 4 with max-pool,
-84x84 grey, 4-frame stack), one gymnasium env per slot. The baseline picks random actions; the
-engine runs one grouped convolution per conv layer and one ``baddbmm`` per dense layer over the
-16 different policies. Usage: python bench/bench_atari_eval.py [slots] [agent steps]
+One run, one machine, four loops over the same preprocessing (no-op starts, frame skip 4 with
+max-pool, 84x84 grey, 4-frame stack, sticky actions):
+
+- random actions through gymnasium (one env per slot, AtariPreprocessing): today's env setup;
+- random actions through ALE's vector env, split in two pools that alternate ``send``/``recv``
+  as the engine's two lanes do: the new env setup, and the ceiling of the new engine;
+- the engine as it was (``env.backend`` gymnasium, ``numerics`` legacy);
+- the engine as new runs get it (``ale_vector``, ``fp32``).
+
+Each engine figure is ``Evaluator.evaluate`` on 2 x slots genomes, one episode each, the
+genomes decoded beforehand (decoding is the same in both and measured by bench_decode.py).
+Usage: python bench/bench_atari_eval.py [slots] [agent steps per episode]
 """
 
 from __future__ import annotations
@@ -12,71 +20,121 @@ import worker  # noqa: F401  (first: pins torch's CPU kernels, worker/numerics.p
 
 # isort: split
 
+import json
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 import torch
 
+from worker.evolution.ale_vector import AlePool
 from worker.evolution.config import RunConfig
 from worker.evolution.envs import GymPool
-from worker.evolution.evaluation import Evaluator
+from worker.evolution.evaluation import Evaluator, _split
 from worker.evolution.genome import Genome
 
 from _markdown import table, write_section
 
-GOAL = 0.5
+GOAL = 0.75  # new engine ÷ random actions through the same vector env
+RAW = Path(__file__).resolve().parents[1] / "docs" / "results" / "atari-eval.json"
 
 
-def config_for(slots: int, steps: int) -> RunConfig:
+def config_for(slots: int, steps: int, backend: str, numerics: str) -> RunConfig:
     return RunConfig.model_validate({
-        "env": {"id": "ALE/Frostbite-v5", "max_episode_frames": steps * 4},
-        "population_size": slots, "truncation": 1, "elite_candidates": 1,
-        "eval_slots": slots, "sigma": 0.005})
+        "env": {"id": "ALE/Frostbite-v5", "max_episode_frames": steps * 4,
+                "sticky_actions": True, "backend": backend},
+        "numerics": numerics, "population_size": slots, "truncation": 1,
+        "elite_candidates": 1, "eval_slots": slots, "sigma": 0.005})
 
 
-def random_actions(config: RunConfig, slots: int, steps: int) -> float:
+def random_gymnasium(config: RunConfig, slots: int, steps: int) -> float:
     pool = GymPool(config.env, slots)
     for slot in range(slots):
         pool.start(slot, 100 + slot)
     rng = np.random.default_rng(0)
     live = np.arange(slots)
-    frames, start = 0, time.perf_counter()
+    start = time.perf_counter()
     for _ in range(steps):
         _, _, dones = pool.step(live, rng.integers(0, 18, slots))
-        frames += 4 * slots
         for slot in np.flatnonzero(dones):
             pool.start(int(slot), int(rng.integers(1 << 30)))
-    rate = frames / (time.perf_counter() - start)
+    rate = 4 * slots * steps / (time.perf_counter() - start)
     pool.close()
     return rate
 
 
-def engine(config: RunConfig, slots: int) -> tuple[float, float, int]:
+def random_vector(config: RunConfig, slots: int, steps: int) -> float:
+    """Two pools alternating send/recv, the engine's lanes without the policies."""
+    pools = [AlePool(config.env, size) for size in _split(slots, 2)]
+    rng = np.random.default_rng(0)
+    for pool in pools:
+        for slot in range(pool.size):
+            pool.start(slot, int(rng.integers(1 << 30)))
+    start = time.perf_counter()
+    for pool in pools:
+        pool.send(np.arange(pool.size), rng.integers(0, 18, pool.size))
+    for _ in range(steps):
+        for pool in pools:
+            _, _, dones = pool.receive()
+            for slot in np.flatnonzero(dones):
+                pool.start(int(slot), int(rng.integers(1 << 30)))
+            pool.send(np.arange(pool.size), rng.integers(0, 18, pool.size))
+    for pool in pools:
+        pool.receive()
+    rate = 4 * slots * steps / (time.perf_counter() - start)
+    for pool in pools:
+        pool.close()
+    return rate
+
+
+def engine(config: RunConfig, slots: int) -> tuple[float, int]:
     evaluator = Evaluator(config)
-    genomes = [Genome(i).mutate(1000 + i, 0.005, "theta") for i in range(slots)]
-    seeds = [[100 + i] for i in range(slots)]
+    genomes = [Genome(i).mutate(1000 + i, 0.005, "theta") for i in range(2 * slots)]
+    seeds = [[100 + i] for i in range(2 * slots)]
+    evaluator.decoder.policy_params(genomes)  # into the decode cache: not what is measured
     result = evaluator.evaluate(genomes, seeds)
     evaluator.close()
-    return result.frames / result.wall_s, result.frames / (result.wall_s - result.decode_s), \
-        result.frames
+    return result.frames / (result.wall_s - result.decode_s), result.frames
 
 
 def main() -> None:
     torch.set_num_threads(1)
     slots = int(sys.argv[1]) if len(sys.argv) > 1 else 16
-    steps = int(sys.argv[2]) if len(sys.argv) > 2 else 400
-    config = config_for(slots, steps)
-    baseline = random_actions(config, slots, steps)
-    ours, ours_no_decode, frames = engine(config, slots)
-    rows = [[slots, f"{frames:,}", f"{baseline:,.0f}", f"{ours:,.0f}", f"{ours_no_decode:,.0f}",
-             f"**{ours / baseline:.2f}×**", "yes" if ours / baseline >= GOAL else "no"]]
-    body = table(["slots (different nets)", "engine frames", "random actions, frames/s",
-                  "engine frames/s", "engine frames/s without decode", "engine ÷ random",
-                  f"goal ≥ {GOAL}×"], rows)
-    body += (f"\n\nEpisodes capped at {steps} agent steps ({steps * 4} frames); 1 torch thread. "
-             "The engine's figure is the whole `Evaluator.evaluate` call, including decoding "
-             f"{slots} genomes of 1,693,362 parameters each from their seeds (not cached).")
+    steps = int(sys.argv[2]) if len(sys.argv) > 2 else 500
+    old = config_for(slots, steps, "gymnasium", "legacy")
+    new = config_for(slots, steps, "ale_vector", "fp32")
+    figures = {
+        "random_gymnasium": random_gymnasium(old, slots, steps),
+        "random_vector": random_vector(new, slots, steps),
+    }
+    figures["engine_old"], frames_old = engine(old, slots)
+    figures["engine_new"], frames_new = engine(new, slots)
+    RAW.parent.mkdir(parents=True, exist_ok=True)
+    RAW.write_text(json.dumps({"slots": slots, "steps": steps, **figures,
+                               "frames_old": frames_old, "frames_new": frames_new}, indent=2))
+    random_vector_fps, random_gym_fps = figures["random_vector"], figures["random_gymnasium"]
+    ratio = figures["engine_new"] / random_vector_fps
+    rows = [
+        ["random actions", "gymnasium, 1 env per slot", "—", f"{random_gym_fps:,.0f}", "—"],
+        ["random actions", "ALE vector env, 2 pools alternating", "—",
+         f"{random_vector_fps:,.0f}", "—"],
+        ["engine as it was", "gymnasium", "legacy", f"{figures['engine_old']:,.0f}",
+         f"{figures['engine_old'] / random_gym_fps:.2f}× of gymnasium random"],
+        ["engine for new runs", "ale_vector", "fp32", f"{figures['engine_new']:,.0f}",
+         f"**{ratio:.2f}×** of vector-env random (goal ≥ {GOAL}×: "
+         f"{'met' if ratio >= GOAL else 'not met'})"],
+        ["bf16 fast profile", "—", "bf16", "not built", "see the closing note of #14"],
+    ]
+    body = table(["loop", "env backend", "numerics", "frames/s", "ratio"], rows)
+    body += (
+        f"\n\n{slots} slots of different Nature-DQNs, {2 * slots} episodes per engine figure "
+        f"capped at {steps} agent steps ({steps * 4} frames), sticky actions; 1 torch thread; "
+        "the vector env runs one emulation thread per pool, so the new engine's forward runs "
+        "while the other pool emulates (it uses two cores where the gymnasium engine uses one). "
+        f"New engine ÷ old engine: **{figures['engine_new'] / figures['engine_old']:.2f}×**. "
+        "Decoding is excluded from both (it is the same code; bench_decode.py measures it). "
+        f"Raw figures: docs/results/atari-eval.json.")
     write_section("atari-eval", "Frostbite: batched Nature-DQN evaluation", body)
 
 

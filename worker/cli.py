@@ -295,11 +295,11 @@ def _replay(args: argparse.Namespace) -> int:
     mean = sum(returns) / len(returns)
     print(f"mean return {mean:g} over {len(returns)} episodes ({result.frames} frames)")
     if recorded is not None:
-        from worker.numerics import numerics_profile
+        from worker.numerics import numerics_profile, profile_differences
 
-        here = numerics_profile()
-        if document.numerics and document.numerics != here:
-            print(f"note: recorded under {document.numerics}, replayed under {here}")
+        differences = profile_differences(document.numerics, numerics_profile())
+        for key, (then, now) in differences.items():
+            print(f"note: recorded with {key} {then}, replayed with {now}: returns may differ")
         same = recorded == returns
         print("matches the recorded validation returns" if same
               else "DIFFERS from the recorded validation returns")

@@ -24,7 +24,7 @@ CACHE_BYTES = 256 * 1024 * 1024  # each one's decode cache: ~38 Nature-DQN paren
 PHASES_KEPT = 64  # parsed phases (state + task) a worker keeps, for runs that interleave
 # The config fields an Evaluator depends on (worker/evolution/evaluation.py): all else (seed,
 # population, sigma, budgets) changes which genomes and seeds it is given, never how it plays.
-EVALUATION_FIELDS = {"env", "policy", "encoding", "hyper", "eval_slots", "device"}
+EVALUATION_FIELDS = {"env", "policy", "encoding", "hyper", "eval_slots", "device", "numerics"}
 
 
 class ParsedPhase(NamedTuple):

@@ -26,7 +26,7 @@ def test_the_sequential_rebuilt_from_the_spec_computes_what_the_engine_does(name
     params = Decoder(encoding).policy_params([Genome(3, ())])[0]
     net = torch.nn.Sequential(*(getattr(torch.nn, n)(*args) for n, *args in sequential_spec(arch)))
     net.load_state_dict(sequential_tensors(arch, params))  # strict: every name and shape fits
-    engine = PolicyBatch(arch, 1, torch.device("cpu"))
+    engine = PolicyBatch(arch, 1, torch.device("cpu"), numerics="fp32")
     engine.set_row(0, params)
     rng = np.random.default_rng(0)
     for _ in range(3):

@@ -20,6 +20,7 @@ from worker.evolution.evaluation import Evaluator
 from worker.evolution.genome import Genome
 from worker.evolution.hyper_layout import AUTO_RATIO, HyperLayout
 from worker.evolution.init_diagnostics import chunk_correlation
+from worker.numerics import cpu_vendor
 
 FIXTURES = Path(__file__).parents[1] / "fixtures" / "elites"
 SEEDS = range(5)
@@ -100,13 +101,18 @@ def test_a_config_stored_before_forms_existed_reads_as_the_relu_form_at_its_size
 
 @pytest.mark.parametrize("name", ["hne-lunarlander-relu.json", "hne-frostbite-relu.json"])
 def test_elites_written_before_forms_existed_decode_and_replay_bit_exactly(name):
-    """Written by the code of commit 251536d (``hne evolve``); digests.json holds the SHA-256 of
-    the policy weights that code decoded from each."""
+    """Written by the code of commit 251536d (``hne evolve``) on an Intel Xeon; digests.json
+    holds the SHA-256 of the policy weights decoded from each, per CPU vendor: MKL rounds the
+    hypernetwork's matrix products differently on AMD (worker/numerics.py)."""
     document = load_elite((FIXTURES / name).read_bytes())
     digest = json.loads((FIXTURES / "digests.json").read_text())[name]
+    vendor = cpu_vendor()
+    if vendor not in digest["sha256"]:
+        pytest.skip(f"no digest recorded for a {vendor} CPU")
     evaluator = Evaluator(document.config, cache_bytes=0)
     params = evaluator.decoder.policy_params([document.genome_object()])[0]
     assert params.numel() == digest["policy_params"]
-    assert hashlib.sha256(params.contiguous().numpy().tobytes()).hexdigest() == digest["sha256"]
+    assert hashlib.sha256(params.contiguous().numpy().tobytes()).hexdigest() == \
+        digest["sha256"][vendor]
     replayed = evaluator.evaluate([document.genome_object()], [document.validation.seeds])
     assert replayed.returns[0] == document.validation.returns

@@ -32,9 +32,9 @@ def _reference_mlp(params: torch.Tensor, arch, x: torch.Tensor) -> torch.Tensor:
     return x
 
 
-def _batch_of(arch, params: torch.Tensor) -> PolicyBatch:
+def _batch_of(arch, params: torch.Tensor, numerics: str = "fp32") -> PolicyBatch:
     """A batch holding one policy per row of ``params``."""
-    batch = PolicyBatch(arch, params.shape[0], torch.device("cpu"))
+    batch = PolicyBatch(arch, params.shape[0], torch.device("cpu"), numerics=numerics)
     for row in range(params.shape[0]):
         batch.set_row(row, params[row])
     return batch
@@ -56,24 +56,45 @@ def test_batched_mlp_forward_gives_each_row_its_own_policy():
     assert actions.tolist() == expected
 
 
-def test_batched_cnn_forward_matches_separate_convolutions():
+def _nature_dqns(rows: int):
     arch = build_architecture(make_atari_config())
     encoding = build_encoding(make_atari_config())
     params = torch.stack([encoding.init_vector(torch.Generator().manual_seed(s))
-                          for s in range(3)])
-    obs = np.random.default_rng(0).integers(0, 255, (3, 4, 84, 84), dtype=np.uint8)
-    batch = _batch_of(arch, params)
-    batched = batch.act(obs)
+                          for s in range(rows)])
+    obs = np.random.default_rng(0).integers(0, 255, (rows, 4, 84, 84), dtype=np.uint8)
+    return arch, params, obs
+
+
+def test_under_fp32_a_nature_dqn_row_has_the_same_bits_in_any_batch_at_any_position():
+    arch, params, obs = _nature_dqns(11)  # more than one convolution block, the last padded
+    batched = _batch_of(arch, params).forward(obs)
+    for rows in ([4], [10, 2], [0, 5, 9, 3, 1, 7, 8, 6, 2]):
+        subset = _batch_of(arch, params[rows]).forward(obs[rows])
+        assert torch.equal(subset, batched[rows])
+
+
+def test_legacy_numerics_still_picks_the_actions_of_separate_convolutions():
+    arch, params, obs = _nature_dqns(3)
+    batched = _batch_of(arch, params, "legacy").act(obs)
     for row in range(3):
-        single = PolicyBatch(arch, 1, torch.device("cpu"))
+        single = PolicyBatch(arch, 1, torch.device("cpu"), numerics="legacy")
         single.set_row(0, params[row])
         assert single.act(obs[row:row + 1])[0] == batched[row]
+
+
+def test_fp32_numerics_stores_the_wide_dense_layer_output_major_and_agrees_with_legacy():
+    arch, params, obs = _nature_dqns(3)
+    fast, legacy = _batch_of(arch, params, "fp32"), _batch_of(arch, params, "legacy")
+    assert fast.row_major == [False, False, False, True, False]  # only the 3136x512 layer
+    assert fast.blocked and not legacy.blocked
+    assert fast.weights[3].shape == (3, 512, 3136) and legacy.weights[3].shape == (3, 3136, 512)
+    assert torch.allclose(fast.forward(obs), legacy.forward(obs), rtol=1e-5, atol=1e-6)
 
 
 def test_continuous_head_maps_into_the_action_bounds():
     config = make_config(env={"id": "Pendulum-v1"})
     arch = build_architecture(config)
-    batch = PolicyBatch(arch, 4, torch.device("cpu"))
+    batch = PolicyBatch(arch, 4, torch.device("cpu"), numerics="fp32")
     for row in range(4):
         batch.set_row(row, torch.randn(arch.num_params) * 10)
     actions = batch.act(np.random.default_rng(1).normal(size=(4, 3)).astype(np.float32))

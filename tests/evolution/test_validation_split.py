@@ -42,7 +42,8 @@ def test_unset_episodes_also_follow_the_envs_measured_episode_lengths():
 
 def test_explicit_candidates_and_episodes_are_never_changed():
     for c, e in ((1, 1), (7, 2), (10, 30), (60, 500)):
-        config = RunConfig(population_size=64, elite_candidates=c, validation_episodes=e)
+        config = RunConfig(population_size=64, elite_candidates=c, validation_episodes=e,
+                           env={"backend": "gymnasium"})
         assert config.validation_split == (c, e)
         assert config.resolved().model_dump() == config.model_dump()
     only_c = RunConfig(env={"id": UNMEASURED}, population_size=256, elite_candidates=2)
@@ -51,7 +52,7 @@ def test_explicit_candidates_and_episodes_are_never_changed():
 
 def test_stored_configs_written_before_auto_keep_their_candidates_and_episodes():
     for path in FIXTURES.glob("*.json"):
-        if path.name == "digests.json":
+        if path.name in ("digests.json", "replays.json"):
             continue
         stored = json.loads(path.read_text())["config"]
         config = RunConfig.from_stored(stored)

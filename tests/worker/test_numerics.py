@@ -14,9 +14,29 @@ def _capability(code: str, env_extra: dict[str, str] | None = None) -> str:
 
 
 def test_importing_worker_pins_torch_cpu_kernels_to_avx2():
-    code = ("import worker, torch; from worker.numerics import numerics_profile; "
-            "p = numerics_profile(); print(p['cpu_capability'], p['mkl_cbwr'])")
+    code = ("import worker, torch, os; from worker.numerics import numerics_profile; "
+            "p = numerics_profile(); print(p['cpu_capability'], os.environ['MKL_CBWR'])")
     assert _capability(code) == "AVX2 AVX2"
+
+
+def test_the_profile_names_the_cpu_vendor_and_the_mkl_branch_that_really_runs():
+    from worker.numerics import cpu_vendor, numerics_profile
+
+    profile = numerics_profile()
+    assert profile["cpu_vendor"] == cpu_vendor() != ""
+    intel = profile["cpu_vendor"] == "GenuineIntel"
+    assert profile["mkl_cbwr"] == ("AVX2" if intel else "AUTO (AVX2 is for Intel CPUs only)")
+
+
+def test_profiles_differ_only_in_keys_both_record():
+    from worker.numerics import profile_differences
+
+    old = {"torch": "2.13.0+cpu", "mkl_cbwr": "AVX2"}  # written before cpu_vendor existed
+    here = {"torch": "2.13.0+cpu", "mkl_cbwr": "AUTO (AVX2 is for Intel CPUs only)",
+            "cpu_vendor": "AuthenticAMD"}
+    assert profile_differences(old, here) == {
+        "mkl_cbwr": ("AVX2", "AUTO (AVX2 is for Intel CPUs only)")}
+    assert profile_differences(here, here) == {}
 
 
 def test_this_test_process_runs_with_the_pinned_profile():

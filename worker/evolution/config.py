@@ -34,6 +34,8 @@ MAX_GENERATIONS = 1_000_000
 MAX_LAYER_WIDTH = 4096
 
 LayerWidth = Annotated[int, Field(ge=1, le=MAX_LAYER_WIDTH)]
+EnvBackend = Literal["gymnasium", "ale_vector"]
+Numerics = Literal["legacy", "fp32"]
 
 
 class _Strict(BaseModel):
@@ -67,6 +69,16 @@ class EnvConfig(_Strict):
         description="Extra keyword arguments of the environment that the allowlist permits "
         "(e.g. enable_wind for LunarLander).",
     )
+    backend: EnvBackend | None = Field(
+        None,
+        description="What simulates the episodes. 'ale_vector': Atari only, ALE's C++ vector "
+        "env (frame skip, max-pool, resize, frame stack, no-op starts and sticky actions in "
+        "C++, about twice as fast); 'gymnasium': one gymnasium env per slot with its "
+        "AtariPreprocessing wrapper, the only backend before this field existed. The two draw "
+        "no-op starts differently, so one seed gives different episodes. Unset: 'ale_vector' "
+        "for Atari, 'gymnasium' otherwise; a new run stores the value.",
+        json_schema_extra={"unset": "auto"},
+    )
 
     @property
     def step_limit(self) -> int:
@@ -99,7 +111,19 @@ class EnvConfig(_Strict):
                 raise ValueError(f"options.{key}: must be a {expected.__name__}")
         if not spec.is_atari and self.sticky_actions:
             raise ValueError("sticky_actions: only Atari environments have sticky actions")
+        if self.backend == "ale_vector" and not spec.is_atari:
+            raise ValueError("backend: 'ale_vector' simulates Atari games only; use "
+                             "'gymnasium' or leave it unset")
+        if self.backend == "ale_vector" and self.options:
+            raise ValueError("backend: 'ale_vector' takes no env options")
         return self
+
+    @property
+    def resolved_backend(self) -> EnvBackend:
+        """The backend as set, or the env's default when unset."""
+        if self.backend is not None:
+            return self.backend
+        return "ale_vector" if get_spec(self.id).is_atari else "gymnasium"
 
 
 class PolicyConfig(_Strict):
@@ -121,9 +145,11 @@ class PolicyConfig(_Strict):
 
 HyperForm = Literal["relu", "linear", "tanh"]
 DEFAULT_HYPER_FORM: HyperForm = "linear"  # measured: bench/hne_initial_policies.py
-# What an HNE config written before these fields existed meant (an absent field means the old
+# What a config written before these fields existed meant (an absent field means the old
 # behaviour): stored configs and elite documents lacking them are read with these values.
 LEGACY_HYPER = {"form": "relu", "sizing": "explicit"}
+LEGACY_ENV = {"backend": "gymnasium"}
+LEGACY_RUN = {"numerics": "legacy"}
 PAPER_Z_DIM, PAPER_HYPER_HIDDEN, PAPER_HYPER_CHUNK = 32, (128, 128), 256
 
 
@@ -199,11 +225,12 @@ def upgrade_stored(data: Any) -> Any:
     added since it was written get the values that mean what it meant then."""
     if not isinstance(data, dict):
         return data  # not a config: validation names what is wrong
-    hyper = data.get("hyper", {})
-    if not isinstance(hyper, dict):
-        return data
-    missing = {k: v for k, v in LEGACY_HYPER.items() if k not in hyper}
-    return {**data, "hyper": {**hyper, **missing}} if missing else data
+    upgraded = {**{k: v for k, v in LEGACY_RUN.items() if k not in data}, **data}
+    for section, legacy in (("hyper", LEGACY_HYPER), ("env", LEGACY_ENV)):
+        part = data.get(section, {})
+        if isinstance(part, dict):  # else validation names what is wrong
+            upgraded[section] = {**{k: v for k, v in legacy.items() if k not in part}, **part}
+    return upgraded
 
 
 class RunConfig(_Strict):
@@ -288,6 +315,14 @@ class RunConfig(_Strict):
         description="Where the batched forward runs. Decoding is always on the CPU; 'cuda' "
         "needs a GPU and gives device-specific returns.",
     )
+    numerics: Numerics = Field(
+        "fp32",
+        description="How the batched forward computes, part of every return. 'fp32': float32; "
+        "a wide dense layer (the Nature-DQN's 3136x512) is one matrix-vector product per "
+        "policy on weights stored output-major, 1.5x faster than 'legacy'. 'legacy': every "
+        "dense layer through one batched matrix product, the only profile before this field "
+        "existed; it rounds differently, so a run's returns belong to its profile.",
+    )
 
     @model_validator(mode="after")
     def _consistent(self) -> Self:
@@ -311,11 +346,11 @@ class RunConfig(_Strict):
         return (self.elite_candidates or auto_c, self.validation_episodes or auto_e)
 
     def resolved(self) -> RunConfig:
-        """The config a new run stores: C and E given their values, and an env with a default
-        episode cap given it, so that a stored run never depends on a rule of a later
-        version (``from_stored`` reads a stored config as it is)."""
+        """The config a new run stores: C and E given their values, the env's backend, and an
+        env with a default episode cap given it, so that a stored run never depends on a rule
+        of a later version (``from_stored`` reads a stored config as it is)."""
         c, e = self.validation_split
-        env = self.env
+        env = self.env.model_copy(update={"backend": self.env.resolved_backend})
         cap = get_spec(env.id).default_episode_frames
         if env.max_episode_frames is None and cap is not None:
             env = env.model_copy(update={"max_episode_frames": cap})

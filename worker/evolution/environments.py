@@ -7,6 +7,7 @@ A run can never name an arbitrary gymnasium id or import path: only the ids belo
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass, field
 from typing import Literal
 
@@ -39,6 +40,7 @@ class EnvSpec:
     # Keyword arguments of gymnasium.make that a run may set, with their Python types.
     options: dict[str, type] = field(default_factory=dict)
     description: str = ""
+    rom: str | None = None  # Atari: the ROM's name in ale_py (snake case), for its vector env
 
     @property
     def is_atari(self) -> bool:
@@ -52,6 +54,7 @@ class EnvSpec:
 
 def _atari(game: str, n_actions: int, description: str) -> EnvSpec:
     return EnvSpec(
+        rom=re.sub(r"(?<!^)(?=[A-Z])", "_", game).lower(),  # MsPacman -> ms_pacman
         id=f"ALE/{game}-v5",
         family="atari",
         observation_shape=(ATARI_FRAME_STACK, ATARI_SCREEN_SIZE, ATARI_SCREEN_SIZE),

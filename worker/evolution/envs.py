@@ -4,7 +4,8 @@ An ``EnvPool`` is a fixed number of slots; the evaluator starts an episode in a 
 seed and steps any subset of slots together. Every episode depends only on its seed and the
 actions it receives, never on what runs in the other slots. ``GymPool`` holds one gymnasium env
 per slot; ``CartPolePool`` drives gymnasium's numpy-vectorised ``CartPoleVectorEnv`` and starts
-each slot in exactly the state that ``CartPole-v1``'s ``reset(seed)`` would (a test checks it).
+each slot in exactly the state that ``CartPole-v1``'s ``reset(seed)`` would (a test checks it);
+``AlePool`` (ale_vector.py) is ALE's C++ vector env, the ``ale_vector`` backend of Atari runs.
 """
 
 from __future__ import annotations
@@ -36,7 +37,8 @@ def episode_step_limit(config: EnvConfig) -> int:
 
 
 def make_env(config: EnvConfig, render_mode: str | None = None) -> gym.Env:
-    """One environment exactly as evaluation sees it (Atari: DQN preprocessing, 4-frame stack)."""
+    """One environment as the ``gymnasium`` backend's evaluation sees it (Atari: DQN
+    preprocessing, 4-frame stack); an ``ale_vector`` run plays in ``make_pool``'s pool."""
     spec = get_spec(config.id)
     kwargs: dict[str, Any] = dict(config.options)
     if render_mode is not None:
@@ -75,10 +77,31 @@ class EnvPool(Protocol):
         """Step the given slots; their observations, rewards and done flags."""
         ...
 
+    def send(self, slots: np.ndarray, actions: np.ndarray) -> None:
+        """``step`` in two halves, so that a pool that emulates in threads of its own
+        (``AlePool``) works while the caller computes another pool's actions."""
+        ...
+
+    def receive(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]: ...
+
     def close(self) -> None: ...
 
 
-class GymPool:
+class _Synchronous:
+    """``send`` keeps the actions and ``receive`` steps: for pools that step in the caller."""
+
+    _pending: tuple[np.ndarray, np.ndarray] | None = None
+
+    def send(self, slots: np.ndarray, actions: np.ndarray) -> None:
+        self._pending = (slots, actions)
+
+    def receive(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        slots, actions = self._pending
+        self._pending = None
+        return self.step(slots, actions)
+
+
+class GymPool(_Synchronous):
     """One gymnasium environment per slot."""
 
     def __init__(self, config: EnvConfig, size: int) -> None:
@@ -104,7 +127,7 @@ class GymPool:
             env.close()
 
 
-class CartPolePool:
+class CartPolePool(_Synchronous):
     """``CartPoleVectorEnv`` with per-slot seeded starts; same episodes as ``CartPole-v1``.
 
     Stepping a subset of slots gathers their state into a vector env of that size, steps it and
@@ -160,7 +183,12 @@ class CartPolePool:
 
 
 def make_pool(config: EnvConfig, size: int, vectorised: bool = True) -> EnvPool:
-    """The fastest pool for the env; ``vectorised=False`` forces one gymnasium env per slot."""
+    """The pool of the env's backend: ALE's vector env for ``ale_vector``; else the fastest
+    gymnasium pool (``vectorised=False`` forces one gymnasium env per slot, same episodes)."""
+    if config.resolved_backend == "ale_vector":
+        from .ale_vector import AlePool
+
+        return AlePool(config, size)
     if vectorised and config.id == "CartPole-v1" and not config.options:
         return CartPolePool(config, size)
     return GymPool(config, size)

@@ -1,11 +1,13 @@
 """Batched evaluation: many episodes of many different policies, stepped together.
 
-The episodes of a chunk wait in a queue; up to ``eval_slots`` run at once. Each step is one
-batched forward over all live slots (``PolicyBatch.act``) and one step of the env pool. A slot
-whose episode ends takes the next queued episode, with that individual's weights copied into its
-row; once the queue is empty, finished rows are compacted away so the forward shrinks with the
-work. An episode's return depends only on its genome and its seed: evaluating a chunk twice, in
-other chunk sizes or with other slot counts, gives the same numbers (tests pin this).
+The episodes of a chunk wait in a queue; up to ``eval_slots`` run at once, in one or two lanes
+(``_Lane``: a pool and its policy rows). Each step of a lane is one batched forward over its
+live slots (``PolicyBatch.act``) and one step of its pool. A slot whose episode ends takes the
+next queued episode, with that individual's weights copied into its row; once the queue is
+empty, finished rows are compacted away so the forward shrinks with the work. An episode's
+return depends only on its genome and its seed: evaluating a chunk twice, in other chunk sizes
+or with other slot counts, gives the same numbers (tests pin this; for Atari under the
+``fp32`` numerics only, see policies.py).
 """
 
 from __future__ import annotations
@@ -74,16 +76,16 @@ class Evaluator:
         self.decoder = Decoder(self.encoding, ParameterCache(cache_bytes) if cache_bytes else None)
         self.device = resolve_device(config.device)
         self._vectorised = vectorised_env
-        self._pools: dict[int, EnvPool] = {}
+        self._pools: dict[tuple[int, int], EnvPool] = {}
 
     @property
     def architecture(self):
         return self.encoding.architecture
 
-    def _pool(self, size: int) -> EnvPool:
-        pool = self._pools.get(size)
+    def _pool(self, lane: int, size: int) -> EnvPool:
+        pool = self._pools.get((lane, size))
         if pool is None:
-            pool = self._pools[size] = make_pool(self.config.env, size, self._vectorised)
+            pool = self._pools[(lane, size)] = make_pool(self.config.env, size, self._vectorised)
         return pool
 
     def evaluate(self, genomes: list[Genome], seeds: list[list[int]],
@@ -116,59 +118,33 @@ class Evaluator:
     def _run_queue(self, params: torch.Tensor, q_genome: np.ndarray, q_seed: list[int],
                    ep_return: np.ndarray, ep_length: np.ndarray,
                    should_stop: Callable[[], bool] | None = None) -> None:
-        """Run every queued episode to its end; accumulate returns and lengths in place."""
+        """Run every queued episode to its end; accumulate returns and lengths in place.
+
+        The slots are split into lanes, one pool each. A pool that emulates in threads of its
+        own (ALE's vector env) gets two: while one lane's pool steps, the other's policies
+        choose their actions, so emulation and the forward overlap (+25-30% measured in the
+        issue that brought them). Which lane or slot an episode lands in changes nothing."""
         next_check = time.monotonic() + STOP_CHECK_S
-        n_queue = len(q_seed)
-        n_slots = min(self.config.eval_slots, n_queue)
-        pool = self._pool(n_slots)
-        policy = PolicyBatch(self.architecture, n_slots, self.device)
-        # Row r of the policy batch runs queued episode row_episode[r] in env slot row_slot[r].
-        row_slot = np.arange(n_slots)
-        row_episode = np.arange(n_slots)
-        obs = np.zeros((n_slots, *self.spec.observation_shape),
-                       dtype=np.uint8 if self.spec.is_atari else np.float32)
-        for row in range(n_slots):
-            obs[row] = pool.start(row, q_seed[row])
-            policy.set_row(row, params[q_genome[row]])
-        next_episode = n_slots
-        alive = np.ones(n_slots, dtype=bool)
-        live = np.arange(n_slots)  # rows whose episode still runs; dead rows wait to be compacted
-        while True:
-            if should_stop is not None and time.monotonic() >= next_check:
-                if should_stop():
-                    raise EvaluationInterrupted("the caller asked the evaluation to stop")
-                next_check = time.monotonic() + STOP_CHECK_S
-            actions = policy.act(obs)
-            all_live = len(live) == len(alive)
-            new_obs, rewards, dones = pool.step(row_slot if all_live else row_slot[live],
-                                                actions if all_live else actions[live])
-            episodes = row_episode if all_live else row_episode[live]
-            if all_live:
-                obs[:] = new_obs
-            else:
-                obs[live] = new_obs
-            ep_return[episodes] += rewards
-            ep_length[episodes] += 1
-            if not dones.any():
-                continue
-            finished = live[dones]
-            refill = finished[: max(0, n_queue - next_episode)]
-            for row in refill:
-                row_episode[row] = next_episode
-                obs[row] = pool.start(int(row_slot[row]), q_seed[next_episode])
-                policy.set_row(int(row), params[q_genome[next_episode]])
-                next_episode += 1
-            if len(refill) == len(finished):
-                continue
-            alive[finished[len(refill):]] = False  # the queue is empty: these rows are done
-            live = np.flatnonzero(alive)
-            if len(live) == 0:
-                return
-            if len(live) <= len(alive) // 2:  # compact, so the forward shrinks with the work
-                policy.keep_rows(live)
-                row_slot, row_episode, obs = row_slot[live], row_episode[live], obs[live]
-                alive = np.ones(len(live), dtype=bool)
-                live = np.arange(len(live))
+        n_slots = min(self.config.eval_slots, len(q_seed))
+        n_lanes = 2 if self.config.env.resolved_backend == "ale_vector" and n_slots >= 2 else 1
+        queue = _Queue(params, q_genome, q_seed)
+        lanes = [_Lane(self._pool(lane, size), self.architecture, self.spec, self.device,
+                       self.config.numerics, queue)
+                 for lane, size in enumerate(_split(n_slots, n_lanes))]
+        for lane in lanes:
+            lane.send()
+        while lanes:
+            for lane in list(lanes):
+                if should_stop is not None and time.monotonic() >= next_check:
+                    if should_stop():
+                        for other in lanes:
+                            other.drain()
+                        raise EvaluationInterrupted("the caller asked the evaluation to stop")
+                    next_check = time.monotonic() + STOP_CHECK_S
+                if lane.receive(queue, ep_return, ep_length):
+                    lane.send()
+                else:
+                    lanes.remove(lane)
 
     def diagnostics(self, genome: Genome, with_direct_init: bool = False) -> dict:
         """Weight statistics and layer scales of one genome, for its generation report."""
@@ -189,3 +165,104 @@ class Evaluator:
         for pool in self._pools.values():
             pool.close()
         self._pools.clear()
+
+
+def _split(n: int, parts: int) -> list[int]:
+    """``n`` slots in ``parts`` lanes as even as can be."""
+    return [n // parts + (i < n % parts) for i in range(parts)]
+
+
+class _Queue:
+    """The episodes still to start, in order; episode q is genome q_genome[q]'s, seed q_seed[q]."""
+
+    def __init__(self, params: torch.Tensor, q_genome: np.ndarray, q_seed: list[int]) -> None:
+        self.params, self.q_genome, self.q_seed = params, q_genome, q_seed
+        self.next = 0
+
+    def take(self) -> int | None:
+        if self.next == len(self.q_seed):
+            return None
+        self.next += 1
+        return self.next - 1
+
+
+class _Lane:
+    """One pool's slots and the policy rows that drive them.
+
+    Row r of the policy batch runs queued episode row_episode[r] in slot row_slot[r]. A row
+    whose episode ends takes the next queued episode, with that genome's weights copied in;
+    once the queue is empty, finished rows are compacted away so the forward shrinks with the
+    work."""
+
+    def __init__(self, pool: EnvPool, arch, spec, device: torch.device, numerics: str,
+                 queue: _Queue) -> None:
+        n = pool.size
+        self.pool = pool
+        self.policy = PolicyBatch(arch, n, device, numerics=numerics)
+        self.row_slot = np.arange(n)
+        self.row_episode = np.zeros(n, dtype=np.int64)
+        self.obs = np.zeros((n, *spec.observation_shape),
+                            dtype=np.uint8 if spec.is_atari else np.float32)
+        self.alive = np.ones(n, dtype=bool)
+        self.live = np.arange(n)  # rows whose episode still runs; dead rows wait for compaction
+        self._sent = False
+        for row in range(n):
+            self._begin(row, queue.take(), queue)
+
+    def _begin(self, row: int, q: int, queue: _Queue) -> None:
+        self.row_episode[row] = q
+        self.obs[row] = self.pool.start(int(self.row_slot[row]), queue.q_seed[q])
+        self.policy.set_row(row, queue.params[queue.q_genome[q]])
+
+    def _all_live(self) -> bool:
+        return len(self.live) == len(self.alive)
+
+    def send(self) -> None:
+        """Choose every live row's action and start the pool's step."""
+        actions = self.policy.act(self.obs)
+        if self._all_live():
+            self.pool.send(self.row_slot, actions)
+        else:
+            self.pool.send(self.row_slot[self.live], actions[self.live])
+        self._sent = True
+
+    def drain(self) -> None:
+        """Wait for a step in flight, so the pool can be used again."""
+        if self._sent:
+            self.pool.receive()
+            self._sent = False
+
+    def receive(self, queue: _Queue, ep_return: np.ndarray, ep_length: np.ndarray) -> bool:
+        """Finish the step: count rewards, start queued episodes where episodes ended; False
+        once every row's episode has ended and the queue is empty."""
+        new_obs, rewards, dones = self.pool.receive()
+        self._sent = False
+        all_live, live = self._all_live(), self.live
+        episodes = self.row_episode if all_live else self.row_episode[live]
+        if all_live:
+            self.obs[:] = new_obs
+        else:
+            self.obs[live] = new_obs
+        ep_return[episodes] += rewards
+        ep_length[episodes] += 1
+        if not dones.any():
+            return True
+        for row in live[dones]:
+            q = queue.take()
+            if q is None:
+                self.alive[row] = False  # the queue is empty: this row is done
+            else:
+                self._begin(int(row), q, queue)
+        if self.alive.all():
+            return True
+        self.live = np.flatnonzero(self.alive)
+        if len(self.live) == 0:
+            return False
+        if len(self.live) <= len(self.alive) // 2:  # compact, so the forward shrinks
+            keep = self.live
+            self.policy.keep_rows(keep)
+            self.row_slot, self.row_episode = self.row_slot[keep], self.row_episode[keep]
+            self.obs = self.obs[keep]
+            self.alive = np.ones(len(keep), dtype=bool)
+            self.live = np.arange(len(keep))
+        return True

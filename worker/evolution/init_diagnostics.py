@@ -21,7 +21,7 @@ import numpy as np
 import torch
 
 from .architecture import PolicyArchitecture
-from .config import EnvConfig
+from .config import EnvConfig, Numerics
 from .envs import make_env
 from .evaluation import Evaluator
 from .genome import Genome
@@ -61,9 +61,9 @@ def chunk_correlation(weights: torch.Tensor, size: int) -> float:
 
 
 def probe(architecture: PolicyArchitecture, params: torch.Tensor, observations: np.ndarray,
-          chunk: int) -> PolicyProbe:
+          chunk: int, numerics: Numerics = "fp32") -> PolicyProbe:
     """Show one policy (its flat weights) every observation and measure it."""
-    policy = PolicyBatch(architecture, 1, torch.device("cpu"))
+    policy = PolicyBatch(architecture, 1, torch.device("cpu"), numerics=numerics)
     policy.set_row(0, params)
     actions, layers = [], []
     for observation in observations:
@@ -87,7 +87,9 @@ def probe(architecture: PolicyArchitecture, params: torch.Tensor, observations: 
 def observations(config: EnvConfig, seed: int, count: int, every: int = PROBE_EVERY
                  ) -> np.ndarray:
     """``count`` observations from random-action play (env and action draws seeded by
-    ``seed``), every ``every``-th step, resetting when episodes end."""
+    ``seed``), every ``every``-th step, resetting when episodes end. Atari screens come from
+    the gymnasium wrappers whatever the run's backend: the probe describes the initial
+    policies, and both backends preprocess frames the same way (cv2's INTER_AREA resize)."""
     env = make_env(config)
     env.action_space.seed(seed)
     try:
@@ -122,7 +124,8 @@ def initial_policies(evaluator: Evaluator, genomes: list[Genome], run_seed: int,
     screens = observations(config.env, env_seed(run_seed, PURPOSE_DIAGNOSTICS), count)
     probed = genomes[:PROBED_POLICIES]
     params = evaluator.decoder.policy_params(probed)
-    found = [probe(arch, params[i], screens, chunk) for i in range(len(probed))]
+    found = [probe(arch, params[i], screens, chunk, config.numerics)
+             for i in range(len(probed))]
     layers = [LayerProbe(name=layer.name,
                          chunk_correlation=_median([f.chunk_correlation[i] for f in found]),
                          mean_abs_preactivation=statistics.median(

@@ -3,6 +3,19 @@
 ``PolicyBatch`` holds the weights of many *different* policies side by side so that one step of
 all their episodes is one batched matrix product per dense layer (``baddbmm``) and one grouped
 convolution per conv layer, never a Python loop over individuals.
+
+Under the ``fp32`` numerics (``RunConfig.numerics``), the default of new runs, two things
+change, both measured on the Nature-DQN with 16 policies and 1 thread:
+
+- A grouped convolution over k rows rounds differently for different k (oneDNN picks its
+  kernel by shape), so under ``legacy`` a policy's outputs depend on how many others share its
+  batch, and its return can depend on the chunk it ran in. ``fp32`` runs every convolution in
+  blocks of exactly ``CONV_BLOCK`` rows, the last one padded with zeros: one shape, one kernel,
+  and a row's bits are the same in any batch, at any position (tests pin it); 5.6 ms against
+  5.0 ms.
+- A wide dense layer is stored output-major and computed as one matrix-vector product per row:
+  streaming each policy's contiguous rows once beats the batched product on a layer that is all
+  memory traffic (3136x512: 4.9 ms against 7.7 ms), and the loop costs nothing there.
 """
 
 from __future__ import annotations
@@ -12,6 +25,12 @@ import torch
 import torch.nn.functional as F
 
 from .architecture import PolicyArchitecture, build_architecture
+from .config import Numerics
+
+# Under ``fp32``, dense layers of at least this many weights are one matrix-vector product per
+# row: below it the per-call overhead of a loop over rows outweighs what the layout saves.
+ROW_MAJOR_MIN_WEIGHTS = 1 << 18
+CONV_BLOCK = 8  # rows per convolution under ``fp32``: 2: 7.7 ms, 4: 6.3, 8: 5.6, 16: 5.2
 
 __all__ = ["PolicyArchitecture", "PolicyBatch", "build_architecture", "init_std_vector"]
 
@@ -27,12 +46,18 @@ def init_std_vector(arch: PolicyArchitecture) -> torch.Tensor:
 class PolicyBatch:
     """The weights of up to ``capacity`` different policies, one row each, and their forward."""
 
-    def __init__(self, arch: PolicyArchitecture, capacity: int, device: torch.device) -> None:
+    def __init__(self, arch: PolicyArchitecture, capacity: int, device: torch.device, *,
+                 numerics: Numerics) -> None:
         self.arch = arch
         self.device = device
         self._offsets = arch.offsets()
-        self.weights = [torch.zeros((capacity, *layer.weight_shape), device=device)
-                        for layer in arch.layers]
+        # Layers stored output-major, (out, in) per row, and computed row by row.
+        self.blocked = numerics == "fp32"
+        self.row_major = [numerics == "fp32" and layer.kind == "dense"
+                          and layer.weight_size >= ROW_MAJOR_MIN_WEIGHTS for layer in arch.layers]
+        self.weights = [torch.zeros((capacity, *(layer.weight_shape[::-1] if by_row
+                                                 else layer.weight_shape)), device=device)
+                        for layer, by_row in zip(arch.layers, self.row_major, strict=True)]
         self.biases = [torch.zeros((capacity, layer.n_out), device=device)
                        for layer in arch.layers]
 
@@ -42,9 +67,11 @@ class PolicyBatch:
 
     def set_row(self, row: int, params: torch.Tensor) -> None:
         """Copy one policy's flat parameters into ``row``."""
-        for layer, (w0, b0, end), w, b in zip(self.arch.layers, self._offsets, self.weights,
-                                               self.biases, strict=True):
-            w[row].copy_(params[w0:b0].view(layer.weight_shape))
+        for layer, (w0, b0, end), w, b, by_row in zip(
+                self.arch.layers, self._offsets, self.weights, self.biases, self.row_major,
+                strict=True):
+            weights = params[w0:b0].view(layer.weight_shape)
+            w[row].copy_(weights.t() if by_row else weights)
             b[row].copy_(params[b0:end])
 
     def keep_rows(self, rows: np.ndarray) -> None:
@@ -68,14 +95,14 @@ class PolicyBatch:
         x = x.float() / 255.0 if x.dtype == torch.uint8 else x.float()
         k = x.shape[0]
         n_layers = len(self.arch.layers)
-        for i, (layer, w, b) in enumerate(zip(self.arch.layers, self.weights, self.biases,
-                                               strict=True)):
-            if layer.kind == "conv":
-                channels = x.shape[1]
-                y = F.conv2d(x.reshape(1, k * channels, *x.shape[2:]),
-                             w.reshape(k * layer.n_out, *layer.weight_shape[1:]),
-                             b.reshape(-1), stride=layer.stride, groups=k)
-                x = y.view(k, layer.n_out, *y.shape[2:])
+        for i, (layer, w, b, by_row) in enumerate(zip(self.arch.layers, self.weights,
+                                                       self.biases, self.row_major, strict=True)):
+            if layer.kind == "conv" and self.blocked:
+                x = _conv_blocks(x, w[:k], b[:k], layer.stride)
+            elif layer.kind == "conv":
+                x = _conv(x, w, b, layer.stride)
+            elif by_row:
+                x = _dense_by_row(x.reshape(k, -1), w, b)
             else:
                 x = _dense(x.reshape(k, -1), w, b)
             if pre_activations is not None:
@@ -89,6 +116,29 @@ class PolicyBatch:
             return out.argmax(dim=1).cpu().numpy()
         low, high = self.arch.action_low, self.arch.action_high
         return (low + (torch.tanh(out) + 1.0) * (0.5 * (high - low))).cpu().numpy()
+
+
+def _conv(x: torch.Tensor, w: torch.Tensor, b: torch.Tensor, stride: int) -> torch.Tensor:
+    """Row r: ``conv2d(x[r], w[r]) + b[r]``, as one convolution of k groups."""
+    k, channels = x.shape[:2]
+    y = F.conv2d(x.reshape(1, k * channels, *x.shape[2:]), w.reshape(-1, *w.shape[2:]),
+                 b.reshape(-1), stride=stride, groups=k)
+    return y.view(k, w.shape[1], *y.shape[2:])
+
+
+def _conv_blocks(x: torch.Tensor, w: torch.Tensor, b: torch.Tensor, stride: int
+                 ) -> torch.Tensor:
+    """``_conv`` in blocks of exactly ``CONV_BLOCK`` rows, the last padded with zero rows: every
+    call has the same shape, so a row's result cannot depend on the rows beside it."""
+    k = x.shape[0]
+    pad = -k % CONV_BLOCK
+    if pad:
+        x = torch.cat([x, x.new_zeros((pad, *x.shape[1:]))])
+        w = torch.cat([w, w.new_zeros((pad, *w.shape[1:]))])
+        b = torch.cat([b, b.new_zeros((pad, *b.shape[1:]))])
+    blocks = [_conv(x[i:i + CONV_BLOCK], w[i:i + CONV_BLOCK], b[i:i + CONV_BLOCK], stride)
+              for i in range(0, k + pad, CONV_BLOCK)]
+    return torch.cat(blocks)[:k]
 
 
 NARROW = 8  # layers with at most this many inputs skip the batched matmul
@@ -110,3 +160,12 @@ def _dense(x: torch.Tensor, w: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
         return y
     return torch.baddbmm(b.unsqueeze(1), x.unsqueeze(1), w).squeeze(1)
 
+
+
+def _dense_by_row(x: torch.Tensor, w: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
+    """Row r: ``w[r] @ x[r] + b[r]`` with ``w`` output-major (k, out, in): k independent
+    matrix-vector products, so a row's result cannot depend on the others (tests pin it)."""
+    y = torch.empty_like(b)
+    for r in range(x.shape[0]):
+        torch.addmv(b[r], w[r], x[r], out=y[r])
+    return y

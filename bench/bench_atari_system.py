@@ -1,0 +1,128 @@
+"""Frostbite through the whole system: `hne up` with 1 and 2 workers, today's code against a
+checkout of an earlier commit, in one run on one machine.
+
+Each configuration starts `hne up --workers W` in a directory of its own (embedded Redis and
+SQLite), submits the same Deep GA run through the REST API with fields both versions know (so
+each uses its own defaults for new runs: the old code gymnasium and one batched product, the new
+code ALE's vector env and the fp32 numerics) and waits for it to finish. Training frames/s is
+the run's frames (validation included) over the time from its start to its end.
+
+Usage: python bench/bench_atari_system.py [baseline commit] [generations]
+"""
+
+from __future__ import annotations
+
+import worker  # noqa: F401  (first: pins torch's CPU kernels, worker/numerics.py)
+
+# isort: split
+
+import io
+import json
+import os
+import subprocess
+import sys
+import tarfile
+import tempfile
+from contextlib import contextmanager
+from datetime import datetime
+from pathlib import Path
+
+import httpx
+
+from harness.processes import free_port, stop, wait_for, wait_healthy
+
+from _markdown import table, write_section
+
+ROOT = Path(__file__).resolve().parents[1]
+RAW = ROOT / "docs" / "results" / "atari-system.json"
+GOAL = 2.0  # frames/s per worker, new ÷ old
+UBER_PER_CORE = 386  # Such et al.: 1B frames in ~1 h on 720 cores
+DEFAULT_BASELINE = "fc8d5a1"
+
+
+def run_body(generations: int) -> dict:
+    return {"name": "bench-atari-system", "config": {
+        "env": {"id": "ALE/Frostbite-v5", "sticky_actions": True, "max_episode_frames": 4000},
+        "population_size": 64, "truncation": 8, "sigma": 0.005, "max_generations": generations,
+        "chunk_size": 32, "eval_slots": 16, "seed": 5}}
+
+
+def checkout(commit: str, into: Path) -> Path:
+    """The tree of ``commit`` as plain files (git archive: no worktree metadata left behind)."""
+    archive = subprocess.run(["git", "archive", commit], cwd=ROOT, check=True,
+                             capture_output=True).stdout
+    with tarfile.open(fileobj=io.BytesIO(archive)) as tar:
+        tar.extractall(into, filter="data")
+    return into
+
+
+@contextmanager
+def system(tree: Path, workers: int, directory: Path):
+    port = free_port()
+    env = {k: v for k, v in os.environ.items() if k not in ("REDIS_URL", "DATABASE_URL")}
+    env["PYTHONPATH"] = str(tree)  # ahead of the editable install of this checkout
+    log = (directory / "up.log").open("wb")
+    process = subprocess.Popen([sys.executable, "-m", "worker.cli", "up", "--port", str(port),
+                                "--workers", str(workers)], cwd=directory, env=env,
+                               stdout=log, stderr=subprocess.STDOUT)
+    try:
+        wait_healthy(f"http://127.0.0.1:{port}/api/v1", timeout=120)
+        with httpx.Client(base_url=f"http://127.0.0.1:{port}/api/v1", timeout=30) as client:
+            yield client
+    finally:
+        stop(process, timeout=60)
+        log.close()
+
+
+def measure(tree: Path, workers: int, generations: int) -> dict:
+    with tempfile.TemporaryDirectory() as tmp, system(tree, workers, Path(tmp)) as api:
+        created = api.post("/runs", json=run_body(generations))
+        assert created.status_code == 201, created.text
+        run_id = created.json()["id"]
+        run = wait_for(lambda: (r := api.get(f"/runs/{run_id}").json())["status"]
+                       in ("completed", "failed", "cancelled") and r, timeout=3600)
+        assert run["status"] == "completed", run
+        wall = (datetime.fromisoformat(run["finished_at"])
+                - datetime.fromisoformat(run["started_at"])).total_seconds()
+        return {"workers": workers, "frames": run["frames_total"], "wall_s": wall,
+                "fps": run["frames_total"] / wall,
+                "backend": run["config"]["env"].get("backend", "(field absent: gymnasium)"),
+                "numerics": run["config"].get("numerics", "(field absent: legacy)")}
+
+
+def main() -> None:
+    baseline = sys.argv[1] if len(sys.argv) > 1 else DEFAULT_BASELINE
+    generations = int(sys.argv[2]) if len(sys.argv) > 2 else 2
+    results: dict[str, list[dict]] = {"old": [], "new": []}
+    with tempfile.TemporaryDirectory() as tmp:
+        old_tree = checkout(baseline, Path(tmp) / "old")
+        for workers in (1, 2):
+            results["old"].append(measure(old_tree, workers, generations))
+            results["new"].append(measure(ROOT, workers, generations))
+    RAW.parent.mkdir(parents=True, exist_ok=True)
+    RAW.write_text(json.dumps({"baseline": baseline, "generations": generations, **results},
+                              indent=2))
+    cores = os.cpu_count() or 1
+    rows = []
+    for old, new in zip(results["old"], results["new"], strict=True):
+        w = old["workers"]
+        ratio = (new["fps"] / w) / (old["fps"] / w)
+        for name, r in ((f"`{baseline}`", old), ("this commit", new)):
+            rows.append([name, w, r["backend"], r["numerics"], f"{r['frames']:,}",
+                         f"{r['wall_s']:.0f}", f"{r['fps']:,.0f}", f"{r['fps'] / w:,.0f}",
+                         f"{r['fps'] / cores:,.0f}"])
+        rows.append(["**new ÷ old**", w, "", "", "", "", "", f"**{ratio:.2f}×** "
+                     f"(goal ≥ {GOAL}×: {'met' if ratio >= GOAL else 'not met'})", ""])
+    body = table(["code", "workers", "env backend", "numerics", "training frames", "wall s",
+                  "frames/s", "frames/s per worker", f"frames/s per core ({cores} cores)"],
+                 rows)
+    body += (f"\n\nThe same run through `hne up` (embedded Redis, SQLite): Frostbite, sticky "
+             f"actions, N = 64 in 2 chunks of 32, 16 eval slots, episodes capped at 4,000 "
+             f"frames, {generations} generations, C and E by each version's rule. Such et al.'s "
+             f"CPU Deep GA: ≈ {UBER_PER_CORE} frames/s per core (1B frames in ~1 h on 720 "
+             "cores). Raw figures: docs/results/atari-system.json.")
+    write_section("atari-system", "Frostbite through the whole system (`hne up`)", body)
+
+
+if __name__ == "__main__":
+    main()
