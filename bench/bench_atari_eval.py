@@ -31,7 +31,7 @@ import torch
 from worker.evolution.ale_vector import AlePool
 from worker.evolution.config import RunConfig
 from worker.evolution.envs import GymPool
-from worker.evolution.evaluation import Evaluator, _split
+from worker.evolution.evaluation import Evaluator
 from worker.evolution.genome import Genome
 
 from _markdown import table, write_section
@@ -66,7 +66,7 @@ def random_gymnasium(config: RunConfig, slots: int, steps: int) -> float:
 
 def random_vector(config: RunConfig, slots: int, steps: int) -> float:
     """Two pools alternating send/recv, the engine's lanes without the policies."""
-    pools = [AlePool(config.env, size) for size in _split(slots, 2)]
+    pools = [AlePool(config.env, size) for size in (slots // 2, slots - slots // 2)]
     rng = np.random.default_rng(0)
     for pool in pools:
         for slot in range(pool.size):
@@ -93,6 +93,7 @@ def engine(config: RunConfig, slots: int) -> tuple[float, int]:
     genomes = [Genome(i).mutate(1000 + i, 0.005, "theta") for i in range(2 * slots)]
     seeds = [[100 + i] for i in range(2 * slots)]
     evaluator.decoder.policy_params(genomes)  # into the decode cache: not what is measured
+    evaluator.prepare(len(seeds))  # nor is building the env pools (a worker keeps them)
     result = evaluator.evaluate(genomes, seeds)
     evaluator.close()
     return result.frames / (result.wall_s - result.decode_s), result.frames

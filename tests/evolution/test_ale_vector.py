@@ -121,3 +121,28 @@ def test_an_atari_elite_written_before_backends_existed_replays_its_recorded_ret
                                                    document.test.seeds])
     assert result.returns == [document.validation.returns, document.test.returns]
     evaluator.close()
+
+
+def test_slots_started_together_in_any_order_play_the_episodes_of_their_own_seeds():
+    config = make_atari_config().env
+    pool, alone = AlePool(config, 4), AlePool(config, 1)
+    try:
+        first = pool.start_many(np.array([3, 0, 2]), [30, 10, 20])
+        for row, seed in enumerate((30, 10, 20)):
+            assert np.array_equal(first[row], alone.start(0, seed))
+    finally:
+        pool.close()
+        alone.close()
+
+
+def test_a_stopped_evaluation_leaves_its_lanes_reusable_with_the_same_results(monkeypatch):
+    from worker.evolution import evaluation
+    from worker.evolution.exceptions import EvaluationInterrupted
+
+    monkeypatch.setattr(evaluation, "STOP_CHECK_S", 0.0)  # ask at every step
+    evaluator = Evaluator(make_atari_config(eval_slots=4, env={"max_episode_frames": 400}))
+    expected = evaluator.evaluate(GENOMES, SEEDS).returns
+    with pytest.raises(EvaluationInterrupted):
+        evaluator.evaluate(GENOMES, SEEDS, should_stop=lambda: True)
+    assert evaluator.evaluate(GENOMES, SEEDS).returns == expected
+    evaluator.close()

@@ -61,11 +61,18 @@ class AlePool:
         self._sent: np.ndarray | None = None
 
     def start(self, slot: int, seed: int) -> np.ndarray:
+        return self.start_many(np.array([slot]), [seed])[0]
+
+    def start_many(self, slots: np.ndarray, seeds: list[int]) -> np.ndarray:
+        """One partial reset of ``slots``, each with its own seed; their first observations."""
+        order = np.argsort(slots)  # the reset takes its seeds in slot order
         mask = np.zeros(self.size, dtype=bool)
-        mask[slot] = True
-        obs, info = self.env.reset(seed=np.array([seed], dtype=np.int64),
+        mask[slots] = True
+        obs, info = self.env.reset(seed=np.asarray(seeds, dtype=np.int64)[order],
                                    options={"reset_mask": mask})
-        return obs[int(np.flatnonzero(info["env_id"] == slot)[0])]
+        where = np.empty(self.size, dtype=np.int64)
+        where[info["env_id"]] = np.arange(len(info["env_id"]))
+        return obs[where[slots]]
 
     def send(self, slots: np.ndarray, actions: np.ndarray) -> None:
         """Start a step of ``slots`` (the others get NOOP, their output is dropped)."""

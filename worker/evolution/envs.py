@@ -72,6 +72,11 @@ class EnvPool(Protocol):
         """Begin a new episode in ``slot``; its first observation."""
         ...
 
+    def start_many(self, slots: np.ndarray, seeds: list[int]) -> np.ndarray:
+        """``start`` for several slots at once (safe to run in another thread than the one
+        that steps the pool's other slots, never while the pool itself steps)."""
+        ...
+
     def step(self, slots: np.ndarray, actions: np.ndarray
              ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Step the given slots; their observations, rewards and done flags."""
@@ -91,6 +96,10 @@ class _Synchronous:
     """``send`` keeps the actions and ``receive`` steps: for pools that step in the caller."""
 
     _pending: tuple[np.ndarray, np.ndarray] | None = None
+
+    def start_many(self, slots: np.ndarray, seeds: list[int]) -> np.ndarray:
+        return np.stack([self.start(int(slot), seed)
+                         for slot, seed in zip(slots, seeds, strict=True)])
 
     def send(self, slots: np.ndarray, actions: np.ndarray) -> None:
         self._pending = (slots, actions)

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
+from concurrent import futures
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -77,6 +78,7 @@ class Evaluator:
         self.device = resolve_device(config.device)
         self._vectorised = vectorised_env
         self._pools: dict[tuple[int, int], EnvPool] = {}
+        self._executor: futures.ThreadPoolExecutor | None = None
 
     @property
     def architecture(self):
@@ -87,6 +89,18 @@ class Evaluator:
         if pool is None:
             pool = self._pools[(lane, size)] = make_pool(self.config.env, size, self._vectorised)
         return pool
+
+    def lane_sizes(self, episodes: int) -> list[int]:
+        """The slots of each lane an evaluation of ``episodes`` episodes runs in."""
+        n_slots = min(self.config.eval_slots, episodes)
+        n_lanes = 2 if self.config.env.resolved_backend == "ale_vector" and n_slots >= 2 else 1
+        return _split(n_slots, n_lanes)
+
+    def prepare(self, episodes: int) -> None:
+        """Build the pools an evaluation of ``episodes`` episodes will use (an Atari pool loads
+        its ROM once per slot, ~0.12 s each), so that a benchmark times only the evaluation."""
+        for lane, size in enumerate(self.lane_sizes(episodes)):
+            self._pool(lane, size)
 
     def evaluate(self, genomes: list[Genome], seeds: list[list[int]],
                  should_stop: Callable[[], bool] | None = None) -> EvaluationResult:
@@ -121,30 +135,44 @@ class Evaluator:
         """Run every queued episode to its end; accumulate returns and lengths in place.
 
         The slots are split into lanes, one pool each. A pool that emulates in threads of its
-        own (ALE's vector env) gets two: while one lane's pool steps, the other's policies
-        choose their actions, so emulation and the forward overlap (+25-30% measured in the
-        issue that brought them). Which lane or slot an episode lands in changes nothing."""
+        own (ALE's vector env) gets two lanes, and its episode starts run in a thread: while
+        one lane's pool steps or loads a seeded episode (a seeded ALE reset reloads the ROM,
+        ~0.12 s), the other lane's policies choose their actions, so emulation, episode starts
+        and the forward overlap. Which lane or slot an episode lands in changes nothing."""
         next_check = time.monotonic() + STOP_CHECK_S
-        n_slots = min(self.config.eval_slots, len(q_seed))
-        n_lanes = 2 if self.config.env.resolved_backend == "ale_vector" and n_slots >= 2 else 1
         queue = _Queue(params, q_genome, q_seed)
+        sizes = self.lane_sizes(len(q_seed))
+        starter = self._starter() if len(sizes) > 1 else None
         lanes = [_Lane(self._pool(lane, size), self.architecture, self.spec, self.device,
-                       self.config.numerics, queue)
-                 for lane, size in enumerate(_split(n_slots, n_lanes))]
-        for lane in lanes:
-            lane.send()
-        while lanes:
-            for lane in list(lanes):
+                       self.config.numerics, queue, starter)
+                 for lane, size in enumerate(sizes)]
+        try:
+            while lanes:
                 if should_stop is not None and time.monotonic() >= next_check:
                     if should_stop():
-                        for other in lanes:
-                            other.drain()
                         raise EvaluationInterrupted("the caller asked the evaluation to stop")
                     next_check = time.monotonic() + STOP_CHECK_S
-                if lane.receive(queue, ep_return, ep_length):
-                    lane.send()
-                else:
-                    lanes.remove(lane)
+                moved = False
+                for lane in list(lanes):
+                    if lane.in_flight:
+                        moved = True
+                        if not lane.receive(queue, ep_return, ep_length):
+                            lanes.remove(lane)
+                            continue
+                    if lane.ready():
+                        moved = True
+                        lane.send()
+                if not moved:  # every lane waits for its episode starts
+                    futures.wait([lane.starting for lane in lanes],
+                                 return_when=futures.FIRST_COMPLETED)
+        finally:
+            for lane in lanes:
+                lane.drain()
+
+    def _starter(self) -> futures.ThreadPoolExecutor:
+        if self._executor is None:
+            self._executor = futures.ThreadPoolExecutor(2, thread_name_prefix="episode-starts")
+        return self._executor
 
     def diagnostics(self, genome: Genome, with_direct_init: bool = False) -> dict:
         """Weight statistics and layer scales of one genome, for its generation report."""
@@ -162,6 +190,9 @@ class Evaluator:
         return out
 
     def close(self) -> None:
+        if self._executor is not None:
+            self._executor.shutdown()
+            self._executor = None
         for pool in self._pools.values():
             pool.close()
         self._pools.clear()
@@ -191,11 +222,11 @@ class _Lane:
 
     Row r of the policy batch runs queued episode row_episode[r] in slot row_slot[r]. A row
     whose episode ends takes the next queued episode, with that genome's weights copied in;
-    once the queue is empty, finished rows are compacted away so the forward shrinks with the
-    work."""
+    its start (a seeded reset) runs in ``starter``'s thread when there is one. Once the queue
+    is empty, finished rows are compacted away so the forward shrinks with the work."""
 
     def __init__(self, pool: EnvPool, arch, spec, device: torch.device, numerics: str,
-                 queue: _Queue) -> None:
+                 queue: _Queue, starter: futures.Executor | None) -> None:
         n = pool.size
         self.pool = pool
         self.policy = PolicyBatch(arch, n, device, numerics=numerics)
@@ -205,39 +236,57 @@ class _Lane:
                             dtype=np.uint8 if spec.is_atari else np.float32)
         self.alive = np.ones(n, dtype=bool)
         self.live = np.arange(n)  # rows whose episode still runs; dead rows wait for compaction
-        self._sent = False
-        for row in range(n):
-            self._begin(row, queue.take(), queue)
+        self.in_flight = False  # a step was sent and not yet received
+        self.starting: futures.Future | None = None
+        self._starter = starter
+        self._start_rows = np.zeros(0, dtype=np.int64)
+        self._begin(np.arange(n), [queue.take() for _ in range(n)], queue)
 
-    def _begin(self, row: int, q: int, queue: _Queue) -> None:
-        self.row_episode[row] = q
-        self.obs[row] = self.pool.start(int(self.row_slot[row]), queue.q_seed[q])
-        self.policy.set_row(row, queue.params[queue.q_genome[q]])
+    def _begin(self, rows: np.ndarray, episodes: list[int], queue: _Queue) -> None:
+        """Give ``rows`` their queued episodes: weights now, first observations when the
+        pool's start has run."""
+        for row, q in zip(rows, episodes, strict=True):
+            self.row_episode[row] = q
+            self.policy.set_row(int(row), queue.params[queue.q_genome[q]])
+        slots, seeds = self.row_slot[rows], [queue.q_seed[q] for q in episodes]
+        self._start_rows = rows
+        if self._starter is None:
+            self.obs[rows] = self.pool.start_many(slots, seeds)
+        else:
+            self.starting = self._starter.submit(self.pool.start_many, slots, seeds)
 
-    def _all_live(self) -> bool:
-        return len(self.live) == len(self.alive)
+    def ready(self) -> bool:
+        """Not stepping, and no episode start still running."""
+        return not self.in_flight and (self.starting is None or self.starting.done())
 
     def send(self) -> None:
         """Choose every live row's action and start the pool's step."""
+        if self.starting is not None:
+            self.obs[self._start_rows] = self.starting.result()
+            self.starting = None
+        self._compact()
         actions = self.policy.act(self.obs)
-        if self._all_live():
+        if len(self.live) == len(self.alive):
             self.pool.send(self.row_slot, actions)
         else:
             self.pool.send(self.row_slot[self.live], actions[self.live])
-        self._sent = True
+        self.in_flight = True
 
     def drain(self) -> None:
-        """Wait for a step in flight, so the pool can be used again."""
-        if self._sent:
+        """Wait for a step or a start in flight, so the pool can be used again."""
+        if self.starting is not None:
+            self.starting.result()
+            self.starting = None
+        if self.in_flight:
             self.pool.receive()
-            self._sent = False
+            self.in_flight = False
 
     def receive(self, queue: _Queue, ep_return: np.ndarray, ep_length: np.ndarray) -> bool:
         """Finish the step: count rewards, start queued episodes where episodes ended; False
         once every row's episode has ended and the queue is empty."""
         new_obs, rewards, dones = self.pool.receive()
-        self._sent = False
-        all_live, live = self._all_live(), self.live
+        self.in_flight = False
+        all_live, live = len(self.live) == len(self.alive), self.live
         episodes = self.row_episode if all_live else self.row_episode[live]
         if all_live:
             self.obs[:] = new_obs
@@ -247,22 +296,22 @@ class _Lane:
         ep_length[episodes] += 1
         if not dones.any():
             return True
-        for row in live[dones]:
-            q = queue.take()
-            if q is None:
-                self.alive[row] = False  # the queue is empty: this row is done
-            else:
-                self._begin(int(row), q, queue)
+        finished = live[dones]
+        taken = [q for q in (queue.take() for _ in finished) if q is not None]
+        self.alive[finished[len(taken):]] = False  # the queue is empty: these rows are done
+        if taken:
+            self._begin(finished[:len(taken)], taken, queue)
+        return bool(self.alive.any())
+
+    def _compact(self) -> None:
+        """Drop dead rows once they are half the batch, so the forward shrinks with the work."""
         if self.alive.all():
-            return True
+            return
         self.live = np.flatnonzero(self.alive)
-        if len(self.live) == 0:
-            return False
-        if len(self.live) <= len(self.alive) // 2:  # compact, so the forward shrinks
+        if len(self.live) <= len(self.alive) // 2:
             keep = self.live
             self.policy.keep_rows(keep)
             self.row_slot, self.row_episode = self.row_slot[keep], self.row_episode[keep]
             self.obs = self.obs[keep]
             self.alive = np.ones(len(keep), dtype=bool)
             self.live = np.arange(len(keep))
-        return True
