@@ -34,6 +34,35 @@ def taken_key(job_id: str) -> str:
     return f"{JOB_PREFIX}:taken:{job_id}"
 
 
+def progress_key(run_id: int) -> str:
+    """A hash of the run's chunks playing now, ``generation:phase:chunk`` -> JSON, written by
+    the workers that play them (worker/chunk_progress.py) and dropped once a chunk is stored;
+    it expires with the run's last report, so a killed worker's entry does not stay."""
+    return f"{JOB_PREFIX}:progress:{run_id}"
+
+
+PROGRESS_TTL_S = 60
+PROGRESS_STALE_S = 10  # an entry not renewed for this long is a worker's last word: ignored
+
+
+def chunks_playing(settings: Settings, run_id: int) -> list[dict[str, Any]]:
+    """What the run's workers last said about the chunks they are playing (empty without a
+    queue, or when Redis does not answer: progress is a courtesy, the database the truth)."""
+    if not settings.redis_url:
+        return []
+    import json
+    import time
+
+    from redis.exceptions import RedisError
+
+    try:
+        entries = _queue(settings).connection.hvals(progress_key(run_id))
+    except RedisError:
+        return []
+    fresh_after = time.time() - PROGRESS_STALE_S
+    return [entry for entry in map(json.loads, entries) if entry["at"] >= fresh_after]
+
+
 def run_job_prefix(run_id: int) -> str:
     return f"{JOB_PREFIX}-{run_id}-"  # RQ ids allow letters, digits, _ and -
 

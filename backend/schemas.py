@@ -115,6 +115,33 @@ class RunCheckPublic(BaseModel):
                                 "field).")
 
 
+class ChunkPlayingPublic(BaseModel):
+    """A chunk a worker is playing now, as it last said (about once a second)."""
+
+    chunk: int
+    worker: str
+    episodes_done: int
+    episodes: int
+    frames: int
+    frames_per_s: float
+
+
+class RunProgressPublic(BaseModel):
+    """How far the phase playing now is: stored chunks (the database) and chunks being played
+    (what their workers last said). Everything is null or empty while nothing plays."""
+
+    generation: int | None = Field(description="The generation playing now.")
+    phase: str | None = Field(description="evaluate, validate or test.")
+    chunks: int | None = Field(description="Chunks the phase is cut into.")
+    chunks_stored: int = Field(description="Chunks of the phase already stored.")
+    episodes: int | None = Field(description="Episodes the phase plays in all.")
+    episodes_done: int = Field(description="Episodes finished: stored chunks' and those "
+                               "finished inside chunks still playing.")
+    frames: int = Field(description="Frames played in the phase so far.")
+    frames_per_s: float = Field(description="The chunks playing now, together: frames/s.")
+    playing: list[ChunkPlayingPublic]
+
+
 class RunCreated(RunPublic):
     siblings: list[int] = Field(description="Ids of all runs created by this request.")
     estimate: CostEstimate = Field(description="Expected episodes, frames and wall time per "

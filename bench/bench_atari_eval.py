@@ -33,6 +33,7 @@ from worker.evolution.config import RunConfig
 from worker.evolution.envs import GymPool
 from worker.evolution.evaluation import Evaluator
 from worker.evolution.genome import Genome
+from worker.evolution.policies import PolicyBatch
 
 from _markdown import table, write_section
 
@@ -88,6 +89,37 @@ def random_vector(config: RunConfig, slots: int, steps: int) -> float:
     return rate
 
 
+def _timed(call, repeats: int) -> float:
+    call()
+    start = time.perf_counter()
+    for _ in range(repeats):
+        call()
+    return (time.perf_counter() - start) / repeats
+
+
+def step_costs(config: RunConfig, backend: str, numerics: str, slots: int) -> dict:
+    """One core's milliseconds per agent step of one episode, part by part, each measured
+    alone: emulation (random actions, no episode ends), the forward of one policy row in a
+    batch of ``slots``, and one seeded episode start."""
+    config = config.with_overrides({"env": {"backend": backend, "max_episode_frames": 100_000},
+                                    "numerics": numerics})
+    pool = AlePool(config.env, slots) if backend == "ale_vector" else GymPool(config.env, slots)
+    rng = np.random.default_rng(0)
+    for slot in range(slots):
+        pool.start(slot, slot)
+    everyone = np.arange(slots)
+    emulate = _timed(lambda: pool.step(everyone, rng.integers(0, 18, slots)), 100) / slots
+    start = _timed(lambda: pool.start(0, int(rng.integers(1 << 30))), 5)
+    pool.close()
+    arch = Evaluator(config, cache_bytes=0).architecture
+    batch = PolicyBatch(arch, slots, torch.device("cpu"), numerics=numerics)
+    for row in range(slots):
+        batch.set_row(row, torch.randn(arch.num_params) * 0.01)
+    screens = rng.integers(0, 255, (slots, *arch.observation_shape), dtype=np.uint8)
+    forward = _timed(lambda: batch.act(screens), 20) / slots
+    return {"emulate_ms": emulate * 1e3, "forward_ms": forward * 1e3, "start_ms": start * 1e3}
+
+
 def engine(config: RunConfig, slots: int) -> tuple[float, int]:
     evaluator = Evaluator(config)
     genomes = [Genome(i).mutate(1000 + i, 0.005, "theta") for i in range(2 * slots)]
@@ -111,6 +143,9 @@ def main() -> None:
     }
     figures["engine_old"], frames_old = engine(old, slots)
     figures["engine_new"], frames_new = engine(new, slots)
+    figures["costs_old"] = step_costs(old, "gymnasium", "legacy", slots)
+    figures["costs_new"] = step_costs(new, "ale_vector", "fp32", slots)
+    steps_per_episode = frames_new / (2 * slots) / 4
     RAW.parent.mkdir(parents=True, exist_ok=True)
     RAW.write_text(json.dumps({"slots": slots, "steps": steps, **figures,
                                "frames_old": frames_old, "frames_new": frames_new}, indent=2))
@@ -136,6 +171,22 @@ def main() -> None:
         f"New engine ÷ old engine: **{figures['engine_new'] / figures['engine_old']:.2f}×**. "
         "Decoding is excluded from both (it is the same code; bench_decode.py measures it). "
         f"Raw figures: docs/results/atari-eval.json.")
+    cost_rows = []
+    for name, costs in (("as it was (gymnasium, legacy)", figures["costs_old"]),
+                        ("new runs (ale_vector, fp32)", figures["costs_new"])):
+        start_per_step = costs["start_ms"] / steps_per_episode
+        total = costs["emulate_ms"] + costs["forward_ms"] + start_per_step
+        cost_rows.append([name, f"{costs['emulate_ms']:.2f}", f"{costs['forward_ms']:.2f}",
+                          f"{costs['start_ms']:.0f} ms ÷ {steps_per_episode:.0f} steps = "
+                          f"{start_per_step:.2f}", f"**{total:.2f}**",
+                          f"{4 / total * 1e3:,.0f}"])
+    body += ("\n\nWhere one core's time goes, per agent step of one episode, each part "
+             "measured alone on this machine (the forward: one row of a batch of "
+             f"{slots} different nets, warm cache; inside the loop the emulator evicts the "
+             "weights and it costs more). A seeded start reloads the ROM in both backends "
+             "(ALE's reset with a seed), spread over the run's mean episode length:\n\n")
+    body += table(["engine", "emulation ms", "forward ms", "episode start ms per step",
+                   "core-ms per step", "frames/s per core at best"], cost_rows)
     write_section("atari-eval", "Frostbite: batched Nature-DQN evaluation", body)
 
 

@@ -251,7 +251,8 @@ def _evolve(args: argparse.Namespace) -> int:
                             + probe.warnings(relu)):
                 print(f"warning: {warning}", file=sys.stderr)
         with progress:
-            for report in loop.run(config, evaluator, state=state, on_state=out.save_state):
+            for report in loop.run(config, evaluator, state=state, on_state=out.save_state,
+                                   on_progress=progress.playing):
                 out.append(report, config)
                 progress.add(report)
     except EvolutionError as exc:

@@ -5,11 +5,14 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
-from rich.console import Console
+from rich.console import Console, Group
 from rich.live import Live
 from rich.table import Table
+from rich.text import Text
 
 from worker.evolution.config import RunConfig
+from worker.evolution.evaluation import EvaluationProgress
+from worker.evolution.ga import EvaluationTask
 from worker.evolution.reports import GenerationReport, TestReport
 
 ROWS_SHOWN = 20
@@ -24,6 +27,7 @@ class Progress:
         self.last: GenerationReport | None = None
         self.test: TestReport | None = None
         self.started = time.perf_counter()
+        self.now = ""  # the phase playing now, how far it is and how fast
         self._live: Live | None = None
 
     def __enter__(self) -> Progress:
@@ -41,11 +45,20 @@ class Progress:
         if self._live is not None:
             self._live.__exit__(*exc)
 
+    def playing(self, task: EvaluationTask, progress: EvaluationProgress) -> None:
+        """Inside a generation: episodes done of the phase's, and the live frames/s."""
+        self.now = (f"generation {task.generation}, {task.phase.value}: "
+                    f"{progress.episodes_done:,} / {progress.episodes:,} episodes, "
+                    f"{progress.frames:,} frames, {progress.frames_per_s:,.0f} frames/s")
+        if self._live is not None:
+            self._live.update(self._table())
+
     def add(self, report: GenerationReport | TestReport) -> None:
         if isinstance(report, TestReport):
             self.test = report
             return
         self.last = report
+        self.now = ""  # the phase that played is in the table now
         s = report.summary
         self.rows.append((
             str(report.generation), f"{report.frames_total:,}", f"{s.max:.1f}", f"{s.mean:.1f}",
@@ -56,13 +69,13 @@ class Progress:
         if self._live is not None:
             self._live.update(self._table())
 
-    def _table(self) -> Table:
+    def _table(self) -> Table | Group:
         table = Table(show_edge=False)
         for name in ("gen", "frames", "max", "mean", "median", "elite (validation)", "time"):
             table.add_column(name, justify="right")
         for row in self.rows[-ROWS_SHOWN:]:
             table.add_row(*row)
-        return table
+        return Group(table, Text(self.now, style="dim")) if self.now else table
 
     def summary(self, out: Path) -> None:
         if self.last is None:

@@ -25,6 +25,7 @@ from sqlalchemy.orm import Session, sessionmaker
 from backend import crud
 from backend.exceptions import NotFoundError
 from backend.status import ACTIVE, RunStatus
+from worker import chunk_progress
 from worker.context import (
     EVALUATION_FIELDS,
     PHASES_KEPT,
@@ -97,12 +98,18 @@ def evaluate_chunk(run_id: int, generation: int, phase: str, chunk: int) -> str:
     if isinstance(loaded, str):
         return loaded
     config = loaded.config
-    part = loaded.task.chunks(config.chunk_size_for(phase))[chunk]
+    parts = loaded.task.chunks(config.chunk_size_for(phase))
+    part = parts[chunk]
+    report = chunk_progress.reporter(
+        ctx.connection, run_id, generation, phase, chunk, chunks=len(parts),
+        phase_episodes=sum(len(row) for row in loaded.task.seeds), worker=ctx.name)
     try:
         result = ctx.evaluator(config).evaluate(
             part.genomes, part.seeds,
-            should_stop=lambda: ctx.stopping.is_set() or _stopped(ctx, run_id))
+            should_stop=lambda: ctx.stopping.is_set() or _stopped(ctx, run_id),
+            on_progress=report)
     except EvaluationInterrupted:
+        chunk_progress.clear(ctx.connection, run_id, generation, phase, chunk)
         if ctx.stopping.is_set():
             return "interrupted: the worker is stopping (the chunk runs again elsewhere)"
         return f"interrupted: run {run_id} is no longer active"
@@ -112,6 +119,7 @@ def evaluate_chunk(run_id: int, generation: int, phase: str, chunk: int) -> str:
                                   frames=result.frames, steps=result.steps,
                                   wall_s=result.wall_s, decode_s=result.decode_s,
                                   worker=ctx.name)
+    chunk_progress.clear(ctx.connection, run_id, generation, phase, chunk)
     return "stored" if stored else "duplicate dropped"
 
 

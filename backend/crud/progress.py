@@ -145,3 +145,34 @@ def active_progress(session: Session) -> list[dict[str, Any]]:
         rows.append({"run_id": run.id, "status": run.status,
                      "last_progress_at": max(stamps), "slowest_phase_s": slowest})
     return rows
+
+
+def phase_progress(session: Session, run_id: int, playing: list[dict[str, Any]]
+                   ) -> dict[str, Any]:
+    """How far the run's current phase (its state's) is: its stored chunks, plus ``playing``,
+    what the workers playing its other chunks last said (``backend.queue.chunks_playing``)."""
+    run = get_run(session, run_id)
+    state = run.state or {}
+    generation, phase = state.get("generation"), state.get("phase")
+    if run.status not in (RunStatus.QUEUED, RunStatus.RUNNING) or phase in (None, "done"):
+        return {"generation": None, "phase": None, "chunks": None, "chunks_stored": 0,
+                "episodes": None, "episodes_done": 0, "frames": 0, "frames_per_s": 0.0,
+                "playing": []}
+    stored = stored_chunks(session, run_id, generation, phase)
+    now = sorted((entry for entry in playing
+                  if (entry["generation"], entry["phase"]) == (generation, phase)
+                  and entry["chunk"] not in stored), key=lambda entry: entry["chunk"])
+    chunks = [{**{key: entry[key] for key in ("chunk", "worker", "episodes_done", "episodes",
+                                              "frames")},
+               "frames_per_s": entry["frames"] / entry["wall_s"] if entry["wall_s"] else 0.0}
+              for entry in now]
+    return {
+        "generation": generation, "phase": phase,
+        "chunks": now[0]["chunks"] if now else None, "chunks_stored": len(stored),
+        "episodes": now[0]["phase_episodes"] if now else None,
+        "episodes_done": sum(len(r) for row in stored.values() for r in row.returns)
+        + sum(c["episodes_done"] for c in chunks),
+        "frames": sum(row.frames for row in stored.values()) + sum(c["frames"] for c in chunks),
+        "frames_per_s": sum(c["frames_per_s"] for c in chunks),
+        "playing": chunks,
+    }

@@ -40,9 +40,11 @@ function field(path, name, rawSchema, root, choices) {
   let read;
   let write;
   if (schema.enum) {
-    input = h("select", { id }, schema.enum.map((v) => h("option", { value: v }, v)));
-    read = () => input.value;
-    write = (v) => { input.value = v ?? schema.default; };
+    // Optional[Literal]: a first option reads as null, labelled as the schema says unset means.
+    const unset = nullable ? [h("option", { value: "" }, schema.unset || "none")] : [];
+    input = h("select", { id }, unset, schema.enum.map((v) => h("option", { value: v }, v)));
+    read = () => (nullable && input.value === "" ? null : input.value);
+    write = (v) => { input.value = v ?? schema.default ?? ""; };
   } else if (schema.type === "boolean") {
     input = h("input", { id, type: "checkbox" });
     read = () => input.checked;

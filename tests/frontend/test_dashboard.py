@@ -80,6 +80,23 @@ def test_a_run_submitted_through_the_form_gains_points_live(browser, system):
     browser.assert_no_console_errors()
 
 
+def test_the_run_page_says_how_far_the_generation_playing_now_is(browser, system):
+    # One long Atari chunk (8 Frostbite episodes, 2 at a time): seconds before it is stored.
+    run = system.create_run(config={"env": {"id": "ALE/Frostbite-v5", "max_episode_frames": 8000},
+                                    "population_size": 8, "truncation": 2, "chunk_size": 8,
+                                    "eval_slots": 2, "max_generations": 1})
+    page = browser.open(f"#/runs/{run['id']}")
+    page.wait_for_function("() => /Generation 0 · evaluate: \\d+ \\/ 8 episodes · 0 of 1 "
+                           "chunks stored · [1-9][\\d,]* frames\\/s on 1 chunk/.test("
+                           "document.getElementById('run-progress')?.textContent)",
+                           timeout=90_000)
+    browser.screenshot("run-progress")
+    system.api.post(f"/runs/{run['id']}/cancel")
+    page.wait_for_function("() => document.getElementById('run-progress').textContent === ''",
+                           timeout=30_000)
+    browser.assert_no_console_errors()
+
+
 def test_a_bad_value_in_the_form_shows_the_fields_error(browser):
     page = browser.open("#/new")
     page.wait_for_selector("[data-field='config.sigma'] input")

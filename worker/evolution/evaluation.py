@@ -60,6 +60,26 @@ class EvaluationResult:
         )
 
 
+@dataclass(frozen=True)
+class EvaluationProgress:
+    """How far an evaluation is: reported every ``STOP_CHECK_S`` to ``on_progress``."""
+
+    episodes_done: int
+    episodes: int
+    frames: int
+    wall_s: float
+
+    @property
+    def frames_per_s(self) -> float:
+        return self.frames / self.wall_s if self.wall_s > 0 else 0.0
+
+    def after(self, earlier: EvaluationProgress) -> EvaluationProgress:
+        """This one with ``earlier`` (the phase's finished chunks) counted in."""
+        return EvaluationProgress(earlier.episodes_done + self.episodes_done,
+                                  earlier.episodes + self.episodes,
+                                  earlier.frames + self.frames, earlier.wall_s + self.wall_s)
+
+
 def resolve_device(name: str) -> torch.device:
     if name == "cuda" and not torch.cuda.is_available():
         raise DeviceUnavailableError("device: 'cuda' was asked for but no CUDA GPU is available")
@@ -103,12 +123,15 @@ class Evaluator:
             self._pool(lane, size)
 
     def evaluate(self, genomes: list[Genome], seeds: list[list[int]],
-                 should_stop: Callable[[], bool] | None = None) -> EvaluationResult:
+                 should_stop: Callable[[], bool] | None = None,
+                 on_progress: Callable[[EvaluationProgress], None] | None = None
+                 ) -> EvaluationResult:
         """Run ``seeds[i]`` episodes of ``genomes[i]``; returns in the same order.
 
         ``should_stop`` is asked about every ``STOP_CHECK_S`` seconds of stepping; when it
         answers True the evaluation raises ``EvaluationInterrupted`` (a cancelled run's chunk
-        must not hold its worker for the rest of a long Atari chunk)."""
+        must not hold its worker for the rest of a long Atari chunk). ``on_progress`` is told
+        at the same times how many episodes have ended and how many frames were played."""
         start = time.perf_counter()
         params = self.decoder.policy_params(genomes)
         decode_s = time.perf_counter() - start
@@ -119,7 +142,10 @@ class Evaluator:
         ep_return = np.zeros(n_queue, dtype=np.float64)
         ep_length = np.zeros(n_queue, dtype=np.int64)
         if n_queue:
-            self._run_queue(params, q_genome, q_seed, ep_return, ep_length, should_stop)
+            self._run_queue(params, q_genome, q_seed, ep_return, ep_length, should_stop,
+                            on_progress and (lambda done: on_progress(EvaluationProgress(
+                                done, n_queue, int(ep_length.sum()) * self.spec.frame_skip,
+                                time.perf_counter() - start))))
         returns = [[] for _ in seeds]
         lengths = [[] for _ in seeds]
         for q in range(n_queue):
@@ -131,7 +157,8 @@ class Evaluator:
 
     def _run_queue(self, params: torch.Tensor, q_genome: np.ndarray, q_seed: list[int],
                    ep_return: np.ndarray, ep_length: np.ndarray,
-                   should_stop: Callable[[], bool] | None = None) -> None:
+                   should_stop: Callable[[], bool] | None = None,
+                   on_progress: Callable[[int], None] | None = None) -> None:
         """Run every queued episode to its end; accumulate returns and lengths in place.
 
         The slots are split into lanes, one pool each. A pool that emulates in threads of its
@@ -148,9 +175,11 @@ class Evaluator:
                  for lane, size in enumerate(sizes)]
         try:
             while lanes:
-                if should_stop is not None and time.monotonic() >= next_check:
-                    if should_stop():
+                if time.monotonic() >= next_check:
+                    if should_stop is not None and should_stop():
                         raise EvaluationInterrupted("the caller asked the evaluation to stop")
+                    if on_progress is not None:
+                        on_progress(queue.next - sum(int(lane.alive.sum()) for lane in lanes))
                     next_check = time.monotonic() + STOP_CHECK_S
                 moved = False
                 for lane in list(lanes):

@@ -5,18 +5,26 @@ from __future__ import annotations
 from collections.abc import Callable, Iterator
 
 from .config import RunConfig
-from .evaluation import EvaluationResult, Evaluator
+from .evaluation import EvaluationProgress, EvaluationResult, Evaluator
 from .ga import DeepGA, EvaluationTask, GAState
 from .genome import Genome
 from .init_diagnostics import initial_policies
 from .reports import GenerationReport, InitialPolicies, TestReport
 
 
-def evaluate_task(evaluator: Evaluator, task: EvaluationTask, chunk_size: int
+def evaluate_task(evaluator: Evaluator, task: EvaluationTask, chunk_size: int,
+                  on_progress: Callable[[EvaluationTask, EvaluationProgress], None] | None = None
                   ) -> EvaluationResult:
-    """A task evaluated chunk by chunk, as the queue fans it out."""
-    return EvaluationResult.concat([evaluator.evaluate(part.genomes, part.seeds)
-                                    for part in task.chunks(chunk_size)])
+    """A task evaluated chunk by chunk, as the queue fans it out; ``on_progress`` hears how
+    far the whole task is, every few tenths of a second."""
+    parts, total = [], sum(len(row) for row in task.seeds)
+    for part in task.chunks(chunk_size):
+        done = EvaluationProgress(sum(len(r) for p in parts for r in p.returns),
+                                  total - sum(len(row) for row in part.seeds),
+                                  sum(p.frames for p in parts), sum(p.wall_s for p in parts))
+        report = on_progress and (lambda now, done=done: on_progress(task, now.after(done)))
+        parts.append(evaluator.evaluate(part.genomes, part.seeds, on_progress=report))
+    return EvaluationResult.concat(parts)
 
 
 def initial_state(evaluator: Evaluator, config: RunConfig) -> tuple[GAState, InitialPolicies]:
@@ -29,15 +37,17 @@ def initial_state(evaluator: Evaluator, config: RunConfig) -> tuple[GAState, Ini
 
 
 def run(config: RunConfig, evaluator: Evaluator | None = None, state: GAState | None = None,
-        on_state: Callable[[GAState], None] | None = None
+        on_state: Callable[[GAState], None] | None = None,
+        on_progress: Callable[[EvaluationTask, EvaluationProgress], None] | None = None
         ) -> Iterator[GenerationReport | TestReport]:
-    """Evolve to the end (or from a saved ``state``), yielding each report as it is made."""
+    """Evolve to the end (or from a saved ``state``), yielding each report as it is made;
+    ``on_progress`` hears how far each phase is while it plays."""
     algorithm = DeepGA(config)
     evaluator = evaluator or Evaluator(config)
     state = state or algorithm.init()
     while not state.done:
         task = algorithm.ask(state)
-        result = evaluate_task(evaluator, task, config.chunk_size_for(task.phase))
+        result = evaluate_task(evaluator, task, config.chunk_size_for(task.phase), on_progress)
         state, report = algorithm.tell(state, task, result)
         if on_state is not None:
             on_state(state)

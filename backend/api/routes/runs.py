@@ -13,6 +13,7 @@ from ...schemas import (
     RunCreate,
     RunCreated,
     RunList,
+    RunProgressPublic,
     RunPublic,
     RunSortKey,
     RunUpdate,
@@ -71,6 +72,15 @@ def list_runs(
 @router.get("/{run_id}", response_model=RunPublic, dependencies=[ReadAccess])
 def get_run(run_id: RunId, session: SessionDep) -> RunPublic:
     return RunPublic.model_validate(crud.get_run(session, run_id))
+
+
+@router.get("/{run_id}/progress", response_model=RunProgressPublic, dependencies=[ReadAccess])
+def run_progress(run_id: RunId, session: SessionDep, settings: SettingsDep
+                 ) -> RunProgressPublic:
+    """Inside a generation: episodes and chunks done of the phase playing now, and its live
+    frames/s (what the workers playing it said in the last seconds)."""
+    playing = queue.chunks_playing(settings, run_id)
+    return RunProgressPublic.model_validate(crud.phase_progress(session, run_id, playing))
 
 
 @router.patch("/{run_id}", response_model=RunPublic, dependencies=[WriteAccess])

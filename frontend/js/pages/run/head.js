@@ -1,11 +1,25 @@
-// The run page's head: name and status, the controls, the stat cards, the warnings, and a
-// stall notice when the run stores nothing for longer than its work should take (judged by
+// The run page's head: name and status, the controls, the stat cards, the warnings, how far
+// the phase playing now is (GET /runs/{id}/progress: an Atari generation takes minutes), and
+// a stall notice when the run stores nothing for longer than its work should take (judged by
 // the API from the database and the queue: GET /queue, "runs").
 import { api, urls } from "../../api.js";
 import { clear, errorBox, fmtAge, fmtCompression, fmtFrames, fmtNumber, h, statusBadge } from "../../dom.js";
 
 export const FINISHED = ["completed", "failed", "cancelled"];
 const STALL_CHECK_MS = 10000;
+const PROGRESS_MS = 2000; // workers say how far their chunks are about once a second
+
+// "Generation 3 · evaluate: 37 / 64 episodes · 1 of 2 chunks stored · 3,400 frames/s"
+export function progressText(p) {
+  if (p.phase === null) return "";
+  const episodes = p.episodes === null ? `${p.episodes_done.toLocaleString()} episodes`
+    : `${p.episodes_done.toLocaleString()} / ${p.episodes.toLocaleString()} episodes`;
+  const chunks = p.chunks === null ? `${p.chunks_stored} chunks stored`
+    : `${p.chunks_stored} of ${p.chunks} chunks stored`;
+  const speed = p.playing.length ? ` · ${Math.round(p.frames_per_s).toLocaleString()} frames/s`
+    + ` on ${p.playing.length} chunk${p.playing.length > 1 ? "s" : ""}` : " · waiting for a worker";
+  return `Generation ${p.generation} · ${p.phase}: ${episodes} · ${chunks}${speed}`;
+}
 
 function card(title, value, id) {
   return h("div", { class: "card" }, h("div", { class: "card-title" }, title),
@@ -19,6 +33,7 @@ export function headSection(state, onRun) {
   const controls = h("div", { class: "controls" });
   const message = h("div", { class: "form-message" });
   const stallBox = h("div", { id: "run-stall" });
+  const progressBox = h("p", { id: "run-progress", class: "muted" });
   const warningsBox = h("div", { class: "warning", id: "run-warnings" });
   const cards = {
     gens: card("generations", run.generations_done, "card-gens"),
@@ -50,6 +65,7 @@ export function headSection(state, onRun) {
     cards.frames.lastChild.textContent = fmtFrames(current.frames_total);
     cards.best.lastChild.textContent = fmtNumber(current.best_score);
     cards.test.lastChild.textContent = fmtNumber(current.test_score);
+    if (progressTimer === null && ["queued", "running"].includes(current.status)) checkProgress();
     warningsBox.replaceChildren(...current.warnings.map((w) => h("p", {}, w)));
     warningsBox.hidden = !current.warnings.length;
   }
@@ -66,6 +82,17 @@ export function headSection(state, onRun) {
     stallTimer = setTimeout(checkStall, STALL_CHECK_MS);
   }
 
+  let progressTimer = null;
+  async function checkProgress() {
+    clearTimeout(progressTimer);
+    progressTimer = null;
+    if (!["queued", "running"].includes(state.run.status)) { progressBox.replaceChildren(); return; }
+    try {
+      progressBox.textContent = progressText(await api.runProgress(state.runId));
+    } catch { /* the next check tries again */ }
+    progressTimer = setTimeout(checkProgress, PROGRESS_MS);
+  }
+
   const method = `${run.algorithm.toUpperCase()} · ${run.encoding === "hyper" ? "HNE" : "DNE"}`;
   const element = h("div", {},
     h("div", { class: "page-head" },
@@ -76,10 +103,12 @@ export function headSection(state, onRun) {
       h("a", { class: "chip", href: `#/runs?tag=${encodeURIComponent(t)}` }, t))) : "",
     run.notes ? h("p", { id: "run-page-notes", class: "notes" }, run.notes) : "",
     message,
+    progressBox,
     stallBox,
     run.error ? h("details", { class: "error", open: true }, h("summary", {}, "The run failed"), h("pre", {}, run.error)) : "",
     h("div", { class: "cards" }, cards.gens, cards.frames, cards.best, cards.test,
       card("genome / policy parameters", `${run.genome_size.toLocaleString()} / ${run.policy_params.toLocaleString()} (${fmtCompression(run)})`, "card-params")),
     warningsBox);
-  return { element, draw, checkStall, close: () => clearTimeout(stallTimer) };
+  return { element, draw, checkStall, checkProgress,
+    close: () => { clearTimeout(stallTimer); clearTimeout(progressTimer); } };
 }
