@@ -1,5 +1,6 @@
 """Request and response bodies. The run configuration is the engine's ``RunConfig``: it is never
-defined twice."""
+defined twice. Longer than most modules because every body of the API is here, so that a
+client's author reads the whole contract in one place."""
 
 from __future__ import annotations
 
@@ -127,18 +128,19 @@ class ChunkPlayingPublic(BaseModel):
 
 
 class RunProgressPublic(BaseModel):
-    """How far the phase playing now is: stored chunks (the database) and chunks being played
-    (what their workers last said). Everything is null or empty while nothing plays."""
+    """How far the phase playing now is (evaluate, validate or test): its stored chunks (the
+    database) and the chunks being played (what their workers last said). ``episodes_done``
+    counts stored chunks' episodes and those finished inside chunks still playing;
+    ``frames_per_s`` is the playing chunks' together. Null or empty while nothing plays."""
 
-    generation: int | None = Field(description="The generation playing now.")
-    phase: str | None = Field(description="evaluate, validate or test.")
-    chunks: int | None = Field(description="Chunks the phase is cut into.")
-    chunks_stored: int = Field(description="Chunks of the phase already stored.")
-    episodes: int | None = Field(description="Episodes the phase plays in all.")
-    episodes_done: int = Field(description="Episodes finished: stored chunks' and those "
-                               "finished inside chunks still playing.")
-    frames: int = Field(description="Frames played in the phase so far.")
-    frames_per_s: float = Field(description="The chunks playing now, together: frames/s.")
+    generation: int | None
+    phase: str | None
+    chunks: int | None
+    chunks_stored: int
+    episodes: int | None
+    episodes_done: int
+    frames: int
+    frames_per_s: float
     playing: list[ChunkPlayingPublic]
 
 

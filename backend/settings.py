@@ -42,6 +42,12 @@ class Settings(BaseSettings):
     max_replay_episodes: int = Field(DEFAULT_MAX_REPLAY_EPISODES,
                                      validation_alias="HNE_MAX_REPLAY_EPISODES")
     migrate_on_start: bool = Field(True, validation_alias="HNE_MIGRATE_ON_START")
+    eval_lanes: int | None = Field(
+        None, ge=1, le=2, validation_alias="HNE_EVAL_LANES",
+        description="Workers: lanes of an Atari evaluation. 2 overlaps one lane's forward with "
+        "the other's emulation and needs about two cores per worker; 1 suits a machine with "
+        "as many workers as cores. Unset: 2 when the machine has at least two cores per "
+        "worker (hne up sets it for its workers), else 1. Speed only, never results.")
     frontend_dir: Path | None = Field(
         DEFAULT_FRONTEND_DIR, validation_alias="HNE_FRONTEND_DIR",
         description="The dashboard's static files, served at /; empty: serve the API only.")

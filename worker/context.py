@@ -3,6 +3,7 @@ parsed phases (``WorkerContext``), set once by ``hne worker`` (``configure``).""
 
 from __future__ import annotations
 
+import os
 import threading
 from collections import OrderedDict
 from dataclasses import dataclass, field
@@ -66,11 +67,18 @@ class WorkerContext:
         key = config.model_dump_json(include=EVALUATION_FIELDS)
         evaluator = self.evaluators.get(key)
         if evaluator is None:
-            evaluator = self.evaluators[key] = Evaluator(config, cache_bytes=CACHE_BYTES)
+            lanes = self.settings.eval_lanes or default_lanes()
+            evaluator = self.evaluators[key] = Evaluator(config, cache_bytes=CACHE_BYTES,
+                                                         lanes=lanes)
             while len(self.evaluators) > EVALUATORS_KEPT:
                 self.evaluators.popitem(last=False)[1].close()
         self.evaluators.move_to_end(key)
         return evaluator
+
+
+def default_lanes() -> int:
+    """A worker alone on its machine: two lanes where there are two cores."""
+    return 2 if (os.cpu_count() or 1) >= 2 else 1
 
 
 _context: WorkerContext | None = None

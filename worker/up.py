@@ -94,6 +94,9 @@ class Supervisor:
         self.env.update({"REDIS_URL": redis_url, "DATABASE_URL": database_url,
                          "HNE_DATA_DIR": str(self.data), "HNE_MIGRATE_ON_START": "false",
                          PARENT_ENV: str(os.getpid())})
+        if self.settings.eval_lanes is None:  # two lanes need about two cores per worker
+            lanes = 2 if (os.cpu_count() or 1) >= 2 * self.workers else 1
+            self.env["HNE_EVAL_LANES"] = str(lanes)
         hne = [sys.executable, "-m", "worker.cli"]
         self._spawn("api", [*hne, "serve", "--host", self.host, "--port", str(self.port)])
         for i in range(self.workers):

@@ -61,11 +61,11 @@ GENOMES = [make_genome(i, mutations=1, sigma=0.005) for i in range(4)]
 SEEDS = [[100 + i, 200 + i] for i in range(4)]
 
 
-@pytest.mark.parametrize("slots", [1, 3, 8])
-def test_an_individual_scores_the_same_alone_as_in_any_chunk_and_slot_count(slots):
+@pytest.mark.parametrize(("slots", "lanes"), [(1, 2), (3, 2), (8, 2), (8, 1)])
+def test_an_individual_scores_the_same_alone_as_in_any_chunk_slot_and_lane_count(slots, lanes):
     config = make_atari_config(eval_slots=slots, env={"max_episode_frames": 600})
     assert config.env.resolved_backend == "ale_vector" and config.numerics == "fp32"
-    evaluator = Evaluator(config)
+    evaluator = Evaluator(config, lanes=lanes)
     together = evaluator.evaluate(GENOMES, SEEDS)
     alone = Evaluator(make_atari_config(eval_slots=1, env={"max_episode_frames": 600}))
     for i in (3, 1):

@@ -28,7 +28,7 @@ from .environments import get_spec
 from .envs import EnvPool, make_pool
 from .exceptions import DeviceUnavailableError, EvaluationInterrupted
 from .genome import Genome
-from .policies import PolicyBatch
+from .lanes import EpisodeQueue, Lane, split
 
 STOP_CHECK_S = 0.5  # how often a running evaluation asks its caller whether to stop
 
@@ -90,13 +90,14 @@ class Evaluator:
     """Evaluates genomes of one run configuration; keeps its envs and decode cache warm."""
 
     def __init__(self, config: RunConfig, cache_bytes: int = DEFAULT_CACHE_BYTES,
-                 vectorised_env: bool = True) -> None:
+                 vectorised_env: bool = True, lanes: int = 2) -> None:
         self.config = config
         self.spec = get_spec(config.env.id)
         self.encoding = build_encoding(config)
         self.decoder = Decoder(self.encoding, ParameterCache(cache_bytes) if cache_bytes else None)
         self.device = resolve_device(config.device)
         self._vectorised = vectorised_env
+        self._lanes = lanes  # for pools that emulate in threads of their own (ALE): 1 or 2
         self._pools: dict[tuple[int, int], EnvPool] = {}
         self._executor: futures.ThreadPoolExecutor | None = None
 
@@ -113,8 +114,9 @@ class Evaluator:
     def lane_sizes(self, episodes: int) -> list[int]:
         """The slots of each lane an evaluation of ``episodes`` episodes runs in."""
         n_slots = min(self.config.eval_slots, episodes)
-        n_lanes = 2 if self.config.env.resolved_backend == "ale_vector" and n_slots >= 2 else 1
-        return _split(n_slots, n_lanes)
+        threaded = self.config.env.resolved_backend == "ale_vector"
+        n_lanes = min(self._lanes, n_slots) if threaded else 1
+        return split(n_slots, n_lanes)
 
     def prepare(self, episodes: int) -> None:
         """Build the pools an evaluation of ``episodes`` episodes will use (an Atari pool loads
@@ -167,10 +169,10 @@ class Evaluator:
         ~0.12 s), the other lane's policies choose their actions, so emulation, episode starts
         and the forward overlap. Which lane or slot an episode lands in changes nothing."""
         next_check = time.monotonic() + STOP_CHECK_S
-        queue = _Queue(params, q_genome, q_seed)
+        queue = EpisodeQueue(params, q_genome, q_seed)
         sizes = self.lane_sizes(len(q_seed))
         starter = self._starter() if len(sizes) > 1 else None
-        lanes = [_Lane(self._pool(lane, size), self.architecture, self.spec, self.device,
+        lanes = [Lane(self._pool(lane, size), self.architecture, self.spec, self.device,
                        self.config.numerics, queue, starter)
                  for lane, size in enumerate(sizes)]
         try:
@@ -225,122 +227,3 @@ class Evaluator:
         for pool in self._pools.values():
             pool.close()
         self._pools.clear()
-
-
-def _split(n: int, parts: int) -> list[int]:
-    """``n`` slots in ``parts`` lanes as even as can be."""
-    return [n // parts + (i < n % parts) for i in range(parts)]
-
-
-class _Queue:
-    """The episodes still to start, in order; episode q is genome q_genome[q]'s, seed q_seed[q]."""
-
-    def __init__(self, params: torch.Tensor, q_genome: np.ndarray, q_seed: list[int]) -> None:
-        self.params, self.q_genome, self.q_seed = params, q_genome, q_seed
-        self.next = 0
-
-    def take(self) -> int | None:
-        if self.next == len(self.q_seed):
-            return None
-        self.next += 1
-        return self.next - 1
-
-
-class _Lane:
-    """One pool's slots and the policy rows that drive them.
-
-    Row r of the policy batch runs queued episode row_episode[r] in slot row_slot[r]. A row
-    whose episode ends takes the next queued episode, with that genome's weights copied in;
-    its start (a seeded reset) runs in ``starter``'s thread when there is one. Once the queue
-    is empty, finished rows are compacted away so the forward shrinks with the work."""
-
-    def __init__(self, pool: EnvPool, arch, spec, device: torch.device, numerics: str,
-                 queue: _Queue, starter: futures.Executor | None) -> None:
-        n = pool.size
-        self.pool = pool
-        self.policy = PolicyBatch(arch, n, device, numerics=numerics)
-        self.row_slot = np.arange(n)
-        self.row_episode = np.zeros(n, dtype=np.int64)
-        self.obs = np.zeros((n, *spec.observation_shape),
-                            dtype=np.uint8 if spec.is_atari else np.float32)
-        self.alive = np.ones(n, dtype=bool)
-        self.live = np.arange(n)  # rows whose episode still runs; dead rows wait for compaction
-        self.in_flight = False  # a step was sent and not yet received
-        self.starting: futures.Future | None = None
-        self._starter = starter
-        self._start_rows = np.zeros(0, dtype=np.int64)
-        self._begin(np.arange(n), [queue.take() for _ in range(n)], queue)
-
-    def _begin(self, rows: np.ndarray, episodes: list[int], queue: _Queue) -> None:
-        """Give ``rows`` their queued episodes: weights now, first observations when the
-        pool's start has run."""
-        for row, q in zip(rows, episodes, strict=True):
-            self.row_episode[row] = q
-            self.policy.set_row(int(row), queue.params[queue.q_genome[q]])
-        slots, seeds = self.row_slot[rows], [queue.q_seed[q] for q in episodes]
-        self._start_rows = rows
-        if self._starter is None:
-            self.obs[rows] = self.pool.start_many(slots, seeds)
-        else:
-            self.starting = self._starter.submit(self.pool.start_many, slots, seeds)
-
-    def ready(self) -> bool:
-        """Not stepping, and no episode start still running."""
-        return not self.in_flight and (self.starting is None or self.starting.done())
-
-    def send(self) -> None:
-        """Choose every live row's action and start the pool's step."""
-        if self.starting is not None:
-            self.obs[self._start_rows] = self.starting.result()
-            self.starting = None
-        self._compact()
-        actions = self.policy.act(self.obs)
-        if len(self.live) == len(self.alive):
-            self.pool.send(self.row_slot, actions)
-        else:
-            self.pool.send(self.row_slot[self.live], actions[self.live])
-        self.in_flight = True
-
-    def drain(self) -> None:
-        """Wait for a step or a start in flight, so the pool can be used again."""
-        if self.starting is not None:
-            self.starting.result()
-            self.starting = None
-        if self.in_flight:
-            self.pool.receive()
-            self.in_flight = False
-
-    def receive(self, queue: _Queue, ep_return: np.ndarray, ep_length: np.ndarray) -> bool:
-        """Finish the step: count rewards, start queued episodes where episodes ended; False
-        once every row's episode has ended and the queue is empty."""
-        new_obs, rewards, dones = self.pool.receive()
-        self.in_flight = False
-        all_live, live = len(self.live) == len(self.alive), self.live
-        episodes = self.row_episode if all_live else self.row_episode[live]
-        if all_live:
-            self.obs[:] = new_obs
-        else:
-            self.obs[live] = new_obs
-        ep_return[episodes] += rewards
-        ep_length[episodes] += 1
-        if not dones.any():
-            return True
-        finished = live[dones]
-        taken = [q for q in (queue.take() for _ in finished) if q is not None]
-        self.alive[finished[len(taken):]] = False  # the queue is empty: these rows are done
-        if taken:
-            self._begin(finished[:len(taken)], taken, queue)
-        return bool(self.alive.any())
-
-    def _compact(self) -> None:
-        """Drop dead rows once they are half the batch, so the forward shrinks with the work."""
-        if self.alive.all():
-            return
-        self.live = np.flatnonzero(self.alive)
-        if len(self.live) <= len(self.alive) // 2:
-            keep = self.live
-            self.policy.keep_rows(keep)
-            self.row_slot, self.row_episode = self.row_slot[keep], self.row_episode[keep]
-            self.obs = self.obs[keep]
-            self.alive = np.ones(len(keep), dtype=bool)
-            self.live = np.arange(len(keep))
