@@ -67,11 +67,18 @@ def source_commit() -> str:
     return f"{commit}-dirty" if commit and changed else commit or "?"
 
 
+def this_command() -> str:
+    return "python " + " ".join([Path(sys.argv[0]).as_posix(), *sys.argv[1:]])
+
+
 def write_section(name: str, title: str, body: str, doc: Path = DOC,
-                  header: str = HEADER, machine: bool = True) -> None:
-    """Replace (or append) the section ``name`` of ``doc`` (docs/BENCHMARKS.md by default)."""
-    command = "python " + " ".join([Path(sys.argv[0]).as_posix(), *sys.argv[1:]])
-    commit = source_commit()
+                  header: str = HEADER, machine: bool = True, command: str | None = None,
+                  commit: str | None = None) -> None:
+    """Replace (or append) the section ``name`` of ``doc`` (docs/BENCHMARKS.md by default);
+    ``command`` and ``commit``: those that measured it, when the table is drawn again later
+    from saved raw figures (default: this process's)."""
+    command = command or this_command()
+    commit = commit or source_commit()
     start, end = f"<!-- bench:{name} -->", f"<!-- /bench:{name} -->"
     where = (f" on {describe_machine()}; 1-minute load average {os.getloadavg()[0]:.1f} when "
              "written" if machine else "")

@@ -152,17 +152,17 @@ def main() -> None:
     random_vector_fps, random_gym_fps = figures["random_vector"], figures["random_gymnasium"]
     ratio = figures["engine_new"] / random_vector_fps
     rows = [
-        ["random actions", "gymnasium, 1 env per slot", "—", f"{random_gym_fps:,.0f}", "—"],
+        ["random actions", "gymnasium, 1 env per slot", "—", f"{random_gym_fps:,.0f}", "—", ""],
         ["random actions", "ALE vector env, 2 pools alternating", "—",
-         f"{random_vector_fps:,.0f}", "—"],
+         f"{random_vector_fps:,.0f}", "—", ""],
         ["engine as it was", "gymnasium", "legacy", f"{figures['engine_old']:,.0f}",
-         f"{figures['engine_old'] / random_gym_fps:.2f}× of gymnasium random"],
+         f"{figures['engine_old'] / random_gym_fps:.2f}× of gymnasium random", ""],
         ["engine for new runs", "ale_vector", "fp32", f"{figures['engine_new']:,.0f}",
-         f"**{ratio:.2f}×** of vector-env random (goal ≥ {GOAL}×: "
-         f"{'met' if ratio >= GOAL else 'not met'})"],
-        ["bf16 fast profile", "—", "bf16", "not built", "see the closing note of #14"],
+         f"**{ratio:.2f}×** of vector-env random", "yes" if ratio >= GOAL else "no"],
+        ["bf16 fast profile", "—", "bf16", "not built", "see the closing note of #14", ""],
     ]
-    body = table(["loop", "env backend", "numerics", "frames/s", "ratio"], rows)
+    body = table(["loop", "env backend", "numerics", "frames/s", "ratio",
+                  f"goal ≥ {GOAL}×"], rows)
     body += (
         f"\n\n{slots} slots of different Nature-DQNs, {2 * slots} episodes per engine figure "
         f"capped at {steps} agent steps ({steps * 4} frames), sticky actions; 1 torch thread; "

@@ -8,6 +8,7 @@ code ALE's vector env and the fp32 numerics) and waits for it to finish. Trainin
 the run's frames (validation included) over the time from its start to its end.
 
 Usage: python bench/bench_atari_system.py [baseline commit] [generations]
+       python bench/bench_atari_system.py --report   (the table from the last raw figures)
 """
 
 from __future__ import annotations
@@ -31,7 +32,7 @@ import httpx
 
 from harness.processes import free_port, stop, wait_for, wait_healthy
 
-from _markdown import table, write_section
+from _markdown import source_commit, table, this_command, write_section
 
 ROOT = Path(__file__).resolve().parents[1]
 RAW = ROOT / "docs" / "results" / "atari-system.json"
@@ -91,18 +92,27 @@ def measure(tree: Path, workers: int, generations: int) -> dict:
 
 
 def main() -> None:
+    if sys.argv[1:] == ["--report"]:  # the table again from the last run's raw figures
+        report(json.loads(RAW.read_text()))
+        return
     baseline = sys.argv[1] if len(sys.argv) > 1 else DEFAULT_BASELINE
     generations = int(sys.argv[2]) if len(sys.argv) > 2 else 2
-    results: dict[str, list[dict]] = {"old": [], "new": []}
+    results: dict = {"baseline": baseline, "generations": generations, "old": [], "new": [],
+                     "cores": os.cpu_count() or 1, "command": this_command(),
+                     "commit": source_commit()}
     with tempfile.TemporaryDirectory() as tmp:
         old_tree = checkout(baseline, Path(tmp) / "old")
         for workers in (1, 2):
             results["old"].append(measure(old_tree, workers, generations))
             results["new"].append(measure(ROOT, workers, generations))
     RAW.parent.mkdir(parents=True, exist_ok=True)
-    RAW.write_text(json.dumps({"baseline": baseline, "generations": generations, **results},
-                              indent=2))
-    cores = os.cpu_count() or 1
+    RAW.write_text(json.dumps(results, indent=2))
+    report(results)
+
+
+def report(results: dict) -> None:
+    baseline, generations = results["baseline"], results["generations"]
+    cores = results.get("cores", os.cpu_count() or 1)
     rows = []
     for old, new in zip(results["old"], results["new"], strict=True):
         w = old["workers"]
@@ -110,18 +120,19 @@ def main() -> None:
         for name, r in ((f"`{baseline}`", old), ("this commit", new)):
             rows.append([name, w, r["backend"], r["numerics"], f"{r['frames']:,}",
                          f"{r['wall_s']:.0f}", f"{r['fps']:,.0f}", f"{r['fps'] / w:,.0f}",
-                         f"{r['fps'] / cores:,.0f}"])
-        rows.append(["**new ÷ old**", w, "", "", "", "", "", f"**{ratio:.2f}×** "
-                     f"(goal ≥ {GOAL}×: {'met' if ratio >= GOAL else 'not met'})", ""])
+                         f"{r['fps'] / cores:,.0f}", ""])
+        rows.append([f"new ÷ old, {w} worker{'s' if w > 1 else ''}", w, "", "", "", "", "",
+                     f"**{ratio:.2f}×**", "", "yes" if ratio >= GOAL else "no"])
     body = table(["code", "workers", "env backend", "numerics", "training frames", "wall s",
-                  "frames/s", "frames/s per worker", f"frames/s per core ({cores} cores)"],
-                 rows)
+                  "frames/s", "frames/s per worker", f"frames/s per core ({cores} cores)",
+                  f"goal ≥ {GOAL}×"], rows)
     body += (f"\n\nThe same run through `hne up` (embedded Redis, SQLite): Frostbite, sticky "
              f"actions, N = 64 in 2 chunks of 32, 16 eval slots, episodes capped at 4,000 "
              f"frames, {generations} generations, C and E by each version's rule. Such et al.'s "
              f"CPU Deep GA: ≈ {UBER_PER_CORE} frames/s per core (1B frames in ~1 h on 720 "
              "cores). Raw figures: docs/results/atari-system.json.")
-    write_section("atari-system", "Frostbite through the whole system (`hne up`)", body)
+    write_section("atari-system", "Frostbite through the whole system (`hne up`)", body,
+                  command=results.get("command"), commit=results.get("commit"))
 
 
 if __name__ == "__main__":
