@@ -118,7 +118,10 @@ def test_the_form_warns_before_submitting_a_hypernetwork_that_compresses_nothing
     page = browser.open("#/new")
     page.select_option("#preset", "cartpole-quick")
     page.wait_for_selector("#run-check:has-text('1× smaller')")  # DNE: the genome is the policy
+    hyper = page.locator("fieldset[data-field='config.hyper']")
+    assert hyper.is_hidden()  # the hypernetwork's fields matter to HNE runs only
     page.select_option("[data-field='config.encoding'] select", "hyper")
+    assert hyper.is_visible()
     page.wait_for_function("() => /policy of 4,610 \\([4-9][.0-9]*× smaller\\)/"
                            ".test(document.getElementById('run-check').innerText)")
     assert page.locator("#run-check .warning").count() == 0

@@ -33,11 +33,17 @@ export async function newRunPage(view, params) {
     h("option", { value: "" }, "(none: the defaults below)"),
     presets.map((p) => h("option", { value: p.name }, p.name)));
   const presetHelp = h("small", { class: "help" });
+  // The hypernetwork's fields matter only to an HNE run: shown when the encoding is 'hyper'.
+  const hyperFields = form.element.querySelector("fieldset[data-field='config.hyper']");
+  const showHyper = () => {
+    if (hyperFields) hyperFields.hidden = form.fields.get("config.encoding")?.read() !== "hyper";
+  };
   const applyPreset = () => {
     const preset = presets.find((p) => p.name === presetSelect.value);
     presetHelp.textContent = preset ? `${preset.description} ${preset.validation_split}` : "";
     if (preset) form.write(preset.config);
     else form.reset(); // "(none: the defaults below)" means the defaults, not the last preset
+    showHyper();
   };
   presetSelect.addEventListener("change", applyPreset);
 
@@ -85,7 +91,7 @@ export async function newRunPage(view, params) {
   }
   const scheduleCheck = () => { clearTimeout(checkTimer); checkTimer = setTimeout(check, 300); };
 
-  const element = h("form", { class: "new-run", novalidate: true, oninput: scheduleCheck, onchange: scheduleCheck, onsubmit: async (e) => {
+  const element = h("form", { class: "new-run", novalidate: true, oninput: scheduleCheck, onchange: () => { showHyper(); scheduleCheck(); }, onsubmit: async (e) => {
     e.preventDefault();
     submit.disabled = true;
     message.replaceChildren();
@@ -128,6 +134,7 @@ export async function newRunPage(view, params) {
       const run = await api.getRun(Number(params.get("from")));
       presetSelect.value = "";
       form.write(run.config);
+      showHyper();
       groupInput.value = run.group || "";
       check();
     } catch (error) { message.append(errorBox(error)); }
