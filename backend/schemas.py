@@ -277,6 +277,8 @@ class ReplayPublic(BaseModel):
 
     id: int
     run_id: int | None
+    generation: int | None = Field(None, description="The generation whose elite is replayed "
+                                   "(as its document says; null for one that says none).")
     status: str
     seeds: list[int]
     returns: list[float] | None

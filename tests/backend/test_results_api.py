@@ -241,6 +241,7 @@ def test_replay_of_a_runs_elite_reproduces_its_recorded_returns(database_url):
         done = _wait_for(client, accepted.json()["id"])
     assert done["status"] == "completed" and done["matches_recorded"] is True
     assert done["returns"] == reports[1].elite_validation_returns
+    assert done["generation"] == 1  # the result says which elite it replayed
 
 
 def test_a_finished_replay_serves_its_first_episode_as_a_gif(database_url):

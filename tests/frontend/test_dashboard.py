@@ -244,6 +244,7 @@ def test_a_replay_shows_its_returns_and_video(browser, finished_runs):
     page.click("#replay-button")
     page.wait_for_selector("img.replay-video", timeout=120_000)
     assert "identical to the recorded" in page.inner_text("#replay")
+    assert "Elite of generation 2: mean return" in page.inner_text("#replay")  # the latest
     page.wait_for_function("() => document.querySelector('img.replay-video').naturalWidth > 0")
     page.locator("#elites").screenshot(path=str(SCREENSHOTS / "replay.png"))
     browser.assert_no_console_errors()

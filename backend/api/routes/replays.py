@@ -30,7 +30,8 @@ def _public(replay: Replay) -> ReplayPublic:
     if returns is not None and replay.recorded_returns is not None:
         matches = returns == replay.recorded_returns
     return ReplayPublic(
-        id=replay.id, run_id=replay.run_id, status=replay.status, seeds=replay.seeds,
+        id=replay.id, run_id=replay.run_id, generation=(replay.document or {}).get("generation"),
+        status=replay.status, seeds=replay.seeds,
         returns=returns, recorded_returns=replay.recorded_returns, matches_recorded=matches,
         mean_return=sum(returns) / len(returns) if returns else None, frames=replay.frames,
         error=replay.error, created_at=replay.created_at, finished_at=replay.finished_at,

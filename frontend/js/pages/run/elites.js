@@ -44,7 +44,8 @@ export function elitesSection(state) {
         ? "identical to the recorded validation returns" : "DIFFERENT from the recorded returns";
       replayBox.replaceChildren(h("div", { class: "replay-result" },
         done.video_url ? h("img", { src: done.video_url, alt: "the first replayed episode", class: "replay-video" }) : "",
-        h("div", {}, h("p", {}, `Mean return ${fmtNumber(done.mean_return, 2)} over ${done.returns.length} episodes`,
+        h("div", {}, h("p", {}, done.generation === null ? "" : `Elite of generation ${done.generation}: `,
+          `mean return ${fmtNumber(done.mean_return, 2)} over ${done.returns.length} episodes`,
           same ? ` — ${same}.` : "."),
         h("p", { class: "muted returns" }, done.returns.map((r) => fmtNumber(r, 2)).join(", ")))));
     } catch (error) { replayBox.replaceChildren(errorBox(error)); }
