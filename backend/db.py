@@ -9,6 +9,9 @@ from pathlib import Path
 from sqlalchemy import Engine, create_engine, event
 from sqlalchemy.orm import Session, sessionmaker
 
+from . import changes
+from .changes import Publish
+
 SQLITE_BUSY_TIMEOUT_MS = 30_000
 
 
@@ -34,8 +37,12 @@ def make_engine(url: str) -> Engine:
     return create_engine(url, pool_pre_ping=True)
 
 
-def session_factory(engine: Engine) -> sessionmaker[Session]:
-    return sessionmaker(bind=engine, expire_on_commit=False)
+def session_factory(engine: Engine, publish: Publish | None = None) -> sessionmaker[Session]:
+    """Sessions whose commits move the change sequence (backend/changes.py) and then call
+    ``publish(seq)``: what tells the live streams of every API process that something moved."""
+    factory = sessionmaker(bind=engine, expire_on_commit=False)
+    changes.track(factory, publish)
+    return factory
 
 
 def sessions(factory: sessionmaker[Session]) -> Iterator[Session]:

@@ -7,6 +7,7 @@ class BackendError(Exception):
     """Base class; ``status_code`` is what the API edge answers."""
 
     status_code = 400
+    headers: dict[str, str] | None = None  # sent with the answer (Retry-After, say)
 
     def __init__(self, message: str, field: str | None = None) -> None:
         super().__init__(message)
@@ -35,6 +36,16 @@ class LimitExceededError(BackendError):
 
 class InvalidRequestError(BackendError):
     status_code = 422
+
+
+class StreamLimitError(BackendError):
+    """This API process has as many live streams open as it allows (``HNE_MAX_STREAMS``)."""
+
+    status_code = 503
+
+    def __init__(self, message: str, retry_after_s: int) -> None:
+        super().__init__(message, field="request")
+        self.headers = {"Retry-After": str(retry_after_s)}
 
 
 class ConfigValidationError(BackendError):

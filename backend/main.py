@@ -16,8 +16,10 @@ from starlette.types import ASGIApp, Message, Receive, Scope, Send
 from worker.evolution.exceptions import EvolutionError
 
 from .api import api_router, responses
+from .changes import fan_out, redis_publisher
 from .db import make_engine, session_factory
 from .exceptions import BackendError, ConfigValidationError
+from .feed import ChangeFeed
 from .frontend import mount_dashboard
 from .migrate import upgrade
 from .settings import Settings, get_settings
@@ -124,14 +126,21 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         if settings.migrate_on_start:
             upgrade(settings.resolved_database_url)
+        await app.state.feed.start()
         yield
+        await app.state.feed.stop()
         app.state.engine.dispose()
 
     app = FastAPI(title="HNE Lab", version="0.1.0", lifespan=lifespan,
                   description="Deep neuroevolution runs, generations, elites and statistics.")
     app.state.settings = settings
     app.state.engine = make_engine(settings.resolved_database_url)
-    app.state.sessions = session_factory(app.state.engine)
+    # One change feed per process: this process's commits poke it, other processes' reach
+    # it through Redis or Postgres (backend/feed.py).
+    app.state.feed = feed = ChangeFeed(settings)
+    publish = fan_out(feed.poke, redis_publisher(settings.redis_url)
+                      if settings.redis_url else None)
+    app.state.sessions = feed.sessions = session_factory(app.state.engine, publish)
     app.include_router(api_router)
     if settings.cors_origins:
         app.add_middleware(CORSMiddleware, allow_origins=settings.cors_origins,
@@ -157,9 +166,9 @@ def create_app(settings: Settings | None = None) -> FastAPI:
 
     @app.exception_handler(BackendError)
     async def _backend_error(_request: Request, exc: BackendError) -> JSONResponse:
-        return JSONResponse(status_code=exc.status_code, content={"detail": [{
-            "field": exc.field or "request", "message": exc.message,
-            "type": type(exc).__name__}]})
+        return JSONResponse(status_code=exc.status_code, headers=exc.headers, content={
+            "detail": [{"field": exc.field or "request", "message": exc.message,
+                        "type": type(exc).__name__}]})
 
     @app.exception_handler(EvolutionError)
     async def _engine_error(_request: Request, exc: EvolutionError) -> JSONResponse:

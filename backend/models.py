@@ -85,6 +85,9 @@ class Run(Base):
     # What generation 0's policies do with their inputs (worker.evolution.reports
     # .InitialPolicies as JSON), probed when the run starts; null for runs started before.
     initial_policies: Mapped[dict[str, Any] | None] = mapped_column(JSON)
+    # The change sequence's value at this run's last stored change (backend/changes.py): what
+    # the live streams follow and a reconnecting client resumes from (Last-Event-ID).
+    change_seq: Mapped[int] = mapped_column(BigInteger, server_default="0", index=True)
 
     generations: Mapped[list[Generation]] = relationship(
         back_populates="run", cascade="all, delete-orphan", passive_deletes=True)
@@ -190,3 +193,22 @@ class ChunkResult(Base):
     decode_s: Mapped[float] = mapped_column(Float)
     worker: Mapped[str] = mapped_column(String(200))
     created_at: Mapped[datetime] = mapped_column(UTCDateTime(), default=utcnow)
+
+
+class ChangeCounter(Base):
+    """One row: the change sequence's last value, bumped by every commit that changes a run
+    (backend/changes.py). Its row lock orders the bumps as their commits are ordered."""
+
+    __tablename__ = "change_counter"
+
+    id: Mapped[int] = mapped_column(Integer, primary_key=True)
+    seq: Mapped[int] = mapped_column(BigInteger)
+
+
+class RunDeletion(Base):
+    """A deleted run's tombstone: a stream that reconnects learns what went while it was away."""
+
+    __tablename__ = "run_deletions"
+
+    seq: Mapped[int] = mapped_column(BigInteger, primary_key=True, autoincrement=False)
+    run_id: Mapped[int] = mapped_column(Integer)

@@ -245,10 +245,22 @@ class CompareRequest(_Body):
         {"required": ["groups"], "properties": {"groups": {"minItems": 1}}}]})
 
 
+class StreamsPublic(BaseModel):
+    """This API process's live streams and the change feed they follow (backend/feed.py)."""
+
+    open: int = Field(description="Live streams (Server-Sent Events) open now.")
+    max: int = Field(description="How many it keeps open at once (HNE_MAX_STREAMS).")
+    seq: int = Field(description="The last change sequence value the feed has read.")
+    sources: list[str] = Field(description="Where it hears of other processes' changes "
+                               "(redis, postgres), besides reading the sequence every second.")
+    listening: list[str] = Field(description="Those of its sources connected now.")
+
+
 class HealthPublic(BaseModel):
     status: str
     database: str
     version: str
+    streams: StreamsPublic | None = None
 
 
 class ReplayCreate(_Body):

@@ -15,6 +15,7 @@ DEFAULT_MAX_GENERATIONS = 1_000_000  # the paper presets run to 1B frames, not g
 DEFAULT_MAX_REQUEST_BYTES = 1024 * 1024
 DEFAULT_MAX_REPEATS = 50
 DEFAULT_MAX_REPLAY_EPISODES = 100
+DEFAULT_MAX_STREAMS = 500
 DEFAULT_FRONTEND_DIR = Path(__file__).resolve().parents[1] / "frontend"
 
 
@@ -41,6 +42,10 @@ class Settings(BaseSettings):
                                    validation_alias="HNE_MAX_REQUEST_BYTES")
     max_replay_episodes: int = Field(DEFAULT_MAX_REPLAY_EPISODES,
                                      validation_alias="HNE_MAX_REPLAY_EPISODES")
+    max_streams: int = Field(
+        DEFAULT_MAX_STREAMS, ge=1, validation_alias="HNE_MAX_STREAMS",
+        description="Live streams (Server-Sent Events) one API process keeps open at once; "
+        "one more is answered 503 with Retry-After, and the dashboard polls instead.")
     migrate_on_start: bool = Field(True, validation_alias="HNE_MIGRATE_ON_START")
     eval_lanes: int | None = Field(
         None, ge=1, le=2, validation_alias="HNE_EVAL_LANES",

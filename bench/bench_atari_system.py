@@ -17,12 +17,10 @@ import worker  # noqa: F401  (first: pins torch's CPU kernels, worker/numerics.p
 
 # isort: split
 
-import io
 import json
 import os
 import subprocess
 import sys
-import tarfile
 import tempfile
 from contextlib import contextmanager
 from datetime import datetime
@@ -33,6 +31,7 @@ import httpx
 from harness.processes import free_port, stop, wait_for, wait_healthy
 
 from _markdown import source_commit, table, this_command, write_section
+from _trees import checkout
 
 ROOT = Path(__file__).resolve().parents[1]
 RAW = ROOT / "docs" / "results" / "atari-system.json"
@@ -46,15 +45,6 @@ def run_body(generations: int) -> dict:
         "env": {"id": "ALE/Frostbite-v5", "sticky_actions": True, "max_episode_frames": 4000},
         "population_size": 64, "truncation": 8, "sigma": 0.005, "max_generations": generations,
         "chunk_size": 32, "eval_slots": 16, "seed": 5}}
-
-
-def checkout(commit: str, into: Path) -> Path:
-    """The tree of ``commit`` as plain files (git archive: no worktree metadata left behind)."""
-    archive = subprocess.run(["git", "archive", commit], cwd=ROOT, check=True,
-                             capture_output=True).stdout
-    with tarfile.open(fileobj=io.BytesIO(archive)) as tar:
-        tar.extractall(into, filter="data")
-    return into
 
 
 @contextmanager

@@ -71,6 +71,18 @@ def start_worker(redis_url: str, database_url: str, name: str) -> subprocess.Pop
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
 
 
+def start_api(database_url: str, port: int, redis_url: str | None = None, workers: int = 1,
+              **env: str) -> subprocess.Popen:
+    """``hne serve`` on ``port`` (``workers`` processes), without the dashboard's files."""
+    environment = {**os.environ, "DATABASE_URL": database_url, "HNE_FRONTEND_DIR": "", **env}
+    environment.pop("REDIS_URL", None)
+    if redis_url:
+        environment["REDIS_URL"] = redis_url
+    return subprocess.Popen([*HNE, "serve", "--port", str(port), "--workers", str(workers)],
+                            env=environment, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.PIPE)
+
+
 def stop(process: subprocess.Popen, timeout: float = 20) -> None:
     """SIGTERM, then SIGKILL if it is still there after ``timeout`` seconds."""
     if process.poll() is None:

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from pathlib import Path
 from typing import Any
@@ -83,6 +84,9 @@ def build_parser() -> argparse.ArgumentParser:
     serve = verbs.add_parser("serve", help="run the REST API (migrates the database first)")
     serve.add_argument("--host", default="127.0.0.1")
     serve.add_argument("--port", type=int, default=8000)
+    serve.add_argument("--workers", type=int, default=1,
+                       help="API processes sharing the port; each has its own change feed "
+                       "(backend/feed.py) and sees every change")
 
     runs = verbs.add_parser("runs", help="talk to a running API (HNE_API_URL, HNE_API_TOKEN)")
     runs.add_argument("--api", help="the API's base URL (default $HNE_API_URL or "
@@ -361,8 +365,17 @@ def _serve(args: argparse.Namespace) -> int:
     from backend.main import create_app
 
     # Open event streams never end by themselves: give them a moment, not the whole stop.
-    uvicorn.run(create_app(), host=args.host, port=args.port, log_level="info",
-                timeout_graceful_shutdown=SERVE_GRACE_S)
+    options = {"host": args.host, "port": args.port, "log_level": "info",
+               "timeout_graceful_shutdown": SERVE_GRACE_S}
+    if args.workers <= 1:
+        uvicorn.run(create_app(), **options)
+        return 0
+    from backend.migrate import upgrade
+    from backend.settings import get_settings
+
+    upgrade(get_settings().resolved_database_url)  # once, not raced by every process
+    os.environ["HNE_MIGRATE_ON_START"] = "false"
+    uvicorn.run("backend.main:create_app", factory=True, workers=args.workers, **options)
     return 0
 
 

@@ -13,6 +13,7 @@ from redis import Redis
 from rq import Queue
 from sqlalchemy.orm import Session, sessionmaker
 
+from backend.changes import redis_publisher
 from backend.db import make_engine, session_factory
 from backend.queue import QUEUE_NAME
 from backend.settings import Settings, get_settings
@@ -87,8 +88,11 @@ _context: WorkerContext | None = None
 def configure(settings: Settings, connection: Redis, name: str = "local") -> WorkerContext:
     """Set this process's context (``hne worker`` does, before it takes jobs)."""
     global _context
-    _context = WorkerContext(settings, connection,
-                             session_factory(make_engine(settings.resolved_database_url)), name)
+    # Each stored change is published on Redis: the API processes' live streams hear of it
+    # at once (backend/feed.py; they would find it by their poll anyway).
+    publish = redis_publisher(settings.redis_url) if settings.redis_url else None
+    _context = WorkerContext(settings, connection, session_factory(
+        make_engine(settings.resolved_database_url), publish), name)
     return _context
 
 

@@ -26,6 +26,8 @@ DESCRIPTIONS = {
     409: "Not possible in the run's current state (or its stored config no longer validates).",
     413: "The request body is larger than this server accepts.",
     422: "A field is invalid: each entry names the field and the reason.",
+    503: "This server process has as many live streams open as it allows; try again after "
+         "the Retry-After header's seconds.",
 }
 
 

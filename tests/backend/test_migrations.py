@@ -56,8 +56,10 @@ def test_upgrading_twice_is_harmless(database_url):
 
 def test_configs_stored_before_hyper_forms_read_as_the_relu_form_after_upgrading(tmp_path):
     import json
+    from datetime import UTC, datetime
     from pathlib import Path
 
+    from sqlalchemy import MetaData, Table
     from sqlalchemy.orm import Session
 
     from backend.models import Run
@@ -69,11 +71,15 @@ def test_configs_stored_before_hyper_forms_read_as_the_relu_form_after_upgrading
         for url in (sqlite, postgres):
             upgrade(url, "0004")
             engine = create_engine(url)
-            with Session(engine) as session:
-                session.add(Run(name="old", status="completed", algorithm="ga",
-                                encoding="hyper", env_id=old["env"]["id"], config=old, seed=0,
-                                tags=[], genome_size=54500, policy_params=4996))
-                session.commit()
+            # The runs table as 0004 made it (today's model has columns it lacks).
+            runs = Table("runs", MetaData(), autoload_with=engine)
+            now = datetime.now(UTC)
+            with engine.begin() as connection:
+                connection.execute(runs.insert().values(
+                    name="old", status="completed", algorithm="ga", encoding="hyper",
+                    env_id=old["env"]["id"], config=old, seed=0, tags=[], notes="",
+                    created_at=now, updated_at=now, generations_done=0, frames_total=0,
+                    genome_size=54500, policy_params=4996, pause_requested=False))
             upgrade(url)
             with Session(engine) as session:
                 hyper = session.query(Run).one().config["hyper"]

@@ -157,7 +157,7 @@ def test_run_list_stream_announces_new_and_changed_runs(database_url):
                     if any(k == "run" and d["status"] == "cancelled" for k, d in events):
                         break
         worker.join()
-    assert events[0] == ("ready", {"runs": 1})
+    assert events[0][0] == "ready" and events[0][1]["runs"] == 1
     runs = [d for k, d in events if k == "run"]
     assert runs[0]["name"] == "after" and runs[-1]["id"] == first
 

@@ -1,45 +1,55 @@
 """Live streams (Server-Sent Events) of a run's generations and status, and of the run list.
 
-The database is the source of truth, written by workers in other processes and machines, so
-the streams poll it (every ``POLL_SECONDS``) rather than listening to one process's memory: a
-client sees every stored generation, in order, whichever worker stored it.
+Both follow this process's change feed (backend/feed.py) rather than polling the database
+per client: a per-run stream reads its run's new rows only when that run moved, the run-list
+stream sends the rows the feed rendered once for every client. Each event carries an ``id``
+that a browser sends back as ``Last-Event-ID`` when it reconnects, and the stream resumes
+there from the database: a generation's index on a run's stream, the change sequence on the
+run list's.
 """
 
 from __future__ import annotations
 
-import asyncio
-import json
 from collections.abc import AsyncIterator
+from typing import Annotated
 
-from fastapi import APIRouter, Query, Request
+from fastapi import APIRouter, Header, Query, Request
 from fastapi.responses import StreamingResponse
-from sqlalchemy import select
+from starlette.background import BackgroundTask
 from starlette.concurrency import run_in_threadpool
 
-from ... import crud
+from ... import changes, crud
 from ...deps import MAX_ID, ReadAccess, RunId
-from ...models import Run
-from ...schemas import RunPublic
+from ...exceptions import NotFoundError
+from ...feed import ChangeFeed, Slot, list_events, sse
 from ...status import FINISHED
+from ..responses import errors
 
 router = APIRouter(tags=["events"])
-POLL_SECONDS = 0.5
-KEEPALIVE_POLLS = 30
+KEEPALIVE_S = 15.0  # a comment this often keeps proxies from closing an idle stream
 STREAM_FIELDS = ("index", "frames_total", "fitness_max", "fitness_mean", "fitness_median",
                  "elite_validation_mean", "elite_validation_std", "evaluation_wall_s",
                  "validation_wall_s", "decode_wall_s", "summary", "layer_scales", "created_at")
+STREAM_RESPONSES = {200: {"content": {"text/event-stream": {}}}, **errors(503)}
+LastEventId = Annotated[int | None, Header(
+    ge=-1, le=2**62, description="Sent by a reconnecting browser: the id of the last event "
+    "it received. The stream resumes after it.")]
 
 
-def _sse(event: str, data: object) -> str:
-    return f"event: {event}\ndata: {json.dumps(data, default=str)}\n\n"
+def _response(stream: AsyncIterator[str], slot: Slot) -> StreamingResponse:
+    return StreamingResponse(stream, media_type="text/event-stream",
+                             headers={"Cache-Control": "no-cache", "X-Accel-Buffering": "no"},
+                             background=BackgroundTask(slot.release))
 
 
-@router.get("/runs/{run_id}/events", dependencies=[ReadAccess],
-            responses={200: {"content": {"text/event-stream": {}}}})
+@router.get("/runs/{run_id}/events", dependencies=[ReadAccess], responses=STREAM_RESPONSES)
 async def run_events(request: Request, run_id: RunId,
                      since: int = Query(-1, ge=-1, le=MAX_ID,
-                                       description="Last generation already seen.")
-                     ) -> StreamingResponse:
+                                       description="Last generation already seen."),
+                     last_event_id: LastEventId = None) -> StreamingResponse:
+    """The run's generations as they are stored (id: the index), its status when it changes,
+    'progress' when it stored something else (a chunk), and 'end' once it has finished."""
+    feed: ChangeFeed = request.app.state.feed
     factory = request.app.state.sessions
 
     def poll(last: int) -> tuple[str, list[dict]]:
@@ -49,54 +59,92 @@ async def run_events(request: Request, run_id: RunId,
                                                 fields=STREAM_FIELDS)
             return run.status, items
 
-    await run_in_threadpool(poll, since)  # 404 before the stream starts
+    cursor = feed.seq  # taken before the first read: nothing after it can be missed
+    status_now, items_now = await run_in_threadpool(poll, max(since, last_event_id or -1))
+    slot = await feed.admit()
 
     async def stream() -> AsyncIterator[str]:
-        last, status, idle = since, None, 0
-        while not await request.is_disconnected():
-            current, items = await run_in_threadpool(poll, last)
-            for item in items:
-                yield _sse("generation", item)
-                last = item["index"]
-            if current != status:
-                status = current
-                yield _sse("status", {"id": run_id, "status": current})
-            if current in FINISHED and not items:
-                yield _sse("end", {"id": run_id, "status": current})
-                return
-            idle = 0 if items else idle + 1
-            if idle >= KEEPALIVE_POLLS:
-                idle = 0
-                yield ": keep-alive\n\n"
-            await asyncio.sleep(POLL_SECONDS)
+        nonlocal cursor
+        last, status, current, items = max(since, last_event_id or -1), None, status_now, \
+            items_now
+        try:
+            while True:
+                for item in items:
+                    yield sse("generation", item, item["index"])
+                    last = item["index"]
+                if current != status:
+                    status = current
+                    yield sse("status", {"id": run_id, "status": current})
+                elif not items:
+                    yield sse("progress", {"id": run_id, "seq": cursor})
+                if current in FINISHED:  # read after its generations: none can follow
+                    yield sse("end", {"id": run_id, "status": current})
+                    return
+                while True:  # until this run moved
+                    batches = await feed.wait(cursor, KEEPALIVE_S)
+                    if batches is None:  # further behind than the feed keeps: read anyway
+                        cursor = feed.seq
+                        break
+                    if not batches:
+                        yield ": keep-alive\n\n"
+                        continue
+                    cursor = batches[-1].seq
+                    if any(run_id in batch.moved for batch in batches):
+                        break
+                try:
+                    current, items = await run_in_threadpool(poll, last)
+                except NotFoundError:
+                    yield sse("deleted", {"id": run_id})
+                    return
+        finally:
+            slot.release()
 
-    return StreamingResponse(stream(), media_type="text/event-stream",
-                             headers={"Cache-Control": "no-cache"})
+    return _response(stream(), slot)
 
 
-@router.get("/runs-events", dependencies=[ReadAccess],
-            responses={200: {"content": {"text/event-stream": {}}}})
-async def run_list_events(request: Request) -> StreamingResponse:
-    """Every run whose status or progress changes, as it changes (after a first 'ready')."""
+@router.get("/runs-events", dependencies=[ReadAccess], responses=STREAM_RESPONSES)
+async def run_list_events(request: Request,
+                          last_event_id: LastEventId = None) -> StreamingResponse:
+    """Every run that changes, as it changes (id: the change sequence), and every run deleted.
+
+    Without Last-Event-ID it starts with 'ready' (how many runs there are, and the sequence
+    now); with it, it first sends every run that changed after that id (its latest row) and
+    every run deleted since, then follows."""
+    feed: ChangeFeed = request.app.state.feed
     factory = request.app.state.sessions
 
-    def poll() -> dict[int, dict]:
+    def count() -> int:
         with factory() as session:
-            return {r.id: RunPublic.model_validate(r).model_dump(mode="json", exclude={"config"})
-                    for r in session.scalars(select(Run).order_by(Run.id))}
+            return changes.run_count(session)
+
+    def stored_after(after: int) -> tuple[int, list[str]]:
+        with factory() as session:
+            found = changes.changes_since(session, after)
+        return found.seq, [event for _, event in list_events(found)]
+
+    slot = await feed.admit()
 
     async def stream() -> AsyncIterator[str]:
-        seen = await run_in_threadpool(poll)
-        yield _sse("ready", {"runs": len(seen)})
-        while not await request.is_disconnected():
-            await asyncio.sleep(POLL_SECONDS)
-            current = await run_in_threadpool(poll)
-            for run_id, row in current.items():
-                if seen.get(run_id) != row:
-                    yield _sse("run", row)
-            for run_id in seen.keys() - current.keys():
-                yield _sse("deleted", {"id": run_id})
-            seen = current
+        try:
+            if last_event_id is None:
+                cursor = feed.seq
+                yield sse("ready", {"runs": await run_in_threadpool(count), "seq": cursor},
+                          cursor)
+            else:
+                cursor = max(last_event_id, 0)
+            while True:
+                batches = await feed.wait(cursor, KEEPALIVE_S)
+                if batches is None:  # a reconnect from further back: from the database
+                    cursor, events = await run_in_threadpool(stored_after, cursor)
+                    for event in events:
+                        yield event
+                elif not batches:
+                    yield ": keep-alive\n\n"
+                for batch in batches or ():
+                    for event in batch.events:
+                        yield event
+                    cursor = batch.seq
+        finally:
+            slot.release()
 
-    return StreamingResponse(stream(), media_type="text/event-stream",
-                             headers={"Cache-Control": "no-cache"})
+    return _response(stream(), slot)

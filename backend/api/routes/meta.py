@@ -5,7 +5,7 @@ from __future__ import annotations
 from importlib.metadata import PackageNotFoundError, version
 from typing import Any
 
-from fastapi import APIRouter
+from fastapi import APIRouter, Request
 from sqlalchemy import text
 
 from worker.evolution.config import RunConfig
@@ -14,7 +14,7 @@ from worker.evolution.presets import PRESETS
 
 from ... import crud, queue, stalls
 from ...deps import ReadAccess, SessionDep, SettingsDep
-from ...schemas import EnvironmentPublic, HealthPublic, PresetPublic
+from ...schemas import EnvironmentPublic, HealthPublic, PresetPublic, StreamsPublic
 
 router = APIRouter(tags=["meta"])
 
@@ -27,14 +27,17 @@ def _version() -> str:
 
 
 @router.get("/health", response_model=HealthPublic)
-def health(session: SessionDep) -> HealthPublic:
+def health(session: SessionDep, request: Request) -> HealthPublic:
     try:
         session.execute(text("SELECT 1"))
         database = "ok"
     except Exception as exc:  # the health check reports the failure instead of raising it
         database = f"error: {type(exc).__name__}"
+    feed = request.app.state.feed
+    streams = StreamsPublic(open=feed.streams, max=feed.settings.max_streams, seq=feed.seq,
+                            sources=feed.sources, listening=sorted(feed.listening))
     return HealthPublic(status="ok" if database == "ok" else "degraded", database=database,
-                        version=_version())
+                        version=_version(), streams=streams)
 
 
 @router.get("/presets", response_model=list[PresetPublic], dependencies=[ReadAccess])
