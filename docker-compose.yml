@@ -21,7 +21,9 @@ services:
 
   api:
     build: .
-    command: ["serve", "--host", "0.0.0.0", "--port", "8000"]
+    # Two API processes on one port; each follows every change (Redis and Postgres notify
+    # them, backend/feed.py), so a live stream on either sees what any worker stores.
+    command: ["serve", "--host", "0.0.0.0", "--port", "8000", "--workers", "2"]
     environment:
       DATABASE_URL: postgresql+psycopg://hne:hne@postgres:5432/hne
       REDIS_URL: redis://redis:6379/0

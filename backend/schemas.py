@@ -203,6 +203,13 @@ class GenerationPublic(BaseModel):
 
 
 GENERATION_FIELDS = tuple(GenerationPublic.model_fields)
+# What the dashboard's curves read of each generation: the run stream sends these, and the
+# page asks the REST API for the same (it learns the list from /contracts).
+CURVE_FIELDS = ("index", "frames_total", "frames_evaluation", "frames_validation",
+                "fitness_max", "fitness_mean", "fitness_median", "elite_validation_mean",
+                "elite_validation_std", "evaluation_wall_s", "validation_wall_s",
+                "decode_wall_s", "summary", "layer_scales", "created_at")
+assert set(CURVE_FIELDS) <= set(GENERATION_FIELDS)
 
 
 class GenerationList(BaseModel):
@@ -254,6 +261,24 @@ class StreamsPublic(BaseModel):
     sources: list[str] = Field(description="Where it hears of other processes' changes "
                                "(redis, postgres), besides reading the sequence every second.")
     listening: list[str] = Field(description="Those of its sources connected now.")
+
+
+class ContractsPublic(BaseModel):
+    """What the dashboard would otherwise retype by hand: it reads these once, so a status or
+    a field added here reaches it without a second edit."""
+
+    statuses: list[str] = Field(description="Every run status.")
+    finished: list[str] = Field(description="Statuses a run never leaves.")
+    active: list[str] = Field(description="Statuses of runs with work on the queue.")
+    transitions: dict[str, list[str]] = Field(
+        description="For each status, the statuses a run may move to (pause: paused, resume: "
+        "queued, cancel: cancelled).")
+    replay_statuses: list[str] = Field(description="Every replay status.")
+    replay_finished: list[str] = Field(description="Statuses a replay never leaves.")
+    sort_keys: list[str] = Field(description="What GET /runs sorts by (its sort parameter).")
+    curve_fields: list[str] = Field(description="The generation fields the run stream sends.")
+    generation_fields: list[str] = Field(description="Every generation field (its fields "
+                                         "parameter).")
 
 
 class HealthPublic(BaseModel):

@@ -41,6 +41,8 @@ DEFAULT_BASELINE = "afeb1af"
 LIST_STREAMS = PER_RUN_STREAMS = 50
 WRITE_EVERY_S = 0.1  # one generation stored this often, round-robin over the streamed runs
 IDLE_S = 10.0
+OPEN_TIMEOUT_S = 120.0
+READ_TIMEOUT_S = 30.0
 GOALS = {"p95_ms": 100.0, "ratio": 2.0, "latency_p95_s": 1.0}
 
 
@@ -105,18 +107,22 @@ def cpu_seconds(pid: int) -> float:
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
-def list_timings(base: str, seconds: float, stop_event: threading.Event | None = None
-                 ) -> list[float]:
-    times = []
-    with httpx.Client(timeout=60) as client:
+def list_timings(base: str, seconds: float) -> tuple[list[float], int]:
+    """Each ``GET /runs?limit=50``'s time (ms) for ``seconds``, and how many timed out (each
+    counted at the timeout: an overloaded server's answer, as a user waits for it)."""
+    times, timeouts = [], 0
+    with httpx.Client(timeout=READ_TIMEOUT_S) as client:
         end = time.monotonic() + seconds
-        while time.monotonic() < end and not (stop_event and stop_event.is_set()):
+        while time.monotonic() < end:
             start = time.perf_counter()
-            response = client.get(f"{base}/runs", params={"limit": 50})
-            assert response.status_code == 200, response.text
+            try:
+                response = client.get(f"{base}/runs", params={"limit": 50})
+                assert response.status_code == 200, response.text
+            except httpx.TimeoutException:
+                timeouts += 1
             times.append((time.perf_counter() - start) * 1e3)
             time.sleep(0.05)
-    return times
+    return times, timeouts
 
 
 class Streams:
@@ -129,14 +135,14 @@ class Streams:
         self.loop = asyncio.new_event_loop()
         self.thread = threading.Thread(target=self.loop.run_forever, daemon=True)
 
-    def start(self, timeout: float = 300) -> float:
+    def start(self, timeout: float = OPEN_TIMEOUT_S) -> float:
+        """Seconds until every stream answered (or ``timeout``: the rest stay pending)."""
         self.thread.start()
         begun = time.monotonic()
         future = asyncio.run_coroutine_threadsafe(self._open_all(), self.loop)
         self.tasks = future.result(timeout)
-        while self.opened < LIST_STREAMS + PER_RUN_STREAMS:
-            if time.monotonic() - begun > timeout:
-                raise AssertionError(f"only {self.opened} streams opened")
+        while (self.opened < LIST_STREAMS + PER_RUN_STREAMS
+               and time.monotonic() - begun < timeout):
             time.sleep(0.1)
         return time.monotonic() - begun
 
@@ -189,7 +195,7 @@ def measure(tree: Path, runs: int, seconds: float) -> dict:
         streams = None
         try:
             wait_healthy(base, timeout=120)
-            quiet = list_timings(base, 10.0)
+            quiet, _ = list_timings(base, 10.0)
             run_ids = list(range(runs - PER_RUN_STREAMS + 1, runs + 1))
             streams = Streams(base, run_ids)
             open_s = streams.start()
@@ -200,7 +206,7 @@ def measure(tree: Path, runs: int, seconds: float) -> dict:
             writer = subprocess.Popen([*me, "--write", database, redis_url,
                                        ",".join(map(str, run_ids)), str(seconds)],
                                       env=env, stdout=subprocess.PIPE, text=True)
-            busy = list_timings(base, seconds)
+            busy, timeouts = list_timings(base, seconds)
             stored = [json.loads(line) for line in writer.stdout]
             writer.wait()
             time.sleep(5.0)  # the last events' time to arrive
@@ -215,7 +221,8 @@ def measure(tree: Path, runs: int, seconds: float) -> dict:
     return {
         "quiet_p50_ms": statistics.median(quiet), "quiet_p95_ms": percentile(quiet, 0.95),
         "busy_p50_ms": statistics.median(busy), "busy_p95_ms": percentile(busy, 0.95),
-        "reads_busy": len(busy), "open_s": open_s, "idle_cpu": idle_cpu,
+        "reads_busy": len(busy), "reads_timed_out": timeouts, "open_s": open_s, "opened": streams.opened,
+        "idle_cpu": idle_cpu,
         "stored": len(stored), "delivered": len(latencies),
         "latency_p50_s": percentile(latencies, 0.5), "latency_p95_s": percentile(latencies, 0.95),
         "latency_max_s": max(latencies, default=float("nan")),
@@ -240,6 +247,9 @@ def report(results: dict) -> None:
         [f"… p95 with streams ÷ p95 without", f"{ratio['old']:.1f}×",
          f"**{ratio['new']:.1f}×**", f"≤ {GOALS['ratio']:.0f}×",
          "yes" if ratio["new"] <= GOALS["ratio"] else "no"],
+        [f"… reads timed out (after {READ_TIMEOUT_S:.0f} s) of those made",
+         f"{old['reads_timed_out']} of {old['reads_busy']}",
+         f"**{new['reads_timed_out']} of {new['reads_busy']}**", "", ""],
         row("store-to-client latency p50", "latency_p50_s", "{:.2f} s"),
         row("store-to-client latency p95", "latency_p95_s", "{:.2f} s",
             f"< {GOALS['latency_p95_s']:.0f} s", new["latency_p95_s"] < GOALS["latency_p95_s"]),
@@ -248,7 +258,9 @@ def report(results: dict) -> None:
          f"{old['delivered']}", f"**{new['stored']} / {new['delivered']}**", "all", "yes" if
          new["delivered"] == new["stored"] else "no"],
         row("API CPU, 100 idle streams (share of one core)", "idle_cpu", "{:.1%}"),
-        row("time to open the 100 streams", "open_s", "{:.1f} s"),
+        [f"streams open (of {LIST_STREAMS + PER_RUN_STREAMS}), and the time they took",
+         f"{old['opened']} in {old['open_s']:.1f} s", f"**{new['opened']} in "
+         f"{new['open_s']:.1f} s**", "", ""],
     ]
     body = table(["measure", f"before ({results['baseline']})", "after", "goal", "met"],
                  rows) + "\n\n" + (
@@ -280,12 +292,10 @@ def main() -> None:
                      "command": this_command(), "commit": source_commit()}
     with tempfile.TemporaryDirectory() as tmp:
         old_tree = checkout(baseline, Path(tmp) / "old")
-        results["new"] = measure(ROOT, runs, seconds)
-        print("new", results["new"], flush=True)
-        results["old"] = measure(old_tree, runs, seconds)
-        print("old", results["old"], flush=True)
-    RAW.parent.mkdir(parents=True, exist_ok=True)
-    RAW.write_text(json.dumps(results, indent=2))
+        RAW.parent.mkdir(parents=True, exist_ok=True)
+        for key, tree in (("new", ROOT), ("old", old_tree)):
+            results[key] = measure(tree, runs, seconds)
+            RAW.write_text(json.dumps(results, indent=2))  # each as soon as it is measured
     report(results)
 
 

@@ -43,6 +43,17 @@ async function request(method, path, body) {
 }
 
 const get = (path, params) => request("GET", path + query(params));
+
+// What the API says of itself that pages would otherwise retype (GET /contracts: statuses,
+// the state machine's moves, sort keys, the stream's fields): learned once, before the first
+// page is drawn (app.js), and read synchronously after that.
+export const contract = {};
+let learning = null;
+export function learnContracts() {
+  learning ??= get("/contracts").then((body) => Object.assign(contract, body))
+    .catch((error) => { learning = null; throw error; });
+  return learning;
+}
 const post = (path, body) => request("POST", path, body ?? {});
 
 export const urls = {
@@ -82,7 +93,7 @@ export const api = {
   finishedReplay: async (id, everyMs = 500) => {
     for (;;) {
       const replay = await get(`/replays/${id}`);
-      if (["completed", "failed"].includes(replay.status)) return replay;
+      if (contract.replay_finished.includes(replay.status)) return replay;
       await new Promise((resolve) => setTimeout(resolve, everyMs));
     }
   },
@@ -125,7 +136,7 @@ export function runEvents(id, since, handlers) {
       page.items.forEach(onGeneration);
       const run = await api.getRun(id);
       handlers.status?.({ id, status: run.status });
-      if (["completed", "failed", "cancelled"].includes(run.status)) { handlers.end?.(run); return; }
+      if (contract.finished.includes(run.status)) { handlers.end?.(run); return; }
     } catch (error) { handlers.error?.(error); }
     timer = setTimeout(poll, POLL_MS);
   };

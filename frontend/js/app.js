@@ -1,5 +1,5 @@
 // The dashboard's router: #/runs, #/new, #/runs/<id>, #/compare?..., #/workers.
-import { setToken, token } from "./api.js";
+import { learnContracts, setToken, token } from "./api.js";
 import { clear, h } from "./dom.js";
 import { comparePage } from "./pages/compare.js";
 import { newRunPage } from "./pages/new_run.js";
@@ -30,6 +30,7 @@ async function route() {
   };
   const page = pages[parts[0]] || pages.runs;
   try {
+    await learnContracts();
     leave = (await page()) || null;
   } catch (error) {
     view.append(h("div", { class: "error", role: "alert" }, `This page failed: ${error.message}`));

@@ -101,3 +101,21 @@ def test_control_actions_in_any_order_never_answer_a_server_error(tmp_path, seed
                 assert _uniform(response), response.text
             seen.add((action, response.status_code))
     assert ("cancel", 200) in seen and ("cancel", 409) in seen  # both states were reached
+
+
+def test_contracts_the_dashboard_learns_are_the_backends_own(tmp_path):
+    from typing import get_args
+
+    from backend.schemas import CURVE_FIELDS, RunSortKey
+    from backend.status import FINISHED, TRANSITIONS, RunStatus
+
+    with make_client(f"sqlite:///{tmp_path / 'hne.db'}") as client:
+        body = client.get("/api/v1/contracts").json()
+        run = client.post("/api/v1/runs", json={"config": tiny_config()}).json()
+        row = client.get(f"/api/v1/runs/{run['id']}/generations",
+                         params={"fields": ",".join(body["curve_fields"])})
+    assert body["statuses"] == list(RunStatus) and set(body["finished"]) == FINISHED
+    assert body["transitions"] == {s: sorted(TRANSITIONS[s], key=list(RunStatus).index)
+                                   for s in RunStatus}
+    assert body["sort_keys"] == list(get_args(RunSortKey))
+    assert body["curve_fields"] == list(CURVE_FIELDS) and row.status_code == 200

@@ -22,14 +22,12 @@ from ... import changes, crud
 from ...deps import MAX_ID, ReadAccess, RunId
 from ...exceptions import NotFoundError
 from ...feed import ChangeFeed, Slot, list_events, sse
+from ...schemas import CURVE_FIELDS
 from ...status import FINISHED
 from ..responses import errors
 
 router = APIRouter(tags=["events"])
 KEEPALIVE_S = 15.0  # a comment this often keeps proxies from closing an idle stream
-STREAM_FIELDS = ("index", "frames_total", "fitness_max", "fitness_mean", "fitness_median",
-                 "elite_validation_mean", "elite_validation_std", "evaluation_wall_s",
-                 "validation_wall_s", "decode_wall_s", "summary", "layer_scales", "created_at")
 STREAM_RESPONSES = {200: {"content": {"text/event-stream": {}}}, **errors(503)}
 LastEventId = Annotated[int | None, Header(
     ge=-1, le=2**62, description="Sent by a reconnecting browser: the id of the last event "
@@ -56,7 +54,7 @@ async def run_events(request: Request, run_id: RunId,
         with factory() as session:
             run = crud.get_run(session, run_id)
             items, _, _ = crud.list_generations(session, run_id, since=last,
-                                                fields=STREAM_FIELDS)
+                                                fields=CURVE_FIELDS)
             return run.status, items
 
     cursor = feed.seq  # taken before the first read: nothing after it can be missed

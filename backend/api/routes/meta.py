@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from importlib.metadata import PackageNotFoundError, version
-from typing import Any
+from typing import Any, get_args
 
 from fastapi import APIRouter, Request
 from sqlalchemy import text
@@ -14,7 +14,17 @@ from worker.evolution.presets import PRESETS
 
 from ... import crud, queue, stalls
 from ...deps import ReadAccess, SessionDep, SettingsDep
-from ...schemas import EnvironmentPublic, HealthPublic, PresetPublic, StreamsPublic
+from ...schemas import (
+    CURVE_FIELDS,
+    GENERATION_FIELDS,
+    ContractsPublic,
+    EnvironmentPublic,
+    HealthPublic,
+    PresetPublic,
+    RunSortKey,
+    StreamsPublic,
+)
+from ...status import ACTIVE, FINISHED, REPLAY_FINISHED, TRANSITIONS, ReplayStatus, RunStatus
 
 router = APIRouter(tags=["meta"])
 
@@ -65,6 +75,19 @@ def queue_status(settings: SettingsDep, session: SessionDep) -> dict[str, Any]:
     body = queue.status(settings)
     body["runs"] = stalls.judge(crud.active_progress(session), body)
     return body
+
+
+@router.get("/contracts", response_model=ContractsPublic, dependencies=[ReadAccess])
+def contracts() -> ContractsPublic:
+    order = list(RunStatus)
+    return ContractsPublic(
+        statuses=order, finished=[s for s in order if s in FINISHED],
+        active=[s for s in order if s in ACTIVE],
+        transitions={s: [t for t in order if t in TRANSITIONS[s]] for s in order},
+        replay_statuses=list(ReplayStatus),
+        replay_finished=[s for s in ReplayStatus if s in REPLAY_FINISHED],
+        sort_keys=list(get_args(RunSortKey)), curve_fields=list(CURVE_FIELDS),
+        generation_fields=list(GENERATION_FIELDS))
 
 
 @router.get("/schema/config", dependencies=[ReadAccess])

@@ -3,18 +3,15 @@
 // elites with downloads and replay, and the config. This module holds the page's state (the
 // run and its generations), fetches them and keeps them live over SSE, and tells each
 // section what changed.
-import { api, runEvents } from "../api.js";
+import { api, contract, runEvents } from "../api.js";
 import { h } from "../dom.js";
 import { chartsSection } from "./run/charts.js";
 import { elitesSection } from "./run/elites.js";
-import { FINISHED, headSection } from "./run/head.js";
+import { headSection } from "./run/head.js";
 import { probeSection } from "./run/probe.js";
 import { weightsSection } from "./run/weights.js";
 
 const CURVE_POINTS = 1000; // the API thins long runs to this many generations
-const FIELDS = ["index", "frames_total", "frames_evaluation", "frames_validation", "fitness_max",
-  "fitness_mean", "fitness_median", "elite_validation_mean", "elite_validation_std",
-  "evaluation_wall_s", "validation_wall_s", "decode_wall_s", "summary", "layer_scales", "created_at"];
 const RUN_REFRESH_MS = 300; // events come in bursts: the run is read again once per burst
 const RESULTS_REFRESH_MS = 1000; // elites and weight statistics: heavier, read less often
 
@@ -33,7 +30,7 @@ function configSection(run) {
 export async function runPage(view, runId) {
   // Both at once: a long run's generations are the slow part of opening its page.
   const [run, page] = await Promise.all([api.getRun(runId),
-    api.generations(runId, { fields: FIELDS, maxPoints: CURVE_POINTS })]);
+    api.generations(runId, { fields: contract.curve_fields, maxPoints: CURVE_POINTS })]);
   const state = { runId, run, generations: page.items, start: Date.parse(run.started_at || run.created_at) };
 
   const head = headSection(state, (changed) => setRun(changed));
@@ -76,7 +73,7 @@ export async function runPage(view, runId) {
     }, RUN_REFRESH_MS);
   };
   const last = state.generations.length ? state.generations[state.generations.length - 1].index : -1;
-  const close = FINISHED.includes(run.status) ? () => {} : runEvents(runId, last, {
+  const close = contract.finished.includes(run.status) ? () => {} : runEvents(runId, last, {
     generation: (g) => { pending.push(g); frame ??= requestAnimationFrame(flush); refreshRun(); },
     status: () => refreshRun(),
     end: () => { refreshRun(); elites.load(); },

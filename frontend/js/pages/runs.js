@@ -1,10 +1,10 @@
 // Runs: the table of every run, filtered and sorted through the URL, updated live over SSE.
-import { api, runListEvents } from "../api.js";
+// The statuses to filter by and the columns to sort by are the API's (contract).
+import { api, contract, runListEvents } from "../api.js";
 import { sparklinePath } from "../charts.js";
 import { clear, errorBox, fmtAge, fmtCompression, fmtFrames, fmtNumber, h, statusBadge } from "../dom.js";
 
 const FILTERS = ["status", "env", "algorithm", "encoding", "group", "tag"];
-const STATUSES = ["", "queued", "running", "paused", "completed", "failed", "cancelled"];
 const COLUMNS = [
   ["", null], ["id", "id"], ["name", "name"], ["status", "status"], ["env", "env"],
   ["method", null], ["group", null], ["best elite", "best_score"], ["frames", "frames_total"],
@@ -32,7 +32,7 @@ export async function runsPage(view, params) {
     location.hash = hashWith(next);
   } },
   h("label", {}, "status ", h("select", { name: "status" },
-    STATUSES.map((s) => h("option", { value: s, selected: params.get("status") === s }, s || "any")))),
+    ["", ...contract.statuses].map((s) => h("option", { value: s, selected: params.get("status") === s }, s || "any")))),
   h("label", {}, "env ", h("input", { name: "env", value: params.get("env") || "", size: 14, placeholder: "CartPole-v1" })),
   h("label", {}, "algorithm ", h("select", { name: "algorithm" },
     ["", "ga", "rs"].map((s) => h("option", { value: s, selected: params.get("algorithm") === s }, s || "any")))),
@@ -47,7 +47,7 @@ export async function runsPage(view, params) {
   } }, "Compare selected");
   const tbody = h("tbody");
   const header = h("tr", {}, COLUMNS.map(([label, key]) => {
-    if (!key) return h("th", {}, label);
+    if (!key || !contract.sort_keys.includes(key)) return h("th", {}, label);
     const active = key === sort;
     const next = new URLSearchParams(params);
     next.set("sort", key);

@@ -2,10 +2,9 @@
 // the phase playing now is (GET /runs/{id}/progress: an Atari generation takes minutes), and
 // a stall notice when the run stores nothing for longer than its work should take (judged by
 // the API from the database and the queue: GET /queue, "runs").
-import { api, urls } from "../../api.js";
+import { api, contract, urls } from "../../api.js";
 import { clear, errorBox, fmtAge, fmtCompression, fmtFrames, fmtNumber, h, statusBadge } from "../../dom.js";
 
-export const FINISHED = ["completed", "failed", "cancelled"];
 const STALL_CHECK_MS = 10000;
 const PROGRESS_MS = 2000; // workers say how far their chunks are about once a second
 
@@ -53,11 +52,12 @@ export function headSection(state, onRun) {
   function draw() {
     const current = state.run;
     const id = state.runId;
+    const moves = contract.transitions[current.status]; // the state machine's, from the API
     clear(status).append(statusBadge(current.pause_requested && current.status === "running" ? "pausing" : current.status));
     clear(controls).append(
-      ["queued", "running"].includes(current.status) && !current.pause_requested ? act("Pause", () => api.pauseRun(id), "pause") : "",
-      current.status === "paused" ? act("Resume", () => api.resumeRun(id), "resume") : "",
-      ["queued", "running", "paused"].includes(current.status) ? act("Cancel", () => api.cancelRun(id), "cancel") : "",
+      moves.includes("paused") && !current.pause_requested ? act("Pause", () => api.pauseRun(id), "pause") : "",
+      moves.includes("queued") ? act("Resume", () => api.resumeRun(id), "resume") : "",
+      moves.includes("cancelled") ? act("Cancel", () => api.cancelRun(id), "cancel") : "",
       act("Clone", () => api.cloneRun(id), "clone"),
       h("a", { class: "button", href: `#/new?from=${id}` }, "Edit as new"),
       h("a", { class: "button", href: urls.csv(id), download: `run-${id}-generations.csv` }, "CSV"));
@@ -65,7 +65,7 @@ export function headSection(state, onRun) {
     cards.frames.lastChild.textContent = fmtFrames(current.frames_total);
     cards.best.lastChild.textContent = fmtNumber(current.best_score);
     cards.test.lastChild.textContent = fmtNumber(current.test_score);
-    if (progressTimer === null && ["queued", "running"].includes(current.status)) checkProgress();
+    if (progressTimer === null && contract.active.includes(current.status)) checkProgress();
     warningsBox.replaceChildren(...current.warnings.map((w) => h("p", {}, w)));
     warningsBox.hidden = !current.warnings.length;
   }
@@ -73,7 +73,7 @@ export function headSection(state, onRun) {
   let stallTimer = null;
   async function checkStall() {
     clearTimeout(stallTimer);
-    if (FINISHED.includes(state.run.status)) { stallBox.replaceChildren(); return; }
+    if (contract.finished.includes(state.run.status)) { stallBox.replaceChildren(); return; }
     try {
       const entry = ((await api.queue()).runs || []).find((r) => r.run_id === state.runId);
       stallBox.replaceChildren(entry && entry.stalled ? h("p", { class: "error" },
@@ -86,7 +86,7 @@ export function headSection(state, onRun) {
   async function checkProgress() {
     clearTimeout(progressTimer);
     progressTimer = null;
-    if (!["queued", "running"].includes(state.run.status)) { progressBox.replaceChildren(); return; }
+    if (!contract.active.includes(state.run.status)) { progressBox.replaceChildren(); return; }
     try {
       progressBox.textContent = progressText(await api.runProgress(state.runId));
     } catch { /* the next check tries again */ }

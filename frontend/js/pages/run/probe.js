@@ -1,7 +1,7 @@
 // What generation 0's policies do with their inputs, probed when the run starts: the figures
 // that showed relu hypernetworks' Nature-DQNs press one button whatever the screen.
+import { contract } from "../../api.js";
 import { fmtNumber, h } from "../../dom.js";
-import { FINISHED } from "./head.js";
 
 export function probeSection(state) {
   const element = h("section", { id: "initial-policies" });
@@ -10,7 +10,7 @@ export function probeSection(state) {
     const probe = run.initial_policies;
     if (!probe) {
       element.replaceChildren(h("h2", {}, "Initial policies"), h("p", { class: "muted" },
-        FINISHED.includes(run.status) ? "Not probed: the run started before probing existed."
+        contract.finished.includes(run.status) ? "Not probed: the run started before probing existed."
           : "Probed when the run starts."));
       return;
     }
