@@ -27,11 +27,11 @@ from datetime import datetime
 from pathlib import Path
 
 import httpx
+from _trees import checkout
 
 from harness.processes import free_port, stop, wait_for, wait_healthy
 
 from _markdown import source_commit, table, this_command, write_section
-from _trees import checkout
 
 ROOT = Path(__file__).resolve().parents[1]
 RAW = ROOT / "docs" / "results" / "atari-system.json"

@@ -30,11 +30,11 @@ import time
 from pathlib import Path
 
 import httpx
+from _trees import ROOT, checkout
 
 from harness.processes import RedisProcess, free_port, stop, wait_healthy
 
 from _markdown import source_commit, table, this_command, write_section
-from _trees import ROOT, checkout
 
 RAW = ROOT / "docs" / "results" / "streams.json"
 DEFAULT_BASELINE = "afeb1af"
@@ -50,10 +50,11 @@ GOALS = {"p95_ms": 100.0, "ratio": 2.0, "latency_p95_s": 1.0}
 
 def seed(database_url: str, runs: int) -> None:
     """Migrate, then store ``runs`` queued runs (one commit)."""
+    from sqlalchemy.orm import Session
+
     from backend import crud
     from backend.db import make_engine
     from backend.migrate import upgrade
-    from sqlalchemy.orm import Session
 
     upgrade(database_url)
     config = crud.resolve_config(None, {"population_size": 16, "truncation": 4,
@@ -71,6 +72,7 @@ def write(database_url: str, redis_url: str, run_ids: list[int], seconds: float)
     import numpy as np
 
     from backend.db import make_engine, session_factory
+
     from bench_api import store_synthetic, synthetic_report
 
     engine = make_engine(database_url)
@@ -221,8 +223,8 @@ def measure(tree: Path, runs: int, seconds: float) -> dict:
     return {
         "quiet_p50_ms": statistics.median(quiet), "quiet_p95_ms": percentile(quiet, 0.95),
         "busy_p50_ms": statistics.median(busy), "busy_p95_ms": percentile(busy, 0.95),
-        "reads_busy": len(busy), "reads_timed_out": timeouts, "open_s": open_s, "opened": streams.opened,
-        "idle_cpu": idle_cpu,
+        "reads_busy": len(busy), "reads_timed_out": timeouts, "open_s": open_s,
+        "opened": streams.opened, "idle_cpu": idle_cpu,
         "stored": len(stored), "delivered": len(latencies),
         "latency_p50_s": percentile(latencies, 0.5), "latency_p95_s": percentile(latencies, 0.95),
         "latency_max_s": max(latencies, default=float("nan")),
@@ -244,7 +246,7 @@ def report(results: dict) -> None:
         row("… p50 with 100 streams, generations being stored", "busy_p50_ms", "{:.0f} ms"),
         row("… p95 with 100 streams, generations being stored", "busy_p95_ms", "{:.0f} ms",
             f"< {GOALS['p95_ms']:.0f} ms", new["busy_p95_ms"] < GOALS["p95_ms"]),
-        [f"… p95 with streams ÷ p95 without", f"{ratio['old']:.1f}×",
+        ["… p95 with streams ÷ p95 without", f"{ratio['old']:.1f}×",
          f"**{ratio['new']:.1f}×**", f"≤ {GOALS['ratio']:.0f}×",
          "yes" if ratio["new"] <= GOALS["ratio"] else "no"],
         [f"… reads timed out (after {READ_TIMEOUT_S:.0f} s) of those made",
@@ -254,7 +256,7 @@ def report(results: dict) -> None:
         row("store-to-client latency p95", "latency_p95_s", "{:.2f} s",
             f"< {GOALS['latency_p95_s']:.0f} s", new["latency_p95_s"] < GOALS["latency_p95_s"]),
         row("store-to-client latency, max", "latency_max_s", "{:.2f} s"),
-        [f"generations stored / delivered to their stream", f"{old['stored']} / "
+        ["generations stored / delivered to their stream", f"{old['stored']} / "
          f"{old['delivered']}", f"**{new['stored']} / {new['delivered']}**", "all", "yes" if
          new["delivered"] == new["stored"] else "no"],
         row("API CPU, 100 idle streams (share of one core)", "idle_cpu", "{:.1%}"),

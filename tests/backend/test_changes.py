@@ -12,7 +12,7 @@ from backend import changes, crud
 from backend.db import make_engine, session_factory
 from backend.models import ChunkResult, Replay, Run
 from backend.status import RunStatus
-from tests.backend.factories import evolve_into, make_client, tiny_config
+from tests.backend.factories import make_client, tiny_config
 
 
 def _seq_of(sessions, run_id: int) -> int:

@@ -3,6 +3,7 @@ notifications, a flushed or restarted Redis, and under the per-process stream ca
 
 from __future__ import annotations
 
+import contextlib
 import json
 import threading
 import time
@@ -57,10 +58,8 @@ class Listener:
         return self
 
     def _read(self) -> None:
-        try:
+        with contextlib.suppress(httpx.HTTPError):  # the server stopped at the end of the test
             self._follow()
-        except httpx.HTTPError:  # the server stopped at the end of the test
-            pass
 
     def _follow(self) -> None:
         with httpx.Client(timeout=httpx.Timeout(60, read=None)) as client, \
@@ -128,7 +127,7 @@ def test_reconnecting_with_last_event_id_replays_exactly_the_missed_events(datab
         # 'ready' event's id is the sequence after the three runs were made
         wait_for(lambda: client.get("/api/v1/health").json()["streams"]["seq"] == now, 10)
         with client.stream("GET", "/api/v1/runs-events") as stream:
-            ready = parse(line for line, _ in zip(stream.iter_lines(), range(3)))[0]
+            ready = parse(line for line, _ in zip(stream.iter_lines(), range(3), strict=False))[0]
         seen = int(ready[0])
         client.patch(f"/api/v1/runs/{ids[0]}", json={"notes": "while away"})
         created = client.post("/api/v1/runs", json={"config": tiny_config()}).json()["id"]
