@@ -31,6 +31,28 @@ export function xOf(generation, mode, start) {
   return generation.frames_total;
 }
 
+// "log y" on returns that can be negative (Pendulum, LunarLander), where a log axis would
+// draw nothing: a signed log, sign(y)·log10(1 + |y|), ticked at ±1, 2, 5 × 10^k in the
+// returns' own units and hovered with the raw value. It is close to log10(y) for returns
+// above ~10, and one mapping for every run, so a curve grown by extendTraces keeps its scale.
+export const symlog = (y) => (y === null || y === undefined ? y : Math.sign(y) * Math.log10(1 + Math.abs(y)));
+const STEPS = [0, 1, 2, 3, 4, 5, 6, 7].flatMap((k) => [1, 2, 5].map((m) => m * 10 ** k));
+const SYMLOG_TICKS = [...STEPS.map((v) => -v).reverse(), 0, ...STEPS];
+const tickText = (v) => (Math.abs(v) < 1e4 ? String(v) : v.toExponential(0).replace("+", ""));
+
+function valueAxis(title, logY) {
+  if (!logY) return { title: { text: title } };
+  return { title: { text: `${title} (signed log)` }, type: "linear",
+    tickvals: SYMLOG_TICKS.map(symlog), ticktext: SYMLOG_TICKS.map(tickText) };
+}
+
+// The traces on that scale: y mapped, the raw value kept for the hover.
+function onScale(traces, logY) {
+  if (!logY) return traces;
+  return traces.map((t) => ({ ...t, y: t.y.map(symlog), customdata: t.y,
+    ...(t.hoverinfo === "skip" ? {} : { hovertemplate: "%{customdata:.4g}" }) }));
+}
+
 // Learning curve: elite validation mean with a ±std band, and population max / mean / median.
 // Traces, in order: band upper, band lower (fills to upper), max, mean, median, and the elite
 // last, drawn on top (it often equals the population max on solved tasks).
@@ -43,7 +65,7 @@ export function learningCurve(generations, { x = "frames", logY = false, start =
     type: "scatter", mode: "lines", name, x: xs, y: ys, line: { color, width: 1.5 }, ...extra,
   });
   return {
-    data: [
+    data: onScale([
       line("elite + std", elite.map((m, i) => m + std[i]), "rgba(0,0,0,0)",
         { showlegend: false, hoverinfo: "skip" }),
       line("elite ± std", elite.map((m, i) => m - std[i]), "rgba(0,0,0,0)",
@@ -53,10 +75,9 @@ export function learningCurve(generations, { x = "frames", logY = false, start =
       line("population median", generations.map((g) => g.fitness_median), COLORS[3],
         { line: { color: COLORS[3], width: 1.5, dash: "dot" } }),
       line("elite (validation mean)", elite, COLORS[0], { line: { color: COLORS[0], width: 3 } }),
-    ],
+    ], logY),
     layout: baseLayout("Reward", {
-      xaxis: { title: { text: X_TITLES[x] } },
-      yaxis: { title: { text: "episode return" }, type: logY ? "log" : "linear" },
+      xaxis: { title: { text: X_TITLES[x] } }, yaxis: valueAxis("episode return", logY),
     }),
   };
 }
@@ -64,14 +85,13 @@ export function learningCurve(generations, { x = "frames", logY = false, start =
 // What Plotly.extendTraces needs to append new points: build the same figure from only the
 // new generations, and extend every trace of the drawn figure with that figure's x and y.
 export function extension(figureOfNew) {
-  return {
-    update: { x: figureOfNew.data.map((t) => t.x), y: figureOfNew.data.map((t) => t.y) },
-    traces: figureOfNew.data.map((_, i) => i),
-  };
+  const update = { x: figureOfNew.data.map((t) => t.x), y: figureOfNew.data.map((t) => t.y) };
+  if (figureOfNew.data.every((t) => t.customdata)) update.customdata = figureOfNew.data.map((t) => t.customdata);
+  return { update, traces: figureOfNew.data.map((_, i) => i) };
 }
 
 // Spread of the population's fitness per generation: min-max, 5-95% and 25-75% fans, median.
-export function fitnessFan(generations, { x = "generations", start = 0 } = {}) {
+export function fitnessFan(generations, { x = "generations", start = 0, logY = false } = {}) {
   const xs = generations.map((g) => xOf(g, x, start));
   const q = (key) => generations.map((g) => (g.summary || {})[key]);
   const band = (lo, hi, name, alpha) => [
@@ -81,15 +101,15 @@ export function fitnessFan(generations, { x = "generations", start = 0 } = {}) {
       fillcolor: rgba(COLORS[2], alpha), name, hoverinfo: "skip" },
   ];
   return {
-    data: [
+    data: onScale([
       ...band("min", "max", "min–max", 0.12),
       ...band("q05", "q95", "5–95%", 0.22),
       ...band("q25", "q75", "25–75%", 0.35),
       { type: "scatter", mode: "lines", x: xs, y: q("median"), name: "median",
         line: { color: COLORS[2], width: 2 } },
-    ],
+    ], logY),
     layout: baseLayout("Population fitness spread", {
-      xaxis: { title: { text: X_TITLES[x] } }, yaxis: { title: { text: "fitness" } },
+      xaxis: { title: { text: X_TITLES[x] } }, yaxis: valueAxis("fitness", logY),
     }),
   };
 }

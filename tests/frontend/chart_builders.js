@@ -13,6 +13,12 @@ async () => {
   const wall = charts.learningCurve(gens, { x: "wall", start: Date.parse("2026-01-01T00:00:00Z") });
   const long = Array.from({ length: charts.BAR_LIMIT + 1 }, (_, i) => ({ ...gens[0], index: i }));
   const types = (figure) => figure.data.map((t) => `${t.type}:${t.stackgroup || ""}`);
+  const negative = gens.map((g) => ({ ...g, elite_validation_mean: -1000 + 450 * g.index,
+    fitness_max: -9, fitness_mean: -99, fitness_median: -999,
+    summary: { min: -5000, q05: -4000, q25: -3000, median: -999, q75: -10, q95: 0, max: 5 } }));
+  const signed = charts.learningCurve(negative, { x: "generations", logY: true });
+  const signedExt = charts.extension(charts.learningCurve(negative.slice(2), { logY: true }));
+  const signedFan = charts.fitnessFan(negative, { logY: true });
   return {
     timingShort: types(charts.timingBreakdown(gens)),
     timingLong: types(charts.timingBreakdown(long)),
@@ -21,5 +27,14 @@ async () => {
     traces: curve.data.length, elite: curve.data[charts.ELITE_TRACE].y, upper: curve.data[0].y,
     extX: ext.update.x, extTraces: ext.traces, wallX: wall.data[charts.ELITE_TRACE].x,
     spark: charts.sparklinePath([1, 2, 3], 10, 10), fan: charts.fitnessFan(gens).data.length,
+    symlog: [-999, -9, 0, 9, 999].map((v) => Number(charts.symlog(v).toFixed(6))),
+    signedElite: signed.data[charts.ELITE_TRACE].y.map((v) => Number(v.toFixed(6))),
+    signedRaw: signed.data[charts.ELITE_TRACE].customdata,
+    signedAxis: [signed.layout.yaxis.type, signed.layout.yaxis.title.text,
+      signed.layout.yaxis.ticktext.includes("-1000")],
+    signedExtCustom: signedExt.update.customdata[charts.ELITE_TRACE],
+    signedFanMedian: signedFan.data[6].y.map((v) => Number(v.toFixed(6))),
+    signedFanAxis: signedFan.layout.yaxis.title.text,
+    plainExtKeys: Object.keys(ext.update),
   };
 }

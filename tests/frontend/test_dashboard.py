@@ -285,6 +285,38 @@ def test_chart_builders_are_pure_data_to_figure_functions(browser):
     assert result["framesShort"] == ["bar:", "bar:"]
     assert result["framesLong"] == ["scatter:frames", "scatter:frames"]
     assert result["framesY"] == [[60, 120, 180], [40, 40, 40]]
+    # log y: a signed log, so negative returns are drawn; hovered with the raw values
+    assert result["symlog"] == [-3.0, -1.0, 0.0, 1.0, 3.0]
+    assert result["signedElite"] == [-3.000434, -2.741152, -2.004321]  # -1000, -550, -100
+    assert result["signedRaw"] == [-1000, -550, -100]
+    assert result["signedAxis"] == ["linear", "episode return (signed log)", True]
+    assert result["signedExtCustom"] == [-100] and result["plainExtKeys"] == ["x", "y"]
+    assert result["signedFanMedian"] == [-3.0] * 3
+    assert result["signedFanAxis"] == "fitness (signed log)"
+
+
+def test_log_y_draws_both_charts_of_a_run_whose_returns_are_negative(browser, system):
+    """Pendulum's returns are all negative: a plain log axis drew an empty reward chart (and
+    the spread chart ignored the box)."""
+    run = system.create_run(config={"env": {"id": "Pendulum-v1"}, **QUICK})
+    assert system.wait_finished(run["id"])["status"] == "completed"
+    page = browser.open(f"#/runs/{run['id']}")
+    page.wait_for_function("() => document.getElementById('curve')?.data?.[5]?.x.length === 3")
+    page.check("#log-y")
+    page.wait_for_function("() => document.getElementById('fan').layout.yaxis.title.text"
+                           " === 'fitness (signed log)'")
+    drawn = page.evaluate("""() => ['curve', 'fan'].map((id) => {
+        const el = document.getElementById(id);
+        const lines = [...el.querySelectorAll('.scatterlayer path.js-line')];
+        return [el.layout.yaxis.title.text, lines.filter((p) => (p.getAttribute('d') || '')
+            .length > 2).length, Math.max(...el.data[el.data.length - 1].customdata)];
+    })""")
+    browser.screenshot("run-log-y-negative")
+    (curve_axis, curve_lines, elite_max), (fan_axis, fan_lines, median_max) = drawn
+    assert curve_axis == "episode return (signed log)" and fan_axis == "fitness (signed log)"
+    assert curve_lines >= 4 and fan_lines >= 1  # the curves are drawn, not blank
+    assert elite_max < 0 and median_max < 0  # raw returns, for the hover: all negative
+    browser.assert_no_console_errors()
 
 
 def test_a_run_whose_only_worker_hangs_is_shown_stalled_with_the_reason(browser, system):

@@ -33,7 +33,7 @@ export function chartsSection(state, page) {
         "Layer scales apply to HNE runs (encoding 'hyper')."))));
 
   const fanX = () => (xMode === "frames" ? "generations" : xMode);
-  const drawFan = () => plot(fan, fitnessFan(generations, { x: fanX(), start }));
+  const drawFan = () => plot(fan, fitnessFan(generations, { x: fanX(), start, logY }));
   function redrawCurves() {
     plot(curve, learningCurve(generations, { x: xMode, logY, start }));
     drawFan();
@@ -71,7 +71,7 @@ export function chartsSection(state, page) {
       drawSide();
     } else {
       grow(curve, learningCurve(fresh, { x: xMode, logY, start }));
-      grow(fan, fitnessFan(fresh, { x: fanX(), start }));
+      grow(fan, fitnessFan(fresh, { x: fanX(), start, logY }));
       grow(timing, timingBreakdown(fresh));
       grow(frames, framesSplit(fresh));
       if (hyper) {
