@@ -54,13 +54,13 @@ def sse(event: str, data: object, event_id: int | None = None) -> str:
     return f"{head}event: {event}\ndata: {json.dumps(data, default=str)}\n\n"
 
 
-def list_events(found: changes.Changes) -> list[tuple[int, str]]:
+def list_events(found: changes.Changes) -> list[str]:
     """The run list's events for these changes, in sequence order: each run's latest row
     (without its config) and each deletion, with its sequence value as the event id."""
     rows = [(run.change_seq, sse("run", RunPublic.model_validate(run).model_dump(
         mode="json", exclude={"config"}), run.change_seq)) for run in found.runs]
     gone = [(seq, sse("deleted", {"id": run_id}, seq)) for seq, run_id in found.deleted]
-    return sorted(rows + gone, key=lambda item: item[0])
+    return [event for _, event in sorted(rows + gone, key=lambda item: item[0])]
 
 
 @dataclass(frozen=True)
@@ -79,7 +79,7 @@ def read_batch(session: Session, after: int) -> Batch:
     moved: dict[int, str | None] = {run.id: run.status for run in found.runs}
     for _, run_id in found.deleted:
         moved.setdefault(run_id, None)
-    return Batch(after, found.seq, moved, [event for _, event in list_events(found)])
+    return Batch(after, found.seq, moved, list_events(found))
 
 
 @dataclass

@@ -149,6 +149,10 @@ def test_reconnecting_with_last_event_id_replays_exactly_the_missed_events(datab
         with client.stream("GET", f"/api/v1/runs/{ids[2]}/events",
                            headers={"Last-Event-ID": "1"}) as stream:
             run_events = parse(stream.iter_lines())
+        with client.stream("GET", f"/api/v1/runs/{ids[2]}/events",
+                           headers={"Last-Event-ID": "0"}) as stream:  # 0 is an id too
+            after_first = [d["index"] for _, k, d in parse(stream.iter_lines())
+                           if k == "generation"]
     with make_client(database_url) as fresh:  # a new process: nothing in memory
         from_database = missed({"Last-Event-ID": str(seen)}, fresh)
     for got in (from_memory, from_database):
@@ -163,7 +167,7 @@ def test_reconnecting_with_last_event_id_replays_exactly_the_missed_events(datab
         assert all(int(i) > seen for i, _, _ in got)
     assert [(i, data["index"]) for i, kind, data in run_events if kind == "generation"] == [
         ("2", 2)]  # tiny_config has 3 generations; 0 and 1 were seen
-    assert run_events[-1][1] == "end"
+    assert run_events[-1][1] == "end" and after_first == [1, 2]
 
 
 def test_a_change_whose_notification_is_lost_is_caught_up_by_the_sequence(tmp_path):

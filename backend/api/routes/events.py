@@ -21,7 +21,7 @@ from starlette.concurrency import run_in_threadpool
 from ... import changes, crud
 from ...deps import MAX_ID, ReadAccess, RunId
 from ...exceptions import NotFoundError
-from ...feed import ChangeFeed, Slot, list_events, sse
+from ...feed import Batch, ChangeFeed, Slot, read_batch, sse
 from ...schemas import CURVE_FIELDS
 from ...status import FINISHED
 from ..responses import errors
@@ -57,14 +57,14 @@ async def run_events(request: Request, run_id: RunId,
                                                 fields=CURVE_FIELDS)
             return run.status, items
 
+    start = since if last_event_id is None else max(since, last_event_id)
     cursor = feed.seq  # taken before the first read: nothing after it can be missed
-    status_now, items_now = await run_in_threadpool(poll, max(since, last_event_id or -1))
+    first = await run_in_threadpool(poll, start)  # a 404 before the stream starts
     slot = await feed.admit()
 
     async def stream() -> AsyncIterator[str]:
         nonlocal cursor
-        last, status, current, items = max(since, last_event_id or -1), None, status_now, \
-            items_now
+        last, status, (current, items) = start, None, first
         try:
             while True:
                 for item in items:
@@ -115,10 +115,9 @@ async def run_list_events(request: Request,
         with factory() as session:
             return changes.run_count(session)
 
-    def stored_after(after: int) -> tuple[int, list[str]]:
+    def stored_after(after: int) -> Batch:
         with factory() as session:
-            found = changes.changes_since(session, after)
-        return found.seq, [event for _, event in list_events(found)]
+            return read_batch(session, after)
 
     slot = await feed.admit()
 
@@ -133,12 +132,10 @@ async def run_list_events(request: Request,
             while True:
                 batches = await feed.wait(cursor, KEEPALIVE_S)
                 if batches is None:  # a reconnect from further back: from the database
-                    cursor, events = await run_in_threadpool(stored_after, cursor)
-                    for event in events:
-                        yield event
+                    batches = [await run_in_threadpool(stored_after, cursor)]
                 elif not batches:
                     yield ": keep-alive\n\n"
-                for batch in batches or ():
+                for batch in batches:
                     for event in batch.events:
                         yield event
                     cursor = batch.seq
