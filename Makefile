@@ -48,7 +48,8 @@ bench: venv
 	PYTHONPATH=.:bench $(PY) bench/bench_evotorch.py
 	PYTHONPATH=.:bench $(PY) bench/bench_summary.py
 
-# The DNE / HNE / RS study through the real system (docs/RESULTS.md); over an hour on 2 cores.
+# The DNE / HNE / RS study through the real system (docs/RESULTS.md): hours on 2 cores (the
+# Frostbite 2M part alone ~5 h; `bench/study.py PART --state F` runs one part, resumably).
 study: venv
 	PYTHONPATH=.:bench $(PY) bench/study.py all
 	PYTHONPATH=.:bench $(PY) bench/hne_initial_policies.py

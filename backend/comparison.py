@@ -208,14 +208,15 @@ def group_curves(
 # --- final scores --------------------------------------------------------------------------
 
 
-def _checked_scores(scores: list[float], name: str) -> np.ndarray:
+def _checked_scores(scores: list[float], name: str, least: int = MIN_RUNS_FOR_TEST
+                    ) -> np.ndarray:
     """The group's final scores as a float array, or ComparisonError naming the group."""
     values = np.asarray(scores, dtype=np.float64)
     if values.ndim != 1:
         raise ComparisonError(f"group {name!r}: final scores must be a flat list")
-    if values.size < MIN_RUNS_FOR_TEST:
+    if values.size < least:
         raise ComparisonError(
-            f"group {name!r} has {values.size} run(s); at least {MIN_RUNS_FOR_TEST} are needed"
+            f"group {name!r} has {values.size} run(s); at least {least} are needed"
         )
     if not np.all(np.isfinite(values)):
         raise ComparisonError(f"group {name!r}: final scores must be finite")
@@ -263,8 +264,9 @@ def compare_final_scores(
 
     Degenerate data, where scipy would give NaN or ±inf:
 
-    * both groups the same constant: no difference at all, so statistic 0.0, p_value 1.0,
-      effect_size 0.0 (both tests);
+    * both groups the same constant: no difference at all, so p_value 1.0 and effect_size 0.0;
+      the statistic is Welch's t = 0, and Mann-Whitney's U = n_a·n_b/2 (every pair a tie, the
+      U of no difference; 0 would say "a is always below b");
     * Welch, both groups constant but different: there is no within-group spread to measure
       the difference against, so t, its degrees of freedom and d are undefined (scipy says
       t = ±inf, p = 0). statistic, p_value and effect_size are then ``None`` and ``note`` says
@@ -295,7 +297,8 @@ def compare_final_scores(
     }
     both_constant = _is_constant(x) and _is_constant(y)
     if both_constant and mean_x == mean_y:
-        result.update(statistic=0.0, p_value=1.0, effect_size=0.0)
+        statistic = 0.0 if test == "welch" else x.size * y.size / 2.0
+        result.update(statistic=statistic, p_value=1.0, effect_size=0.0)
         result["note"] = "both groups are the same constant: no difference"
         return result
 
@@ -337,31 +340,38 @@ def final_score_table(
 ) -> dict[str, Any]:
     """Per-group summary of final scores and a test for every pair of groups.
 
-    Per group: n, mean, sample std (ddof=1) and a 95% percentile bootstrap CI of the mean.
-    Pairs: every pair of groups in sorted name order (``a`` before ``b``), each with the
-    ``compare_final_scores`` result. The p-values are not corrected for multiple comparisons:
-    with many groups, read them with that in mind (or apply Holm/Bonferroni client-side).
+    Per group: n, mean, sample std (ddof=1) and a 95% percentile bootstrap CI of the mean;
+    a group of one run has its score as the mean, and no std or CI (None). Pairs: every pair
+    of groups with at least two runs each, in sorted name order (``a`` before ``b``), each with
+    the ``compare_final_scores`` result; a pair with a one-run group is not tested, and
+    ``note`` says so. The p-values are not corrected for multiple comparisons: with many
+    groups, read them with that in mind (or apply Holm/Bonferroni client-side).
 
     Returns ``{"test": str, "ci_level": float, "groups": {name: {"n", "mean", "std",
-    "ci_low", "ci_high"}}, "pairs": [{"a": name, "b": name, **compare_final_scores(...)}]}``.
-    Raises ComparisonError when there are no groups, or naming a group with fewer than 2 runs.
+    "ci_low", "ci_high"}}, "pairs": [{"a": name, "b": name, **compare_final_scores(...)}],
+    "note": str | None}``. Raises ComparisonError when there are no groups, a group is empty,
+    or a score is not finite.
     """
     if not finals_by_group:
         raise ComparisonError("no groups to compare")
     if test not in TESTS:
         raise ComparisonError(f"unknown test {test!r}; expected one of {', '.join(TESTS)}")
     names = sorted(finals_by_group)
-    values = {name: _checked_scores(finals_by_group[name], name) for name in names}
+    values = {name: _checked_scores(finals_by_group[name], name, least=1) for name in names}
     groups: dict[str, dict[str, Any]] = {}
     for name in names:
-        low, high = bootstrap_ci(values[name], level=DEFAULT_CI_LEVEL, seed=seed)
+        single = values[name].size < MIN_RUNS_FOR_TEST
+        low, high = ((None, None) if single else
+                     bootstrap_ci(values[name], level=DEFAULT_CI_LEVEL, seed=seed))
         groups[name] = {
             "n": int(values[name].size),
             "mean": _mean(values[name]),
-            "std": _std(values[name]),
-            "ci_low": float(low),
-            "ci_high": float(high),
+            "std": None if single else _std(values[name]),
+            "ci_low": None if single else float(low),
+            "ci_high": None if single else float(high),
         }
+    alone = [name for name in names if values[name].size < MIN_RUNS_FOR_TEST]
+    tested = [name for name in names if name not in alone]
     pairs = [
         {
             "a": first,
@@ -370,6 +380,10 @@ def final_score_table(
                 finals_by_group[first], finals_by_group[second], test, names=(first, second)
             ),
         }
-        for first, second in itertools.combinations(names, 2)
+        for first, second in itertools.combinations(tested, 2)
     ]
-    return {"test": test, "ci_level": DEFAULT_CI_LEVEL, "groups": groups, "pairs": pairs}
+    note = (f"not tested against the others, {MIN_RUNS_FOR_TEST} runs per group being the "
+            f"least a test needs: {', '.join(f'{n!r} (1 run)' for n in alone)}"
+            if alone else None)
+    return {"test": test, "ci_level": DEFAULT_CI_LEVEL, "groups": groups, "pairs": pairs,
+            "note": note}

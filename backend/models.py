@@ -76,9 +76,13 @@ class Run(Base):
     best_score: Mapped[float | None] = mapped_column(Float)
     last_score: Mapped[float | None] = mapped_column(Float)
     test_score: Mapped[float | None] = mapped_column(Float)
+    # Every return of the final test (in test-seed order) and the frames it played; null for
+    # runs tested before these columns existed (they kept only the mean, test_score).
+    test_returns: Mapped[list[Any] | None] = mapped_column(JSON)
+    frames_test: Mapped[int | None] = mapped_column(BigInteger)
     genome_size: Mapped[int] = mapped_column(Integer)
     policy_params: Mapped[int] = mapped_column(Integer)
-    # The algorithm's state at the last finished phase (worker.evolution.ga.GAState as JSON):
+    # The algorithm's state at the last finished phase, as JSON (worker.evolution.registry):
     # what a worker resumes from, whatever happened to Redis or the other workers.
     state: Mapped[dict[str, Any] | None] = mapped_column(JSON)
     pause_requested: Mapped[bool] = mapped_column(Boolean, default=False)
@@ -88,6 +92,9 @@ class Run(Base):
     # The change sequence's value at this run's last stored change (backend/changes.py): what
     # the live streams follow and a reconnecting client resumes from (Last-Event-ID).
     change_seq: Mapped[int] = mapped_column(BigInteger, server_default="0", index=True)
+    # The run a clone repeats (the same config and seed): the same sample, not another one.
+    repeat_of: Mapped[int | None] = mapped_column(
+        ForeignKey("runs.id", ondelete="SET NULL", name="fk_runs_repeat_of"))
 
     generations: Mapped[list[Generation]] = relationship(
         back_populates="run", cascade="all, delete-orphan", passive_deletes=True)
@@ -114,6 +121,9 @@ class Generation(Base):
     elite_validation_mean: Mapped[float] = mapped_column(Float)
     elite_validation_std: Mapped[float] = mapped_column(Float)
     layer_scales: Mapped[dict[str, Any]]
+    # What the algorithm says of its own update (OpenAI-ES: grad_norm, update_ratio,
+    # mean_norm); None for the Deep GA, random search and every generation stored before ES.
+    algorithm_stats: Mapped[dict[str, Any] | None] = mapped_column(JSON, nullable=True)
     evaluation_wall_s: Mapped[float] = mapped_column(Float)
     validation_wall_s: Mapped[float] = mapped_column(Float)
     decode_wall_s: Mapped[float] = mapped_column(Float)
@@ -171,6 +181,20 @@ class Replay(Base):
     # The first episode rendered to an animated GIF by the worker (None: not rendered).
     video: Mapped[bytes | None] = mapped_column(LargeBinary, deferred=True)
     video_frames: Mapped[int | None] = mapped_column(Integer)
+
+
+class Checkpoint(Base):
+    """A dense vector of a run (an ES mean or Adam moment), named by the sha256 of its bytes
+    (float32 little-endian, worker.evolution.checkpoints): what its genomes' ``base`` names."""
+
+    __tablename__ = "checkpoints"
+
+    run_id: Mapped[int] = mapped_column(ForeignKey("runs.id", ondelete="CASCADE"),
+                                        primary_key=True)
+    digest: Mapped[str] = mapped_column(String(71), primary_key=True, index=True)
+    size: Mapped[int] = mapped_column(Integer)
+    data: Mapped[bytes] = mapped_column(LargeBinary)
+    created_at: Mapped[datetime] = mapped_column(UTCDateTime(), default=utcnow)
 
 
 class ChunkResult(Base):

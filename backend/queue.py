@@ -8,11 +8,17 @@ from __future__ import annotations
 
 import importlib
 import logging
+from collections.abc import Callable
 from typing import Any
 
+from .exceptions import InvalidRequestError
 from .settings import Settings
 
 QUEUE_NAME = "hne"
+# Runs whose numerics is bf16 run only on workers of that process profile (worker/numerics.py),
+# which take jobs from this queue alone: one process cannot give both profiles' returns.
+BF16_QUEUE = "hne-bf16"
+QUEUE_NAMES = (QUEUE_NAME, BF16_QUEUE)
 START_TASK = "worker.tasks.start_run"
 REPLAY_TASK = "worker.tasks.replay"
 # Without a queue the API plays a replay itself, in its thread pool: (sessions, replay id).
@@ -63,44 +69,52 @@ def chunks_playing(settings: Settings, run_id: int) -> list[dict[str, Any]]:
     return [entry for entry in map(json.loads, entries) if entry["at"] >= fresh_after]
 
 
+def queue_name(numerics: str | None) -> str:
+    """The queue of every job (start, chunks, gathers, replays) of a run with this
+    ``numerics``; a stored config without the field is a portable one."""
+    return BF16_QUEUE if numerics == "bf16" else QUEUE_NAME
+
+
 def run_job_prefix(run_id: int) -> str:
     return f"{JOB_PREFIX}-{run_id}-"  # RQ ids allow letters, digits, _ and -
 
 
-def _queue(settings: Settings):
+def _queue(settings: Settings, name: str = QUEUE_NAME):
     from redis import Redis
     from rq import Queue
 
-    return Queue(QUEUE_NAME, connection=Redis.from_url(settings.redis_url))
+    return Queue(name, connection=Redis.from_url(settings.redis_url))
 
 
-def _enqueue(settings: Settings, task: str, args: tuple, job_id: str, **options) -> bool:
+def _enqueue(settings: Settings, task: str, args: tuple, job_id: str, numerics: str | None,
+             **options) -> bool:
     """Enqueue ``task`` by dotted name; False when no queue is set or Redis is unreachable."""
     if not settings.redis_url:
         return False
     from redis.exceptions import RedisError
 
     try:
-        _queue(settings).enqueue_call(task, args=args, job_id=job_id, **options)
+        _queue(settings, queue_name(numerics)).enqueue_call(task, args=args, job_id=job_id,
+                                                            **options)
     except RedisError as exc:
         log.warning("%s not queued (the reconciler enqueues it later): %s", job_id, exc)
         return False
     return True
 
 
-def enqueue_start(settings: Settings, run_id: int) -> bool:
+def enqueue_start(settings: Settings, run_id: int, numerics: str | None) -> bool:
     """Ask a worker to start (or continue) a run; False when no queue is reachable."""
     return _enqueue(settings, START_TASK, (run_id,), f"{run_job_prefix(run_id)}start",
-                    result_ttl=60)
+                    numerics, result_ttl=60)
 
 
 def replay_job_id(replay_id: int) -> str:
     return f"{JOB_PREFIX}-replay-{replay_id}"
 
 
-def enqueue_replay(settings: Settings, replay_id: int) -> bool:
+def enqueue_replay(settings: Settings, replay_id: int, numerics: str | None) -> bool:
     """Ask a worker to play a replay; False when no queue is reachable (the caller runs it)."""
-    return _enqueue(settings, REPLAY_TASK, (replay_id,), replay_job_id(replay_id),
+    return _enqueue(settings, REPLAY_TASK, (replay_id,), replay_job_id(replay_id), numerics,
                     result_ttl=600, timeout=REPLAY_TIMEOUT_S)
 
 
@@ -113,16 +127,17 @@ def drop_jobs(settings: Settings, run_id: int) -> int:
     from rq.job import Job
 
     try:
-        queue = _queue(settings)
         prefix = run_job_prefix(run_id)
         dropped = 0
-        for job_id in queue.get_job_ids():
-            if job_id.startswith(prefix):
-                try:
-                    Job.fetch(job_id, connection=queue.connection).cancel()
-                except (NoSuchJobError, InvalidJobOperation):
-                    continue  # gone meanwhile, or cancelled already (a repeated cancel)
-                dropped += 1
+        for name in QUEUE_NAMES:
+            queue = _queue(settings, name)
+            for job_id in queue.get_job_ids():
+                if job_id.startswith(prefix):
+                    try:
+                        Job.fetch(job_id, connection=queue.connection).cancel()
+                    except (NoSuchJobError, InvalidJobOperation):
+                        continue  # gone meanwhile, or cancelled already (a repeated cancel)
+                    dropped += 1
         return dropped
     except RedisError as exc:
         log.warning("could not drop the jobs of run %s: %s", run_id, exc)
@@ -140,19 +155,60 @@ def run_in_process(task: str, *args: Any) -> Any:
     return getattr(importlib.import_module(module), name)(*args)
 
 
-def live_workers(settings: Settings) -> int:
-    """Workers with a heartbeat now (0 without a queue, or when Redis does not answer)."""
+def _beat_time(value: bytes | None) -> str | None:
+    """When a worker's liveness key was last renewed (its value: a Unix time; an older
+    worker's "1" says only that it is alive, so now), or None when it has expired."""
+    from datetime import UTC, datetime
+
+    if value is None:
+        return None
+    try:
+        when = datetime.fromtimestamp(float(value), UTC)
+    except ValueError:
+        when = datetime.now(UTC)
+    return when.isoformat()
+
+
+def job_run_id(job_id: str) -> int | None:
+    """The run a job belongs to (``run_job_prefix``), None for a replay's job."""
+    rest = job_id.removeprefix(f"{JOB_PREFIX}-")
+    head = rest.split("-", 1)[0]
+    return int(head) if rest != job_id and head.isdigit() else None
+
+
+def live_workers(settings: Settings, numerics: str | None = None) -> int:
+    """Workers with a heartbeat now (0 without a queue, or when Redis does not answer); with
+    ``numerics``, only those that take its runs' jobs."""
     if not settings.redis_url:
         return 0
     from redis.exceptions import RedisError
     from rq import Worker
 
     try:
-        connection = _queue(settings).connection
-        return sum(bool(connection.exists(alive_key(w.name)))
-                   for w in Worker.all(connection=connection))
+        queue = _queue(settings, queue_name(numerics))
+        listed = (Worker.all(queue=queue) if numerics is not None
+                  else Worker.all(connection=queue.connection))
+        return sum(bool(queue.connection.exists(alive_key(w.name))) for w in listed)
     except RedisError:
         return 0
+
+
+def admitter(settings: Settings) -> Callable[[str, str], None]:
+    """What the store calls with a run's numerics before storing a run or replay
+    (``crud.Admit``): it refuses the bf16 profile where no live worker could play it, whose
+    jobs would otherwise wait, unexplained, on a queue that only such a worker reads."""
+
+    def admit(numerics: str, field: str) -> None:
+        if numerics != "bf16" or live_workers(settings, numerics):
+            return
+        where = ("no worker of that profile is connected" if settings.redis_url
+                 else "this server has no queue (REDIS_URL)")
+        raise InvalidRequestError(
+            f"{field}: numerics 'bf16' runs only on workers started with `hne worker "
+            f"--numerics bf16` on a CPU with AMX, and {where}; choose 'fp32', or start such "
+            "a worker first", field=field)
+
+    return admit
 
 
 def status(settings: Settings) -> dict:
@@ -166,21 +222,25 @@ def status(settings: Settings) -> dict:
     from rq.registry import DeferredJobRegistry, FailedJobRegistry, StartedJobRegistry
 
     try:
-        queue = _queue(settings)
-        connection = queue.connection
+        queues = {name: _queue(settings, name) for name in QUEUE_NAMES}
+        connection = queues[QUEUE_NAME].connection
         workers = []
         for worker in Worker.all(connection=connection):
             job = worker.get_current_job()
+            beat = _beat_time(connection.get(alive_key(worker.name)))
+            rq_beat = worker.last_heartbeat.isoformat() if worker.last_heartbeat else None
             workers.append({
                 "name": worker.name, "hostname": worker.hostname, "pid": worker.pid,
+                "queues": worker.queue_names(),
                 "state": worker.get_state(), "current_job": job.id if job else None,
-                "last_heartbeat": worker.last_heartbeat.isoformat()
-                if worker.last_heartbeat else None,
-                "alive": bool(connection.exists(alive_key(worker.name))),
+                "run_id": job_run_id(job.id) if job else None,
+                "last_heartbeat": beat or rq_beat,
+                "alive": beat is not None,
             })
-        failed_registry = FailedJobRegistry(queue=queue)
+        failed_ids = [job_id for q in queues.values()
+                      for job_id in FailedJobRegistry(queue=q).get_job_ids()]
         failed = []
-        for job_id in failed_registry.get_job_ids()[:FAILED_SHOWN]:
+        for job_id in failed_ids[:FAILED_SHOWN]:
             try:
                 job = Job.fetch(job_id, connection=connection)
             except Exception:  # expired between the listing and the fetch
@@ -190,11 +250,11 @@ def status(settings: Settings) -> dict:
                            "traceback": (job.exc_info or "")[-TRACEBACK_CHARS:]})
         return {
             "available": True, "workers": workers, "failed_jobs": failed,
-            "queues": {QUEUE_NAME: {
-                "queued": queue.count,
-                "started": StartedJobRegistry(queue=queue).count,
-                "deferred": DeferredJobRegistry(queue=queue).count,
-                "failed": failed_registry.count}},
+            "queues": {name: {
+                "queued": q.count,
+                "started": StartedJobRegistry(queue=q).count,
+                "deferred": DeferredJobRegistry(queue=q).count,
+                "failed": FailedJobRegistry(queue=q).count} for name, q in queues.items()},
         }
     except RedisError as exc:
         return {"available": False, "reason": f"Redis: {exc}", "workers": [], "queues": {},

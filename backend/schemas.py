@@ -76,9 +76,18 @@ class RunPublic(BaseModel):
     best_score: float | None
     last_score: float | None
     test_score: float | None
+    test_returns: list[float] | None = Field(
+        None, description="Every return of the final elite's test episodes, in test-seed order "
+        "(fresh seeds, the training env's no-op starts and sticky actions); null before the "
+        "test, and for runs tested by a version that kept only the mean.")
+    frames_test: int | None = Field(
+        None, description="Frames the final test played (not counted in frames_total).")
     genome_size: int
     policy_params: int
     pause_requested: bool = False
+    repeat_of: int | None = Field(
+        None, description="The run this one repeats, the same config and seed (a clone): its "
+        "results are that run's again, and compare counts them once.")
     # As stored: a run whose config no longer validates (the engine changed) still shows.
     config: dict[str, Any] = Field(description="The run's full configuration (RunConfig).")
     initial_policies: InitialPolicies | None = Field(
@@ -195,6 +204,9 @@ class GenerationPublic(BaseModel):
     elite_validation_mean: float
     elite_validation_std: float
     layer_scales: dict[str, float]
+    algorithm_stats: dict[str, float] | None = Field(
+        None, description="The algorithm's own update statistics (OpenAI-ES: grad_norm, "
+        "update_ratio ‖Δθ‖/‖θ‖, mean_norm); null for the Deep GA and random search.")
     evaluation_wall_s: float
     validation_wall_s: float
     decode_wall_s: float
@@ -208,7 +220,7 @@ GENERATION_FIELDS = tuple(GenerationPublic.model_fields)
 CURVE_FIELDS = ("index", "frames_total", "frames_evaluation", "frames_validation",
                 "fitness_max", "fitness_mean", "fitness_median", "elite_validation_mean",
                 "elite_validation_std", "evaluation_wall_s", "validation_wall_s",
-                "decode_wall_s", "summary", "layer_scales", "created_at")
+                "decode_wall_s", "summary", "layer_scales", "algorithm_stats", "created_at")
 assert set(CURVE_FIELDS) <= set(GENERATION_FIELDS)
 
 
@@ -245,6 +257,9 @@ class CompareRequest(_Body):
                               description="Group names: all runs of each group.")
     points: int = Field(200, ge=2, le=2000, description="Points of the common frames grid.")
     test: Test = Field(DEFAULT_TEST, description="Significance test.")
+    by: Literal["group", "method"] = Field(
+        "group", description="'group': by run group (or each run alone); 'method': the same "
+        "runs regrouped by algorithm x encoding (GA-DNE, GA-HNE, ES-DNE, ES-HNE, RS).")
 
     # At least one run id or group: the document says so, so a client knows before sending.
     model_config = ConfigDict(extra="forbid", json_schema_extra={"anyOf": [
@@ -263,6 +278,15 @@ class StreamsPublic(BaseModel):
     listening: list[str] = Field(description="Those of its sources connected now.")
 
 
+class AlgorithmPublic(BaseModel):
+    name: str = Field(description="What a config's algorithm field stores.")
+    title: str = Field(description="What the dashboard calls it.")
+    label: str = Field(description="Its short name in method labels (GA-DNE, ES-HNE).")
+    description: str
+    section: str | None = Field(description="Its own config section (ES: 'es'), if any.")
+    unused: list[str] = Field(description="Config fields (dotted, under config) it ignores.")
+
+
 class ContractsPublic(BaseModel):
     """What the dashboard would otherwise retype by hand: it reads these once, so a status or
     a field added here reaches it without a second edit."""
@@ -279,6 +303,9 @@ class ContractsPublic(BaseModel):
     curve_fields: list[str] = Field(description="The generation fields the run stream sends.")
     generation_fields: list[str] = Field(description="Every generation field (its fields "
                                          "parameter).")
+    algorithms: list[AlgorithmPublic] = Field(
+        description="The algorithms a run can use, as the engine's registry lists them.")
+    encodings: list[str] = Field(description="The genome encodings a run can use.")
 
 
 class HealthPublic(BaseModel):

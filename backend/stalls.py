@@ -14,7 +14,7 @@ from __future__ import annotations
 from datetime import UTC, datetime
 from typing import Any
 
-from .queue import run_job_prefix
+from .queue import BF16_QUEUE, QUEUE_NAME, queue_name, run_job_prefix
 from .status import RunStatus
 
 STALL_FLOOR_S = 60.0
@@ -33,6 +33,7 @@ def judge(progress: list[dict[str, Any]], queue: dict[str, Any],
     for row in progress:
         idle_s = max(0.0, (now - row["last_progress_at"]).total_seconds())
         prefix = run_job_prefix(row["run_id"])
+        wanted = queue_name(row.get("numerics"))
         busy = [w["current_job"] for w in live
                 if (w.get("current_job") or "").startswith(prefix)]
         if row["slowest_phase_s"]:
@@ -46,6 +47,10 @@ def judge(progress: list[dict[str, Any]], queue: dict[str, Any],
                 reason = f"the queue is unreachable ({queue.get('reason', 'unknown')})"
             elif not live:
                 reason = "no live worker: start one (hne worker, or hne up)"
+            elif not any(wanted in w.get("queues", [QUEUE_NAME]) for w in live):
+                flag = " --numerics bf16" if wanted == BF16_QUEUE else ""
+                reason = (f"no live worker reads the run's queue {wanted}: start one "
+                          f"(hne worker{flag})")
             elif busy:
                 reason = (f"worker job {busy[0]} has run {idle_s:.0f} s without storing "
                           f"anything, longer than expected (at most {bound:.0f} s)")

@@ -7,7 +7,10 @@ max-pool, 84x84 grey, 4-frame stack, sticky actions):
 - random actions through ALE's vector env, split in two pools that alternate ``send``/``recv``
   as the engine's two lanes do: the new env setup, and the ceiling of the new engine;
 - the engine as it was (``env.backend`` gymnasium, ``numerics`` legacy);
-- the engine as new runs get it (``ale_vector``, ``fp32``).
+- the engine as new runs get it (``ale_vector``, ``fp32``);
+- the opt-in fast profile (``ale_vector``, ``bf16``), measured by this script run again in a
+  child process of the bf16 process profile (worker/numerics.py): one process holds one profile.
+  It also counts how often a bf16 policy picks the action fp32 picks, on screens of real play.
 
 Each engine figure is ``Evaluator.evaluate`` on 2 x slots genomes, one episode each, the
 genomes decoded beforehand (decoding is the same in both and measured by bench_decode.py).
@@ -131,10 +134,65 @@ def engine(config: RunConfig, slots: int) -> tuple[float, int]:
     return result.frames / (result.wall_s - result.decode_s), result.frames
 
 
+def action_agreement(config: RunConfig, slots: int, steps: int = 60) -> float:
+    """The share of screens on which a bf16 policy picks the action the same policy picks in
+    float32 (this process's fp32 is AVX-512's, not the pinned profile's: the same actions to
+    within a last bit), over ``slots`` initial Nature-DQNs and screens of random play."""
+    from worker.evolution.encoding import build_encoding
+
+    pool = AlePool(config.env, slots)
+    rng = np.random.default_rng(0)
+    screens = [pool.start_many(np.arange(slots), list(range(slots)))]
+    for _ in range(steps):
+        observations, _, _ = pool.step(np.arange(slots), rng.integers(0, 18, slots))
+        screens.append(observations)
+    pool.close()
+    arch = Evaluator(config, cache_bytes=0).architecture
+    encoding = build_encoding(config)
+    batches = {numerics: PolicyBatch(arch, slots, torch.device("cpu"), numerics=numerics)
+               for numerics in ("fp32", "bf16")}
+    for row in range(slots):
+        params = encoding.init_vector(torch.Generator().manual_seed(row))
+        for batch in batches.values():
+            batch.set_row(row, params)
+    same = [np.mean(batches["fp32"].act(obs) == batches["bf16"].act(obs)) for obs in screens]
+    return float(np.mean(same))
+
+
+def bf16_part(slots: int, steps: int) -> dict:
+    """The bf16 figures, in a child of the bf16 process profile (JSON on its last line)."""
+    import subprocess
+
+    from worker.numerics import profile_environment
+
+    done = subprocess.run([sys.executable, __file__, str(slots), str(steps), "--bf16-part"],
+                          env=profile_environment("bf16"), capture_output=True, text=True)
+    if done.returncode != 0:
+        return {"refused": done.stderr.strip().splitlines()[-1]}
+    return json.loads(done.stdout.strip().splitlines()[-1])
+
+
+def _bf16_child(slots: int, steps: int) -> None:
+    from worker.evolution.exceptions import NumericsUnavailableError
+    from worker.evolution.policies import require_bf16
+
+    try:
+        require_bf16()
+    except NumericsUnavailableError as exc:
+        raise SystemExit(str(exc)) from None
+    config = config_for(slots, steps, "ale_vector", "bf16")
+    rate, frames = engine(config, slots)
+    print(json.dumps({"engine": rate, "frames": frames,
+                      "costs": step_costs(config, "ale_vector", "bf16", slots),
+                      "same_action": action_agreement(config, slots)}))
+
+
 def main() -> None:
     torch.set_num_threads(1)
     slots = int(sys.argv[1]) if len(sys.argv) > 1 else 16
     steps = int(sys.argv[2]) if len(sys.argv) > 2 else 500
+    if "--bf16-part" in sys.argv:
+        return _bf16_child(slots, steps)
     old = config_for(slots, steps, "gymnasium", "legacy")
     new = config_for(slots, steps, "ale_vector", "fp32")
     figures = {
@@ -145,6 +203,7 @@ def main() -> None:
     figures["engine_new"], frames_new = engine(new, slots)
     figures["costs_old"] = step_costs(old, "gymnasium", "legacy", slots)
     figures["costs_new"] = step_costs(new, "ale_vector", "fp32", slots)
+    figures["bf16"] = bf16 = bf16_part(slots, steps)
     steps_per_episode = frames_new / (2 * slots) / 4
     RAW.parent.mkdir(parents=True, exist_ok=True)
     RAW.write_text(json.dumps({"slots": slots, "steps": steps, **figures,
@@ -159,7 +218,7 @@ def main() -> None:
          f"{figures['engine_old'] / random_gym_fps:.2f}× of gymnasium random", ""],
         ["engine for new runs", "ale_vector", "fp32", f"{figures['engine_new']:,.0f}",
          f"**{ratio:.2f}×** of vector-env random", "yes" if ratio >= GOAL else "no"],
-        ["bf16 fast profile", "—", "bf16", "not built", "see the closing note of #14", ""],
+        bf16_row(bf16, random_vector_fps, figures["engine_new"]),
     ]
     body = table(["loop", "env backend", "numerics", "frames/s", "ratio",
                   f"goal ≥ {GOAL}×"], rows)
@@ -171,9 +230,16 @@ def main() -> None:
         f"New engine ÷ old engine: **{figures['engine_new'] / figures['engine_old']:.2f}×**. "
         "Decoding is excluded from both (it is the same code; bench_decode.py measures it). "
         f"Raw figures: docs/results/atari-eval.json.")
+    if "refused" not in bf16:
+        body += (f" bf16 ÷ fp32 engine: **{bf16['engine'] / figures['engine_new']:.2f}×**; a "
+                 f"bf16 policy picked the fp32 action on {bf16['same_action']:.1%} of "
+                 f"{slots} initial nets' screens of random play.")
     cost_rows = []
-    for name, costs in (("as it was (gymnasium, legacy)", figures["costs_old"]),
-                        ("new runs (ale_vector, fp32)", figures["costs_new"])):
+    measured = [("as it was (gymnasium, legacy)", figures["costs_old"]),
+                ("new runs (ale_vector, fp32)", figures["costs_new"])]
+    if "refused" not in bf16:
+        measured.append(("fast profile (ale_vector, bf16)", bf16["costs"]))
+    for name, costs in measured:
         start_per_step = costs["start_ms"] / steps_per_episode
         total = costs["emulate_ms"] + costs["forward_ms"] + start_per_step
         cost_rows.append([name, f"{costs['emulate_ms']:.2f}", f"{costs['forward_ms']:.2f}",
@@ -188,6 +254,14 @@ def main() -> None:
     body += table(["engine", "emulation ms", "forward ms", "episode start ms per step",
                    "core-ms per step", "frames/s per core at best"], cost_rows)
     write_section("atari-eval", "Frostbite: batched Nature-DQN evaluation", body)
+
+
+def bf16_row(bf16: dict, random_vector_fps: float, fp32_fps: float) -> list[str]:
+    if "refused" in bf16:
+        return ["bf16 fast profile", "ale_vector", "bf16", "refused here", bf16["refused"], ""]
+    ratio = bf16["engine"] / random_vector_fps
+    return ["bf16 fast profile", "ale_vector", "bf16", f"{bf16['engine']:,.0f}",
+            f"**{ratio:.2f}×** of vector-env random", "yes" if ratio >= GOAL else "no"]
 
 
 if __name__ == "__main__":

@@ -5,7 +5,9 @@ Each configuration starts `hne up --workers W` in a directory of its own (embedd
 SQLite), submits the same Deep GA run through the REST API with fields both versions know (so
 each uses its own defaults for new runs: the old code gymnasium and one batched product, the new
 code ALE's vector env and the fp32 numerics) and waits for it to finish. Training frames/s is
-the run's frames (validation included) over the time from its start to its end.
+the run's frames (validation included) over the time from its start to its end. Where the
+CPU has AMX, today's code is measured a third time with bf16 workers only (`hne up --workers 0
+--bf16-workers W`) on the same run with ``numerics: bf16``.
 
 Usage: python bench/bench_atari_system.py [baseline commit] [generations]
        python bench/bench_atari_system.py --report   (the table from the last raw figures)
@@ -30,6 +32,7 @@ import httpx
 from _trees import checkout
 
 from harness.processes import free_port, stop, wait_for, wait_healthy
+from worker.numerics import cpu_has_amx
 
 from _markdown import source_commit, table, this_command, write_section
 
@@ -40,21 +43,23 @@ UBER_PER_CORE = 386  # Such et al.: 1B frames in ~1 h on 720 cores
 DEFAULT_BASELINE = "fc8d5a1"
 
 
-def run_body(generations: int) -> dict:
+def run_body(generations: int, bf16: bool = False) -> dict:
     return {"name": "bench-atari-system", "config": {
         "env": {"id": "ALE/Frostbite-v5", "sticky_actions": True, "max_episode_frames": 4000},
         "population_size": 64, "truncation": 8, "sigma": 0.005, "max_generations": generations,
-        "chunk_size": 32, "eval_slots": 16, "seed": 5}}
+        "chunk_size": 32, "eval_slots": 16, "seed": 5, **({"numerics": "bf16"} if bf16 else {})}}
 
 
 @contextmanager
-def system(tree: Path, workers: int, directory: Path):
+def system(tree: Path, workers: int, directory: Path, bf16: bool = False):
     port = free_port()
     env = {k: v for k, v in os.environ.items() if k not in ("REDIS_URL", "DATABASE_URL")}
     env["PYTHONPATH"] = str(tree)  # ahead of the editable install of this checkout
     log = (directory / "up.log").open("wb")
+    pools = ["--workers", "0", "--bf16-workers", str(workers)] if bf16 else [
+        "--workers", str(workers)]
     process = subprocess.Popen([sys.executable, "-m", "worker.cli", "up", "--port", str(port),
-                                "--workers", str(workers)], cwd=directory, env=env,
+                                *pools], cwd=directory, env=env,
                                stdout=log, stderr=subprocess.STDOUT)
     try:
         wait_healthy(f"http://127.0.0.1:{port}/api/v1", timeout=120)
@@ -65,9 +70,10 @@ def system(tree: Path, workers: int, directory: Path):
         log.close()
 
 
-def measure(tree: Path, workers: int, generations: int) -> dict:
-    with tempfile.TemporaryDirectory() as tmp, system(tree, workers, Path(tmp)) as api:
-        created = api.post("/runs", json=run_body(generations))
+def measure(tree: Path, workers: int, generations: int, bf16: bool = False) -> dict:
+    with tempfile.TemporaryDirectory() as tmp, system(tree, workers, Path(tmp), bf16) as api:
+        created = wait_for(lambda: (r := api.post("/runs", json=run_body(generations, bf16)))
+                           .status_code != 422 and r, timeout=120)  # bf16: its workers start
         assert created.status_code == 201, created.text
         run_id = created.json()["id"]
         run = wait_for(lambda: (r := api.get(f"/runs/{run_id}").json())["status"]
@@ -88,13 +94,15 @@ def main() -> None:
     baseline = sys.argv[1] if len(sys.argv) > 1 else DEFAULT_BASELINE
     generations = int(sys.argv[2]) if len(sys.argv) > 2 else 2
     results: dict = {"baseline": baseline, "generations": generations, "old": [], "new": [],
-                     "cores": os.cpu_count() or 1, "command": this_command(),
+                     "bf16": [], "cores": os.cpu_count() or 1, "command": this_command(),
                      "commit": source_commit()}
     with tempfile.TemporaryDirectory() as tmp:
         old_tree = checkout(baseline, Path(tmp) / "old")
         for workers in (1, 2):
             results["old"].append(measure(old_tree, workers, generations))
             results["new"].append(measure(ROOT, workers, generations))
+            if cpu_has_amx():
+                results["bf16"].append(measure(ROOT, workers, generations, bf16=True))
     RAW.parent.mkdir(parents=True, exist_ok=True)
     RAW.write_text(json.dumps(results, indent=2))
     report(results)
@@ -104,23 +112,35 @@ def report(results: dict) -> None:
     baseline, generations = results["baseline"], results["generations"]
     cores = results.get("cores", os.cpu_count() or 1)
     rows = []
+    fast = {r["workers"]: r for r in results.get("bf16", [])}
     for old, new in zip(results["old"], results["new"], strict=True):
         w = old["workers"]
-        ratio = (new["fps"] / w) / (old["fps"] / w)
-        for name, r in ((f"`{baseline}`", old), ("this commit", new)):
+        measured = [(f"`{baseline}`", old), ("this commit", new)]
+        if w in fast:
+            measured.append(("this commit, bf16 workers", fast[w]))
+        for name, r in measured:
             rows.append([name, w, r["backend"], r["numerics"], f"{r['frames']:,}",
                          f"{r['wall_s']:.0f}", f"{r['fps']:,.0f}", f"{r['fps'] / w:,.0f}",
                          f"{r['fps'] / cores:,.0f}", ""])
-        rows.append([f"new ÷ old, {w} worker{'s' if w > 1 else ''}", w, "", "", "", "", "",
-                     f"**{ratio:.2f}×**", "", "yes" if ratio >= GOAL else "no"])
+        plural = "s" if w > 1 else ""
+        for label, r in (("new", new), ("bf16", fast.get(w))):
+            if r is not None:
+                ratio = r["fps"] / old["fps"]
+                rows.append([f"{label} ÷ old, {w} worker{plural}", w, "", "", "", "", "",
+                             f"**{ratio:.2f}×**", "", "yes" if ratio >= GOAL else "no"])
     body = table(["code", "workers", "env backend", "numerics", "training frames", "wall s",
                   "frames/s", "frames/s per worker", f"frames/s per core ({cores} cores)",
                   f"goal ≥ {GOAL}×"], rows)
     body += (f"\n\nThe same run through `hne up` (embedded Redis, SQLite): Frostbite, sticky "
              f"actions, N = 64 in 2 chunks of 32, 16 eval slots, episodes capped at 4,000 "
-             f"frames, {generations} generations, C and E by each version's rule. Such et al.'s "
+             f"frames, {generations} generation{'s' if generations != 1 else ''}, C and E by "
+             f"each version's rule. Such et al.'s "
              f"CPU Deep GA: ≈ {UBER_PER_CORE} frames/s per core (1B frames in ~1 h on 720 "
              "cores). Raw figures: docs/results/atari-system.json.")
+    if fast:
+        body += (" The bf16 rows: the same run with `numerics: bf16`, on `hne up --workers 0 "
+                 "--bf16-workers W` (AMX); its policies now and then pick another action than "
+                 "fp32's, so it plays other episodes and another number of frames.")
     write_section("atari-system", "Frostbite through the whole system (`hne up`)", body,
                   command=results.get("command"), commit=results.get("commit"))
 

@@ -19,9 +19,10 @@ import torch
 from gymnasium.envs.classic_control.cartpole import CartPoleVectorEnv
 
 from worker.evolution import loop
+from worker.evolution.ask_tell import Phase
 from worker.evolution.evaluation import Evaluator
-from worker.evolution.ga import DeepGA, Phase
 from worker.evolution.presets import get_preset
+from worker.evolution.registry import build_algorithm
 
 from _markdown import table, write_section
 
@@ -63,7 +64,7 @@ def population(n: int, generations: int):
     config = get_preset("cartpole-quick").config.with_overrides(
         {"population_size": n, "eval_slots": n, "chunk_size": n, "seed": 1,
          "validation_episodes": 5, "max_generations": generations + 1})
-    algorithm, evaluator = DeepGA(config), Evaluator(config)
+    algorithm, evaluator = build_algorithm(config), Evaluator(config)
     state = algorithm.init()
     while state.generation < generations or state.phase != Phase.EVALUATE:
         task = algorithm.ask(state)

@@ -24,9 +24,9 @@ from worker.evolution.config import RunConfig
 from worker.evolution.environments import ENVIRONMENTS
 from worker.evolution.episode_priors import PRIORS
 from worker.evolution.evaluation import Evaluator
-from worker.evolution.ga import DeepGA
 from worker.evolution.loop import evaluate_task
 from worker.evolution.presets import defaults_for_env
+from worker.evolution.registry import build_algorithm
 
 POPULATION = 64
 ATARI = ("ALE/Frostbite-v5",)  # the paper's game; other Atari games fall back to a rough guess
@@ -35,7 +35,7 @@ ATARI_POPULATION = 12  # the studies' N: an Atari generation 0 takes minutes
 
 def generation_0(config: RunConfig) -> tuple[int, int, int, int]:
     """(training episodes, their frames, validation episodes, their frames) of generation 0."""
-    algorithm, evaluator = DeepGA(config), Evaluator(config)
+    algorithm, evaluator = build_algorithm(config), Evaluator(config)
     state = algorithm.init()
     counts = []
     for _ in range(2):  # evaluate, then validate

@@ -7,10 +7,18 @@ frames to a threshold, genome sizes, per-generation CSVs and a PNG of the compar
 all written under docs/ (docs/RESULTS.md, docs/results/).
 
 The system's data lives in ``--dir`` (default ./study-data): a rerun finds the runs it already
-finished there and only waits for (or submits) the rest.
+finished there and only waits for (or submits) the rest, and an interrupted run goes on from
+its stored state. ``--minutes`` stops waiting after that long and writes the sections as far as
+the runs got; ``--state FILE`` saves the database when the study stops and restores it into a
+new ``--dir``, so that a study longer than one machine's lease goes on elsewhere. A study's
+waves (methods x seeds) run one after another, so a stopped study has whole runs to report.
 
-Usage: python bench/study.py [classic|frostbite|frostbite-sticky|all|SLUG] [--workers 2]
-       [--dir study-data]    (SLUG: one study alone, e.g. lunarlander-v3)
+Longer than most modules because it is the whole study: its definitions, the waiting, the
+resumable state and clock, and the report built from the API's numbers.
+
+Usage: python bench/study.py [classic|box2d|frostbite|frostbite-sticky|frostbite-2m|all|SLUG]
+       [--workers 2] [--dir study-data] [--minutes M] [--state FILE.db.xz]
+       (SLUG: one study alone, e.g. lunarlander-v3)
 """
 
 from __future__ import annotations
@@ -21,17 +29,25 @@ import worker  # noqa: F401  (first: pins torch's CPU kernels, worker/numerics.p
 
 import argparse
 import csv
+import json
+import lzma
 import math
+import os
+import signal
+import sqlite3
 import statistics
+import sys
+import threading
 import time
 from dataclasses import dataclass, field
-from datetime import datetime
+from datetime import UTC, datetime
 from pathlib import Path
 
 from harness.system import chromium, running_system
 from worker.evolution.config import DEFAULT_HYPER_FORM, LEGACY_HYPER
 from worker.evolution.presets import get_preset
 
+from _atari_refs import FROSTBITE, FROSTBITE_WORDS, Reference, draw
 from _markdown import RESULTS, RESULTS_HEADER, table, write_section
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -42,6 +58,9 @@ METHODS = {"DNE": {"algorithm": "ga", "encoding": "direct"},
            "HNE-relu": {"algorithm": "ga", "encoding": "hyper", "hyper": LEGACY_HYPER},
            f"HNE-{DEFAULT_HYPER_FORM}": {"algorithm": "ga", "encoding": "hyper"},
            "RS": {"algorithm": "rs", "encoding": "direct"}}
+# OpenAI-ES (worker/evolution/openai_es.py) over either encoding, with the study's es settings.
+ES_METHODS = {"ES-DNE": {"algorithm": "es", "encoding": "direct"},
+              "ES-HNE": {"algorithm": "es", "encoding": "hyper"}}
 CURVE_FIELDS = ["index", "frames_total", "frames_evaluation", "elite_validation_mean",
                 "elite_validation_std", "fitness_max", "fitness_mean", "fitness_median"]
 
@@ -58,6 +77,18 @@ class Study:
     references: list[str] = field(default_factory=list)
     twin: str | None = None  # a study run the same way but for one setting, to compare with
     twin_note: str = ""  # said when some method's curves are the same in both
+    methods: dict[str, dict] = field(default_factory=lambda: dict(METHODS))
+    es: dict | None = None  # the ES methods' settings (config.es)
+    also: float | None = None  # a second, lower threshold to report frames to (LunarLander: 100)
+    # (methods, seeds) submitted together, wave after wave: a stopped study has finished its
+    # first waves' runs, not a fraction of every run. None: one wave of every method and seed.
+    waves: list[tuple[list[str], list[int]]] | None = None
+    robustness: bool = False  # a table of each final elite's test episodes (mean and median)
+    published: list[Reference] = field(default_factory=list)  # drawn on the chart
+
+    @property
+    def method_waves(self) -> list[tuple[list[str], list[int]]]:
+        return self.waves or [(list(self.methods), list(range(self.seeds)))]
 
     @property
     def slug(self) -> str:
@@ -101,6 +132,51 @@ FROSTBITE_REFERENCES = [
     "days on 3–8 machines; its HNE runs with the z bug plateaued near random search, and a fixed "
     "run was still in progress at the time of writing"]
 
+def _frostbite_2m(budget: int) -> dict:
+    """Frostbite with sticky actions at a budget of millions of frames, not the paper's billion.
+
+    Table 1 (N = 1,000, T = 20) is for 1B frames: at 2M, one generation of it would be the whole
+    budget. Learning needs generations, so N = 32 (16 mirrored pairs for ES) and T = 8 (the top
+    quarter). Episodes are capped at 10k frames, half of Such et al.'s 20k: in the pilot's first
+    generation the episodes that reach 20k were policies that stand still until the
+    temperature runs out (scores 0-110, 60% of the frames), while the scoring ones had ended by
+    6k; the cap buys ~9 generations a run instead of ~6. The paper's sigma (0.005) and Nature
+    DQN; up to 30 no-op starts and sticky actions (Machado et al.) in every episode; C = 2,
+    E = 2. One job a generation, 16 slots (two lanes of 8: a lane pays for a block of 8
+    convolutions, worker/evolution/policies.py, so full lanes are the cheap ones), validation
+    one job. The final test: 30 episodes on fresh seeds (the robustness test of Ecoffet et
+    al.) in two jobs of 15."""
+    config = get_preset("frostbite-paper-dne").config.model_dump(mode="json")
+    config.pop("algorithm"), config.pop("encoding")
+    config["env"].update({"sticky_actions": True, "max_episode_frames": 10_000})
+    config.update({"population_size": 32, "truncation": 8, "elite_candidates": 2,
+                   "validation_episodes": 2, "test_episodes": 30, "test_chunk_episodes": 15,
+                   "max_frames": budget, "chunk_size": 32, "validation_chunk_size": 2,
+                   "eval_slots": 16})
+    return config
+
+
+FROSTBITE_2M_METHODS = {"GA-DNE": METHODS["DNE"], "GA-HNE": METHODS[f"HNE-{DEFAULT_HYPER_FORM}"],
+                        "RS": METHODS["RS"], **ES_METHODS}
+FROSTBITE_2M_NOTE = (
+    "Settings, the same for every method: N = 32 and T = 8 (Table 1's N = 1,000 is for 1B "
+    "frames: at 2M one of its generations would be the whole budget), the paper's sigma "
+    "0.005, ES with Uber's Atari noise 0.02 and Adam 0.01 (not tuned here), E = 2, C = 2, "
+    "episodes capped at 10k frames (half of Such et al.'s 20k: in a pilot generation the "
+    "episodes that ran to 20k were policies standing still until the temperature ran out, "
+    "60% of the frames, while the scoring ones had ended by 6k), up to 30 no-op starts and "
+    "sticky actions in training and test alike. Only "
+    "sticky actions (the harder, standard setting): deterministic runs would have doubled a "
+    "study that already fills the time. The Deep GA, random search and the encodings are "
+    "run first, one seed at a time (the next seed's runs start when a worker would idle), ES "
+    "after, so that a stopped study has finished whole runs of the paper's comparison. What "
+    "this budget still cannot show: 2M frames are 0.2% of the published runs' billion and "
+    "about a dozen generations of 32, so whether HNE matches DNE when both have learned (the "
+    "paper's question at 1B frames), and whether ES with N = 32 in 1.69M (or 266k) "
+    "dimensions can learn at all, stay open; so does any comparison with the Atari "
+    "100k agents beyond where the curves stand, since those learn from gradients at 400k "
+    "frames.")
+
 STUDIES = {
     "classic": [
         Study("CartPole-v1", _classic("CartPole-v1", 64, 0.05, 300_000), 5, 475.0,
@@ -108,11 +184,45 @@ STUDIES = {
               "finds a 500-step policy within a generation or two."),
         Study("Acrobot-v1", _classic("Acrobot-v1", 64, 0.05, 1_000_000), 5, -100.0),
         Study("LunarLander-v3", _classic("LunarLander-v3", 128, 0.02, 1_000_000, truncation=20),
-              5, 200.0, "200 is the score gymnasium calls solved."),
+              5, 200.0, "200 is the score gymnasium calls solved. ES's noise and step size "
+              "(0.05, 0.05) were picked, in process at this budget, from trials of "
+              "(0.05, 0.02) and (0.1, 0.03) on seed 0 and (0.05, 0.05) on seeds 0-2 (finals "
+              "-48, 157; 183, 249, -92): those seeds are also three of the study's five, "
+              "which favours ES; nothing else was tuned, and the GA's settings are the "
+              "earlier sections'.",
+              methods={**METHODS, **ES_METHODS}, es={"sigma": 0.05, "learning_rate": 0.05},
+              also=100.0),
+    ],
+    "box2d": [
+        Study("BipedalWalker-v3", _classic("BipedalWalker-v3", 64, 0.02, 300_000,
+                                           policy={"hidden_sizes": [256, 256]}),
+              5, 300.0, "300 is the score gymnasium calls solved; episodes are capped at "
+              "1,000 frames (the CLI's box2d default). The budget is 300,000 frames per run, "
+              "not the 1,000,000 of the other box2d figures: at 1M the 25 runs would have "
+              "taken ~80 minutes on these two cores (5% of their frames were played in the "
+              "first 4.5 minutes). The policy has two hidden layers of 256 "
+              "(73,220 weights) so that the hypernetwork compresses it (HNE's genome: 14,372). "
+              "ES's settings (noise 0.02, Adam 0.01, the bipedalwalker-es preset's) were not "
+              "tuned on this env. What this budget can and cannot show: 300,000 frames are a "
+              "handful of generations of 64 walkers, enough to run the five methods and this "
+              "policy end to end through the real system, not enough to learn to walk; the "
+              "differences here are between initial populations and a few updates, whatever "
+              "the tests say.",
+              methods={k: v for k, v in {**METHODS, **ES_METHODS}.items() if k != "HNE-relu"},
+              es={"sigma": 0.02, "learning_rate": 0.01}, also=0.0),
     ],
     "frostbite": [
         Study("Frostbite (deterministic)", _frostbite(False, 200_000), 3, 1000.0,
               FROSTBITE_NOTE, FROSTBITE_REFERENCES),
+    ],
+    "frostbite-2m": [
+        Study("Frostbite at 2M frames (sticky actions)", _frostbite_2m(2_000_000), 3, 1000.0,
+              FROSTBITE_2M_NOTE, FROSTBITE_WORDS, methods=FROSTBITE_2M_METHODS,
+              es={"sigma": 0.02, "learning_rate": 0.01}, also=300.0,
+              waves=[(methods, [seed]) for methods in (["GA-DNE", "GA-HNE", "RS"],
+                                                       ["ES-DNE", "ES-HNE"])
+                     for seed in range(3)], robustness=True,
+              published=FROSTBITE),
     ],
     "frostbite-sticky": [
         Study("Frostbite (sticky actions)", _frostbite(True, 200_000), 3, 1000.0,
@@ -128,22 +238,31 @@ def group_name(study: Study, method: str) -> str:
     return f"{study.name} {method}"
 
 
-def submit(system, study: Study) -> dict[str, list[int]]:
-    """The runs of each method (submitting those that the data directory does not hold)."""
-    runs: dict[str, list[int]] = {}
-    for method, overrides in METHODS.items():
+def submit(system, study: Study, wave: tuple[list[str], list[int]],
+           runs: dict[str, list[int]]) -> list[int]:
+    """The runs of a wave, submitting those the data directory does not hold; ``runs`` (each
+    method's run ids, in seed order) gains them. Returns the wave's run ids."""
+    methods, seeds = wave
+    ids = []
+    for method in methods:
+        overrides = study.methods[method]
+        if overrides["algorithm"] == "es":
+            overrides = {**overrides, "es": study.es or {}}
         group = group_name(study, method)
         existing = system.api.get("/runs", params={"group": group, "limit": 500}).json()["items"]
-        usable = sorted((r for r in existing if r["status"] in ("queued", "running", "completed")),
-                        key=lambda r: r["seed"])
-        if len(usable) < study.seeds:
-            created = system.create_run(name=group, group=group, repeats=study.seeds,
-                                        config={**study.config, **overrides, "seed": 0},
-                                        tags=["study"])
-            runs[method] = created["siblings"]
-        else:
-            runs[method] = [r["id"] for r in usable[: study.seeds]]
-    return runs
+        usable: dict[int, int] = {}
+        for r in sorted(existing, key=lambda r: r["id"]):
+            if r["status"] in ("queued", "running", "completed"):
+                usable.setdefault(r["seed"], r["id"])
+        for seed in seeds:
+            if seed not in usable:
+                usable[seed] = system.create_run(
+                    name=group, group=group, config={**study.config, **overrides, "seed": seed},
+                    tags=["study"])["id"]
+            ids.append(usable[seed])
+        known = runs.setdefault(method, [])
+        known.extend(usable[seed] for seed in seeds if usable[seed] not in known)
+    return ids
 
 
 def frames_to(curve: list[dict], threshold: float) -> int | None:
@@ -176,7 +295,7 @@ def reading(welch_pairs: list[dict], sizes: dict[str, tuple[int, int]]) -> str:
         else:
             sentences.append(f"No significant difference between {a} and {b} at {ALPHA} "
                              f"(Welch p = {p:.3g}).")
-    for method in (m for m in sizes if m.startswith("HNE")):
+    for method in (m for m in sizes if "HNE" in m):
         genome, policy = sizes[method]
         sentences.append(
             f"{method}'s genome ({genome:,} parameters) is {genome / policy:.1f}× the policy "
@@ -204,9 +323,9 @@ def against_twin(study: Study) -> str:
         with path.open() as handle:
             rows = list(csv.DictReader(handle))
         curves.append({m: [[r[f] for f in SAME_CURVE] for r in rows if r["method"] == m]
-                       for m in METHODS})
-    same = [m for m in METHODS if curves[0][m] == curves[1][m]]
-    differ = [m for m in METHODS if m not in same]
+                       for m in study.methods})
+    same = [m for m in study.methods if curves[0][m] == curves[1][m]]
+    differ = [m for m in study.methods if m not in same]
     words = []
     if same:
         words.append(f"{' and '.join(same)}: the same curves as in {twin.name}, generation "
@@ -217,33 +336,112 @@ def against_twin(study: Study) -> str:
     return f"Against {twin.name}: " + "; ".join(words) + "." + why
 
 
-def cost(study: Study, curves: dict[int, tuple[dict, list[dict]]], workers: int) -> str:
-    """What the part cost on this machine, from its runs' own clocks and frame counts."""
-    runs = [run for run, _ in curves.values()]
+def cost(study: Study, curves: dict[int, tuple[dict, list[dict]]], workers: int,
+         clock: Clock) -> str:
+    """What the part cost on this machine, from its runs' own clocks and frame counts (and the
+    study's, for the time it was up between the first start and the last finish)."""
+    runs = [run for run, _ in curves.values() if run["started_at"]]
+    if not runs:
+        return "No run has stored a generation yet."
     start = min(datetime.fromisoformat(r["started_at"]) for r in runs)
-    end = max(datetime.fromisoformat(r["finished_at"]) for r in runs)
-    wall = (end - start).total_seconds()
+    end = max(datetime.fromisoformat(r["finished_at"] or r["updated_at"]) for r in runs)
+    wall = clock.up_seconds(start, end)
+    stops = clock.invocations(start, end) - 1
     frames = sum(r["frames_total"] for r in runs)
+    tested = sum(r.get("frames_test") or 0 for r in runs)
     per_individual = study.config["population_size"] * study.config.get(
         "episodes_per_individual", 1)
     lengths = [sum(g["frames_evaluation"] for g in curve) / (len(curve) * per_individual)
                for _, curve in curves.values() if curve]
     minutes = round(wall / 60)
+    cores = os.cpu_count() or 1
+    played = (f" With the final tests' {tested:,} frames, {(frames + tested) / wall:,.0f} "
+              f"frames/s in all: {(frames + tested) / wall / workers:,.0f} per worker, "
+              f"{(frames + tested) / wall / cores:,.0f} per core ({cores} cores)."
+              if tested else "")
+    resumed = (f" over {stops + 1} invocations of the study (stopped and resumed {stops} "
+               f"time{'' if stops == 1 else 's'}; the time it was down is not counted)"
+               if stops else "")
     return (f"What it cost here: the {len(runs)} runs took {minutes} "
             f"minute{'' if minutes == 1 else 's'} from the "
-            f"first start to the last finish (final test episodes included), "
-            f"{frames / wall / workers:,.0f} training frames/s per worker. A training episode "
+            f"first start to the last finish{resumed} (final test episodes included), "
+            f"{frames / wall / workers:,.0f} training frames/s per worker, "
+            f"{frames / wall / cores:,.0f} per core.{played} A training episode "
             f"lasted {min(lengths):,.0f}–{max(lengths):,.0f} frames on average (the range is "
             "over runs).")
 
 
-def report(system, browser, study: Study, runs: dict[str, list[int]], workers: int) -> None:
+def robustness(curves: dict[int, tuple[dict, list[dict]]], runs: dict[str, list[int]],
+               episodes: int) -> tuple[str, str]:
+    """Each final elite on its test episodes (fresh seeds, random no-op starts, sticky
+    actions: Ecoffet et al.'s re-test of the Deep GA's elites) against the score it was
+    selected on, and a sentence on what the medians say."""
+    rows, ratios = [], []
+    for method, ids in runs.items():
+        for run_id in ids:
+            run, curve = curves[run_id]
+            returns = run.get("test_returns")
+            if not returns or not curve:
+                continue
+            chosen = curve[-1]["elite_validation_mean"]
+            median = statistics.median(returns)
+            ratios.append((method, median, chosen))
+            rows.append([method, run["seed"], _fmt(chosen), _fmt(statistics.mean(returns)),
+                         _fmt(median), _fmt(min(returns), 0), _fmt(max(returns), 0)])
+    if not rows:
+        return "", ""
+    text = table(["method", "seed", "final elite's validation score",
+                  f"test mean ({episodes} episodes)", "test median", "worst", "best"], rows)
+    below = sum(1 for _, median, chosen in ratios if median < chosen)
+    words = (f"{below} of the {len(ratios)} final elites have a test median below the "
+             "validation score they were kept for (the validation episodes are few and "
+             "selected on, the test's are fresh).")
+    return text, words
+
+
+def against_published(study: Study, finals: dict[str, dict]) -> str:
+    """Where each method's mean final score stands among the published points."""
+    if not study.published or not finals:
+        return ""
+    ladder = sorted(study.published, key=lambda r: r.score)
+    words = []
+    for method, final in finals.items():
+        above = [r for r in ladder if r.score <= final["mean"]]
+        below = [r for r in ladder if r.score > final["mean"]]
+        words.append(f"{method} ({_fmt(final['mean'])}) is "
+                     + (f"above {above[-1].label}" if above else "below every one")
+                     + (f" and below {below[0].label}" if above and below else ""))
+    return "Against the published points: " + "; ".join(words) + "."
+
+
+def progress(study: Study, curves: dict[int, tuple[dict, list[dict]]],
+             runs: dict[str, list[int]], minutes: float) -> str:
+    """How far a stopped study got: every run that has not finished, and how to go on."""
+    rows = [[method, run_id, curves[run_id][0]["seed"], curves[run_id][0]["status"],
+             f"{curves[run_id][0]['frames_total']:,} of {study.budget:,}",
+             curves[run_id][0]["generations_done"],
+             _fmt(curves[run_id][1][-1]["elite_validation_mean"]) if curves[run_id][1] else "–"]
+            for method, ids in runs.items() for run_id in ids
+            if curves[run_id][0]["status"] != "completed"]
+    waiting = [f"{m} seed {n}" for methods, seeds in study.method_waves for m in methods
+               for n in seeds if not any(curves[i][0]["seed"] == n for i in runs.get(m, []))]
+    return (f"**How far it got.** This section was written after {minutes:.0f} minutes of the "
+            "study (over every invocation), before every run had finished; the statistics "
+            "above are over the finished runs. Unfinished runs:\n\n"
+            + table(["method", "run", "seed", "status", "frames", "generations",
+                     "last elite score"], rows)
+            + ("\n\nNot yet submitted: " + ", ".join(waiting) + "." if waiting else "")
+            + "\n\nRunning the same command again (the same `--dir`, or on another machine "
+              "the same `--state`, which is committed beside this file) continues these runs "
+              "from their stored state and rewrites this section.")
+
+
+def report(system, browser, study: Study, runs: dict[str, list[int]], workers: int,
+           clock: Clock, minutes: float | None = None) -> None:
+    """The study's section, from its stored runs; ``minutes`` when it stopped before the end."""
     slug = study.slug
-    groups = [group_name(study, m) for m in METHODS]
-    welch = system.api.post("/compare", json={"groups": groups}).json()
-    mann = system.api.post("/compare", json={"groups": groups, "test": "mannwhitney"}).json()
     OUT.mkdir(parents=True, exist_ok=True)
-    rows, curves = [], {}
+    curves = {}
     with (OUT / f"{slug}-generations.csv").open("w", newline="") as handle:
         writer = csv.writer(handle)
         writer.writerow(["method", "run_id", "seed", *CURVE_FIELDS])
@@ -255,11 +453,23 @@ def report(system, browser, study: Study, runs: dict[str, list[int]], workers: i
                 curves[run_id] = (run, curve)
                 for g in curve:
                     writer.writerow([method, run_id, run["seed"], *(g[f] for f in CURVE_FIELDS)])
-    for method, ids in runs.items():
-        name = group_name(study, method)
-        final = welch["final_scores"]["groups"][name] if welch.get("final_scores") else None
+    # The statistics are over finished runs only (a stopped study's others are listed apart).
+    done = {m: [i for i in ids if curves[i][0]["status"] == "completed"]
+            for m, ids in runs.items()}
+    done = {m: ids for m, ids in done.items() if ids}
+    compared = [i for ids in done.values() for i in ids]
+    welch = system.api.post("/compare", json={"runs": compared}).json() if done else {}
+    mann = system.api.post("/compare", json={"runs": compared, "test": "mannwhitney"}).json() \
+        if done else {}
+    finals = {m: welch["final_scores"]["groups"][group_name(study, m)] for m in done} \
+        if welch.get("final_scores") else {}
+    rows = []
+    for method, ids in done.items():
+        final = finals.get(method)
         reached = [frames_to(curves[i][1], study.threshold) for i in ids]
         hit = [f for f in reached if f is not None]
+        lower = [frames_to(curves[i][1], study.also) for i in ids] if study.also is not None else []
+        lower_hit = [f for f in lower if f is not None]
         first = curves[ids[0]][0]
         rows.append([
             method, len(ids),
@@ -268,55 +478,190 @@ def report(system, browser, study: Study, runs: dict[str, list[int]], workers: i
             _fmt(final["std"]) if final else "–",
             f"{len(hit)}/{len(ids)}",
             _fmt(statistics.median(hit), 0) if hit else "–",
+            *([f"{len(lower_hit)}/{len(ids)}",
+               _fmt(statistics.median(lower_hit), 0) if lower_hit else "–"]
+              if study.also is not None else []),
             f"{statistics.mean(curves[i][0]['frames_total'] for i in ids):,.0f}",
             f"{statistics.mean(curves[i][0]['generations_done'] for i in ids):.1f}",
             f"{first['genome_size']:,} / {first['policy_params']:,}",
         ])
+    welch_pairs = welch["final_scores"]["pairs"] if welch.get("final_scores") else []
+    mann_pairs = mann["final_scores"]["pairs"] if mann.get("final_scores") else []
     pairs = []
-    for w, m in zip(welch["final_scores"]["pairs"], mann["final_scores"]["pairs"], strict=True):
+    for w, m in zip(welch_pairs, mann_pairs, strict=True):
         pairs.append([f"{w['a'].rsplit(' ', 1)[1]} vs {w['b'].rsplit(' ', 1)[1]}",
                       _fmt(w["mean_a"]), _fmt(w["mean_b"]),
                       f"{w['p_value']:.3g}" if w["p_value"] is not None else "–",
                       _fmt(w["effect_size"], 2),
                       f"{m['p_value']:.3g}" if m["p_value"] is not None else "–",
                       _fmt(m["effect_size"], 2), w["note"] or ""])
-    page = browser.open("#/compare?groups=" + ",".join(groups))
-    page.wait_for_selector("#compare-tables table, #no-curves", timeout=60_000)
-    if welch["curves"] is not None:
+    figure = "No finished method to draw yet."
+    if welch.get("curves") is not None:
+        page = browser.open("#/compare?runs=" + ",".join(map(str, compared)))
+        page.wait_for_selector("#compare-tables table, #no-curves", timeout=60_000)
         page.wait_for_function("() => document.getElementById('compare-chart')?.data?.length")
+        if study.published:
+            draw(page, study.published)
         page.locator("#compare-chart").screenshot(path=str(OUT / f"{slug}.png"))
         figure = (f"![{study.name}: mean and 95% CI of the elite score against frames]"
                   f"(results/{slug}.png)")
-    else:
+        if study.published:
+            figure += ("\n\nThe dotted levels and the diamonds (at 400k frames, the Atari "
+                       "100k benchmark) are the published points below; the y axis is "
+                       "logarithmic so that they fit beside the curves.")
+    elif welch:
         figure = f"No common curve: {welch['curves_note']} (too few generations per run)."
     c = study.config
     body = (f"Through `hne up` with {workers} queue workers (one torch thread each), all runs "
-            "of a part submitted together and interleaved on the queue. "
+            "of a part submitted together and interleaved on the queue"
+            + (" (in waves: " + "; then ".join(
+                f"{', '.join(m)} seed{'s' if len(n) > 1 else ''} {', '.join(map(str, n))}"
+                for m, n in study.method_waves) + ")" if len(study.method_waves) > 1 else "")
+            + ". "
             f"Budget: **{study.budget:,} training frames per run** (validation included; the "
             f"final test episodes are not counted), {study.seeds} seeds per method, "
             f"N = {c['population_size']}, T = {c.get('truncation')}, sigma = {c['sigma']}, "
-            f"C = {c['elite_candidates']}, E = {c['validation_episodes']}; final score = the "
-            f"final elite's mean over {c['test_episodes']} test episodes.\n\n"
+            f"C = {c['elite_candidates']}, E = {c['validation_episodes']}"
+            + (f"; ES: mirrored pairs of the same N, noise {study.es['sigma']}, Adam "
+               f"{study.es['learning_rate']}, L2 0.005, the mean validated on E episodes "
+               "each generation" if study.es and any(m.startswith("ES") for m in runs) else "")
+            + f"; final score = the final elite's mean over {c['test_episodes']} test "
+              "episodes.\n\n"
             + table(["method", "runs", "final score, mean [95% CI]", "std",
                      f"reached {study.threshold:g}", "median frames to reach it",
+                     *([f"reached {study.also:g}", "median frames to reach it"]
+                       if study.also is not None else []),
                      "frames used", "generations", "genome / policy parameters"], rows)
-            + "\n\n" + table(["pair", "mean a", "mean b", "Welch p", "Cohen's d",
-                              "Mann-Whitney p", "rank-biserial", "note"], pairs)
+            + ("\n\n" + table(["pair", "mean a", "mean b", "Welch p", "Cohen's d",
+                                "Mann-Whitney p", "rank-biserial", "note"], pairs)
+               if pairs else "")
             + f"\n\n{figure}\n\nPer-generation data: "
-              f"[results/{slug}-generations.csv](results/{slug}-generations.csv). "
-              f"p-values are not corrected for the {len(pairs)} comparisons.")
+              f"[results/{slug}-generations.csv](results/{slug}-generations.csv)."
+            + (f" p-values are not corrected for the {len(pairs)} comparisons." if pairs else ""))
     sizes = {m: (curves[ids[0]][0]["genome_size"], curves[ids[0]][0]["policy_params"])
              for m, ids in runs.items()}
-    body += "\n\n**Reading.** " + reading(welch["final_scores"]["pairs"], sizes)
-    body += "\n\n" + cost(study, curves, workers)
+    body += "\n\n**Reading.** " + reading(welch_pairs, sizes)
+    published = against_published(study, finals)
+    if published:
+        body += " " + published
+    if study.robustness:
+        text, words = robustness(curves, done, c["test_episodes"])
+        env = next(iter(curves.values()))[0]["config"]["env"]  # as stored: every default
+        if text:
+            body += ("\n\n**Robustness of the final elites** (each on its "
+                     f"{c['test_episodes']} test episodes: fresh seeds, up to "
+                     f"{env['noop_max']} random no-op starts, sticky actions "
+                     f"{'on' if env['sticky_actions'] else 'off'}):\n\n{text}\n\n{words}")
+    body += "\n\n" + cost(study, curves, workers, clock)
     twin = against_twin(study)
     if twin:
         body += " " + twin
+    if minutes is not None:
+        body += "\n\n" + progress(study, curves, runs, minutes)
     if study.note:
         body += f"\n\n{study.note}"
     if study.references:
         body += "\n\nPublished references: " + "; ".join(study.references) + "."
     write_section(slug, study.name, body, doc=RESULTS, header=RESULTS_HEADER)
+
+
+def run_waves(system, study: Study, runs: dict[str, list[int]], deadline: float,
+              workers: int) -> bool:
+    """Submit the waves of ``study`` in order and wait for them all. The next wave goes in as
+    soon as fewer runs than workers are unfinished, so that no worker idles while a wave's last
+    run plays alone (a Frostbite generation is one job). False when the deadline came first:
+    the runs stay stored, and a rerun goes on with them."""
+    waves = list(study.method_waves)
+    unfinished = submit(system, study, waves.pop(0), runs)
+    while unfinished or waves:
+        while waves and len(unfinished) < workers:
+            unfinished += submit(system, study, waves.pop(0), runs)
+        if time.monotonic() >= deadline:
+            return False
+        still = []
+        for run_id in unfinished:
+            run = system.api.get(f"/runs/{run_id}").json()
+            assert run["status"] not in ("failed", "cancelled"), (run_id, run["error"])
+            if run["status"] != "completed":
+                still.append(run_id)
+        unfinished = still
+        if unfinished:
+            time.sleep(5)
+    return True
+
+
+class Clock:
+    """When each invocation of the study was up, kept in its data directory (rewritten every
+    half minute, so a machine restart loses at most that): a stopped and resumed study's runs
+    span the gap between, and its cost counts only the time some invocation was up."""
+
+    def __init__(self, path: Path) -> None:
+        self.path = path
+        self.spans = json.loads(self.path.read_text()) if self.path.exists() else []
+        self.spans.append({"start": datetime.now(UTC).isoformat(), "end": None})
+        self._stop = threading.Event()
+        self._beat = threading.Thread(target=self._run, daemon=True)
+
+    def _run(self) -> None:
+        while not self._stop.wait(30):
+            self.save()
+
+    def save(self) -> None:
+        self.spans[-1]["end"] = datetime.now(UTC).isoformat()
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self.path.write_text(json.dumps(self.spans, indent=1) + "\n")
+
+    def __enter__(self) -> Clock:
+        self.save()
+        self._beat.start()
+        return self
+
+    def __exit__(self, *_) -> None:
+        self._stop.set()
+        self.save()
+
+    def total_minutes(self) -> float:
+        self.spans[-1]["end"] = datetime.now(UTC).isoformat()
+        return sum((datetime.fromisoformat(s["end"]) - datetime.fromisoformat(s["start"]))
+                   .total_seconds() for s in self.spans) / 60
+
+    def invocations(self, start: datetime, end: datetime) -> int:
+        """How many invocations were up at some time between ``start`` and ``end``."""
+        return sum(1 for s in self.spans if datetime.fromisoformat(s["start"]) < end
+                   and datetime.fromisoformat(s["end"] or s["start"]) > start)
+
+    def up_seconds(self, start: datetime, end: datetime) -> float:
+        """Seconds between ``start`` and ``end`` during which an invocation was up."""
+        self.spans[-1]["end"] = datetime.now(UTC).isoformat()
+        total = 0.0
+        for span in self.spans:
+            a = max(start, datetime.fromisoformat(span["start"]))
+            b = min(end, datetime.fromisoformat(span["end"]))
+            total += max(0.0, (b - a).total_seconds())
+        return total
+
+
+def restore_state(directory: Path, state: Path) -> bool:
+    """Start a data directory without a database from a saved one (``save_state``): a study
+    stopped on another machine goes on where it stopped (the database is the system's source
+    of truth; Redis is rebuilt from it). False when there was nothing to restore."""
+    database = directory / "data" / "hne.db"
+    if database.exists() or not state.exists():
+        return False
+    database.parent.mkdir(parents=True, exist_ok=True)
+    database.write_bytes(lzma.decompress(state.read_bytes()))
+    return True
+
+
+def save_state(directory: Path, state: Path) -> None:
+    """The data directory's database, consistent (SQLite's backup) and xz-compressed."""
+    database = directory / "data" / "hne.db"
+    copy = directory / "state-copy.db"
+    with sqlite3.connect(database) as source, sqlite3.connect(copy) as target:
+        source.backup(target)
+    state.parent.mkdir(parents=True, exist_ok=True)
+    state.write_bytes(lzma.compress(copy.read_bytes(), preset=9))
+    copy.unlink()
 
 
 # Each part, and each study alone (by its slug): a study's sections are written one by one.
@@ -329,21 +674,49 @@ def main() -> None:
                         help="a part, one study by its slug (e.g. lunarlander-v3), or all")
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--dir", type=Path, default=ROOT / "study-data")
+    parser.add_argument("--minutes", type=float,
+                        help="stop waiting after this many minutes and write the sections as "
+                             "far as the runs got (a rerun goes on from there)")
+    parser.add_argument("--state", type=Path,
+                        help="an xz file of the study's database: restored into a --dir that "
+                             "has none, written back when the study stops (to go on with a "
+                             "study on another machine)")
     args = parser.parse_args()
     studies = [s for part in STUDIES.values() for s in part] if args.part == "all" \
         else PARTS[args.part]
     args.dir.mkdir(parents=True, exist_ok=True)
-    with running_system(args.dir, workers=args.workers) as system:
-        submitted = [(study, submit(system, study)) for study in studies]
+    if args.state is not None and restore_state(args.dir, args.state):
+        print(f"restored the study's database from {args.state}")
+    # A SIGTERM (kill, a closing terminal) unwinds like Ctrl-C, so that the system this
+    # study started (`hne up`: API, Redis, workers) stops with it instead of playing on.
+    signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))
+    deadline = time.monotonic() + (args.minutes * 60 if args.minutes is not None else 24 * 3600)
+    try:
+        run_studies(studies, args, deadline)
+    finally:
+        if args.state is not None and (args.dir / "data" / "hne.db").exists():
+            save_state(args.dir, args.state)
+            print(f"saved the study's database to {args.state}")
+
+
+def run_studies(studies: list[Study], args: argparse.Namespace, deadline: float) -> None:
+    start = time.monotonic()
+    # The clock travels with a saved state (the time spent before counts in the cost).
+    spans = args.state.with_name(args.state.name.split(".")[0] + "-spans.json") \
+        if args.state is not None else args.dir / "study-spans.json"
+    with Clock(spans) as clock, running_system(args.dir, workers=args.workers) as system:
+        # Every study's first wave at once (a part's studies interleave on the queue).
+        submitted = [(study, {}) for study in studies]
+        for study, runs in submitted:
+            submit(system, study, study.method_waves[0], runs)
         with chromium(system.base) as browser:
             for study, runs in submitted:
-                start = time.monotonic()
-                for ids in runs.values():
-                    for run_id in ids:
-                        done = system.wait_finished(run_id, timeout=6 * 3600)
-                        assert done["status"] == "completed", (run_id, done["error"])
-                print(f"{study.name}: finished ({time.monotonic() - start:.0f} s of waiting)")
-                report(system, browser, study, runs, args.workers)
+                finished = run_waves(system, study, runs, deadline, args.workers)
+                waited = (time.monotonic() - start) / 60
+                print(f"{study.name}: {'finished' if finished else 'stopped'} "
+                      f"({waited:.0f} minutes of waiting)")
+                report(system, browser, study, runs, args.workers, clock,
+                       None if finished else clock.total_minutes())
 
 
 if __name__ == "__main__":

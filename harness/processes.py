@@ -65,9 +65,11 @@ def redis_server(directory: Path) -> Iterator[str]:
         server.stop()
 
 
-def start_worker(redis_url: str, database_url: str, name: str) -> subprocess.Popen:
+def start_worker(redis_url: str, database_url: str, name: str, *flags: str
+                 ) -> subprocess.Popen:
+    """``hne worker --name name *flags`` (``--numerics bf16``, say) on this Redis and database."""
     env = {**os.environ, "REDIS_URL": redis_url, "DATABASE_URL": database_url}
-    return subprocess.Popen([*HNE, "worker", "--name", name], env=env,
+    return subprocess.Popen([*HNE, "worker", "--name", name, *flags], env=env,
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
 
 

@@ -1,8 +1,10 @@
 """The compose file and Dockerfile name commands and settings that exist (Docker cannot run
-on the development machines)."""
+on the development machines), and what a clean clone needs is not ignored."""
 
+import subprocess
 from pathlib import Path
 
+import pytest
 import yaml
 
 from backend.settings import Settings
@@ -55,3 +57,15 @@ def test_the_image_carries_the_dashboard_and_tells_the_api_where_it_is():
     assert "COPY frontend ./frontend" in dockerfile
     assert "ENV HNE_FRONTEND_DIR=/app/frontend" in dockerfile
     assert "HNE_FRONTEND_DIR" in _setting_names()
+
+
+def test_no_fixture_is_hidden_from_git_by_an_ignore_rule():
+    """A fixture written under an ignored path (``runs/`` once swallowed the recorded runs)
+    passes locally and is missing from every clean clone."""
+    if not (ROOT / ".git").exists():
+        pytest.skip("not a git checkout: nothing can be ignored")
+    fixtures = [str(p.relative_to(ROOT)) for p in (ROOT / "tests" / "fixtures").rglob("*")
+                if p.is_file()]
+    ignored = subprocess.run(["git", "check-ignore", "--no-index", *fixtures], cwd=ROOT,
+                             capture_output=True, text=True)
+    assert fixtures and ignored.stdout.split() == []

@@ -14,9 +14,12 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from worker.evolution.registry import ALGORITHMS
+
 # Flag name → config field (nested with dots) for `hne evolve`.
 _EVOLVE_FLAGS: dict[str, tuple[str, type, str]] = {
-    "algorithm": ("algorithm", str, "ga (Deep GA) or rs (random search)"),
+    "algorithm": ("algorithm", str, ", ".join(f"{s.name} ({s.title})"
+                                              for s in ALGORITHMS.values())),
     "encoding": ("encoding", str, "direct (DNE) or hyper (HNE, a hypernetwork)"),
     "z_dim": ("hyper.z_dim", int, "HNE: length of each chunk's embedding"),
     "hyper_chunk": ("hyper.chunk_size", int, "HNE: weights generated per embedding"),
@@ -25,6 +28,8 @@ _EVOLVE_FLAGS: dict[str, tuple[str, type, str]] = {
     "population": ("population_size", int, "N, individuals per generation"),
     "truncation": ("truncation", int, "T, parents are drawn from the top T"),
     "sigma": ("sigma", float, "mutation power"),
+    "es_sigma": ("es.sigma", float, "ES: noise std of the mirrored perturbations"),
+    "es_learning_rate": ("es.learning_rate", float, "ES: Adam's step size"),
     "elite_candidates": ("elite_candidates", int, "C, candidates re-evaluated for the elite"),
     "validation_episodes": ("validation_episodes", int, "E, episodes per elite candidate"),
     "episodes": ("episodes_per_individual", int, "episodes per individual's fitness"),
@@ -73,6 +78,8 @@ def build_parser() -> argparse.ArgumentParser:
     up.add_argument("--port", type=int, default=8000)
     up.add_argument("--host", default="127.0.0.1")
     up.add_argument("--workers", type=int, help="default: one per core")
+    up.add_argument("--bf16-workers", type=int, default=0,
+                    help="also start this many `worker --numerics bf16` (a CPU with AMX)")
 
     work = verbs.add_parser("worker", help="run one queue worker (REDIS_URL, DATABASE_URL)")
     work.add_argument("--redis-url", help="default: $REDIS_URL")
@@ -80,6 +87,9 @@ def build_parser() -> argparse.ArgumentParser:
     work.add_argument("--name", help="a slot name (default: the host); each process adds its "
                       "pid and a random tag, so that a restart is a new incarnation")
     work.add_argument("--burst", action="store_true", help="quit when the queue is empty")
+    work.add_argument("--numerics", choices=["pinned", "bf16"],
+                      help="process profile: pinned (default) runs legacy and fp32 runs; bf16 "
+                      "(a CPU with AMX) runs only bf16 runs, from their own queue")
 
     serve = verbs.add_parser("serve", help="run the REST API (migrates the database first)")
     serve.add_argument("--host", default="127.0.0.1")
@@ -102,6 +112,7 @@ def build_parser() -> argparse.ArgumentParser:
     submit.add_argument("--tag", action="append", default=[])
     submit.add_argument("--repeats", type=int, default=1)
     listing = actions.add_parser("list", help="list runs")
+    listing.add_argument("--name", dest="q", help="runs whose name contains this, any case")
     for key in ("status", "env", "algorithm", "encoding", "group", "tag"):
         listing.add_argument(f"--{key}")
     listing.add_argument("--limit", type=int, default=50)
@@ -116,6 +127,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    args.argv = list(sys.argv[1:] if argv is None else argv)
     try:
         return {"evolve": _evolve, "replay": _replay, "presets": _presets, "envs": _envs,
                 "db": _db, "serve": _serve, "runs": _runs,
@@ -211,7 +223,7 @@ def _evolve(args: argparse.Namespace) -> int:
     torch.set_num_threads(args.threads)
     from worker.evolution.config import RunConfig
     from worker.evolution.exceptions import EvolutionError
-    from worker.evolution.ga import GAState
+    from worker.evolution.registry import build_algorithm
     from worker.run_files import RunDirectory
 
     if args.dry_run:
@@ -227,7 +239,7 @@ def _evolve(args: argparse.Namespace) -> int:
     try:
         if args.resume:
             config = RunConfig.from_stored(json.loads(out.config_path.read_text()))
-            state = GAState.model_validate_json(out.state_path.read_text())
+            state = build_algorithm(config).load_state(json.loads(out.state_path.read_text()))
             out.drop_reports_from(state.generation)
         else:
             config = _config_from_args(args)
@@ -235,6 +247,9 @@ def _evolve(args: argparse.Namespace) -> int:
             out.start(config)
     except (ValueError, KeyError, OSError, EvolutionError) as exc:
         return fail(str(exc).strip("'\""))
+    rerun = _in_profile_of(config.numerics, args)
+    if rerun is not None:
+        return rerun
     from worker.evolution import loop
     from worker.progress import Progress
 
@@ -246,7 +261,7 @@ def _evolve(args: argparse.Namespace) -> int:
             from worker.evolution.loop import initial_state
 
             evaluator = Evaluator(config)
-            state, probe = initial_state(evaluator, config)
+            state, probe = initial_state(evaluator, config, out.checkpoints)
             out.save_initial_policies(probe)
             from worker.evolution.sizes import parameter_counts, size_warnings
 
@@ -256,7 +271,8 @@ def _evolve(args: argparse.Namespace) -> int:
                 print(f"warning: {warning}", file=sys.stderr)
         with progress:
             for report in loop.run(config, evaluator, state=state, on_state=out.save_state,
-                                   on_progress=progress.playing):
+                                   on_progress=progress.playing,
+                                   checkpoints=out.checkpoints):
                 out.append(report, config)
                 progress.add(report)
     except EvolutionError as exc:
@@ -279,6 +295,9 @@ def _replay(args: argparse.Namespace) -> int:
         genome = document.genome_object()
     except (OSError, EvolutionError) as exc:
         return fail(str(exc))
+    rerun = _in_profile_of(document.config.numerics, args)
+    if rerun is not None:
+        return rerun
     recorded: list[float] | None = None
     if args.seeds:
         seeds = [int(s) for s in args.seeds.split(",") if s.strip()]
@@ -289,7 +308,8 @@ def _replay(args: argparse.Namespace) -> int:
         recorded = document.validation.returns[: len(seeds)]
     if args.episodes and len(seeds) > args.episodes:
         seeds = seeds[: args.episodes]
-    evaluator = Evaluator(document.config, cache_bytes=0)
+    evaluator = Evaluator(document.config, cache_bytes=0,
+                          checkpoints=document.checkpoint_store())
     try:
         result = evaluator.evaluate([genome], [seeds])
     except EvolutionError as exc:
@@ -310,6 +330,22 @@ def _replay(args: argparse.Namespace) -> int:
               else "DIFFERS from the recorded validation returns")
         return 0 if same else 1
     return 0
+
+
+def _in_profile_of(numerics: str, args: argparse.Namespace) -> int | None:
+    """Run this command again in a child of the process profile that ``numerics`` needs, and
+    return its exit code; None when this process has that profile. torch chose its kernels
+    when it loaded, so a process cannot change profile (worker/numerics.py)."""
+    import subprocess
+
+    from worker.numerics import process_mismatch, profile_environment
+
+    wanted = process_mismatch(numerics)
+    if wanted is None:
+        return None
+    print(f"numerics {numerics!r}: running under the {wanted} process profile", file=sys.stderr)
+    return subprocess.call([sys.executable, "-m", "worker.cli", *args.argv],
+                           env=profile_environment(wanted))
 
 
 def _presets(args: argparse.Namespace) -> int:
@@ -342,10 +378,22 @@ def _db(args: argparse.Namespace) -> int:
 def _up(args: argparse.Namespace) -> int:
     from worker.up import up
 
-    return up(args.port, args.workers, args.host)
+    return up(args.port, args.workers, args.host, bf16_workers=args.bf16_workers)
 
 
 def _worker(args: argparse.Namespace) -> int:
+    if args.numerics:
+        from worker.numerics import use_process_profile
+
+        use_process_profile(args.numerics)  # before torch loads: it picks kernels then
+    if args.numerics == "bf16":
+        from worker.evolution.exceptions import NumericsUnavailableError
+        from worker.evolution.policies import require_bf16
+
+        try:
+            require_bf16()
+        except NumericsUnavailableError as exc:
+            return fail(f"hne worker --numerics bf16: {exc}")
     from backend.settings import get_settings
     from worker.runner import run_worker
 

@@ -15,11 +15,15 @@ from sqlalchemy.orm import Session, sessionmaker
 
 from backend.changes import redis_publisher
 from backend.db import make_engine, session_factory
-from backend.queue import QUEUE_NAME
+from backend.queue import queue_name
 from backend.settings import Settings, get_settings
+from worker.checkpoint_store import CACHE_BYTES as CHECKPOINT_BYTES
+from worker.checkpoint_store import StoredCheckpoints
+from worker.evolution.ask_tell import Algorithm, AlgorithmState, EvaluationTask
 from worker.evolution.config import RunConfig
+from worker.evolution.decoding import ParameterCache
 from worker.evolution.evaluation import Evaluator
-from worker.evolution.ga import DeepGA, EvaluationTask, GAState
+from worker.numerics import check_process
 
 EVALUATORS_KEPT = 8  # evaluation setups whose envs and decode caches a worker keeps warm
 CACHE_BYTES = 256 * 1024 * 1024  # each one's decode cache: ~38 Nature-DQN parents
@@ -33,8 +37,8 @@ class ParsedPhase(NamedTuple):
     """One phase of one run, parsed: what its chunk jobs and its gather work from."""
 
     config: RunConfig
-    algorithm: DeepGA
-    state: GAState
+    algorithm: Algorithm
+    state: AlgorithmState
     task: EvaluationTask
 
 
@@ -50,13 +54,16 @@ class WorkerContext:
     evaluators: OrderedDict[str, Evaluator] = field(default_factory=OrderedDict)
     phases: OrderedDict[tuple[int, str, int, str], ParsedPhase] = field(
         default_factory=OrderedDict)
+    # An ES run's dense vectors (its means), read by digest through one bounded cache, so a
+    # worker fetches a generation's mean once however many of its chunks it plays.
+    checkpoints: StoredCheckpoints | None = None
     # Set on SIGTERM: the chunk in progress stops within tenths of a second, unstored, and is
     # run again later by whichever worker takes it (as after a kill), so stopping is quick.
     stopping: threading.Event = field(default_factory=threading.Event)
 
-    @property
-    def queue(self) -> Queue:
-        return Queue(QUEUE_NAME, connection=self.connection)
+    def queue(self, numerics: str | None = None) -> Queue:
+        """The queue of a run with this ``numerics`` (``backend.queue.queue_name``)."""
+        return Queue(queue_name(numerics), connection=self.connection)
 
     def evaluator(self, config: RunConfig) -> Evaluator:
         """A warm evaluator for this config, shared by every run that evaluates the same way.
@@ -66,15 +73,25 @@ class WorkerContext:
         methods, interleaved on the queue) reuse one set of envs and one decode cache. Sharing
         the cache is safe: a decoded genome depends only on its seed list and the encoding."""
         key = config.model_dump_json(include=EVALUATION_FIELDS)
+        check_process(config.numerics)
         evaluator = self.evaluators.get(key)
         if evaluator is None:
             lanes = self.settings.eval_lanes or default_lanes()
             evaluator = self.evaluators[key] = Evaluator(config, cache_bytes=CACHE_BYTES,
-                                                         lanes=lanes)
+                                                         lanes=lanes,
+                                                         checkpoints=self.stored_checkpoints())
             while len(self.evaluators) > EVALUATORS_KEPT:
                 self.evaluators.popitem(last=False)[1].close()
         self.evaluators.move_to_end(key)
         return evaluator
+
+
+    def stored_checkpoints(self, run_id: int | None = None) -> StoredCheckpoints:
+        """The database's checkpoints, read through this worker's cache; writable for
+        ``run_id``."""
+        if self.checkpoints is None:
+            self.checkpoints = StoredCheckpoints(self.sessions, ParameterCache(CHECKPOINT_BYTES))
+        return self.checkpoints if run_id is None else self.checkpoints.for_run(run_id)
 
 
 def default_lanes() -> int:

@@ -10,9 +10,9 @@ from rich.live import Live
 from rich.table import Table
 from rich.text import Text
 
+from worker.evolution.ask_tell import EvaluationTask
 from worker.evolution.config import RunConfig
 from worker.evolution.evaluation import EvaluationProgress
-from worker.evolution.ga import EvaluationTask
 from worker.evolution.reports import GenerationReport, TestReport
 
 ROWS_SHOWN = 20

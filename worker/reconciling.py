@@ -14,6 +14,7 @@ from rq.worker_registration import clean_worker_registry
 from backend import crud
 from backend.queue import (
     QUEUE_NAME,
+    QUEUE_NAMES,
     REPLAY_TASK,
     START_TASK,
     alive_key,
@@ -24,7 +25,7 @@ from backend.queue import (
 from backend.status import ACTIVE
 from worker.context import WorkerContext, context
 from worker.evolution.config import RunConfig
-from worker.evolution.ga import DeepGA, GAState
+from worker.evolution.registry import build_algorithm
 
 CHUNK_TASK = "worker.tasks.evaluate_chunk"
 GATHER_TASK = "worker.tasks.gather"
@@ -84,8 +85,11 @@ def _fetch(job_id_: str, connection: Redis) -> Job | None:
 
 
 def _ensure(ctx: WorkerContext, job_id_: str, task: str, args: tuple[Any, ...],
-            depends_on: list[Job] | None = None, renew: bool = False) -> tuple[Job, bool]:
-    """The job, enqueued again unless a live one exists (or ``renew``); True if it is new."""
+            numerics: str | None, depends_on: list[Job] | None = None, renew: bool = False
+            ) -> tuple[Job, bool]:
+    """The job, enqueued again unless a live one exists (or ``renew``), on the queue of its
+    run's ``numerics``; True if it is new."""
+    queue = ctx.queue(numerics)
     job = _fetch(job_id_, ctx.connection)
     if not renew and _live(job, ctx.connection):
         assert job is not None
@@ -93,13 +97,13 @@ def _ensure(ctx: WorkerContext, job_id_: str, task: str, args: tuple[Any, ...],
     if job is not None:
         # Out of the intermediate list too, or RQ's clean-up fails the new job a while later.
         with ctx.connection.pipeline() as pipeline:
-            pipeline.lrem(ctx.queue.intermediate_queue_key, 0, job_id_)
+            pipeline.lrem(queue.intermediate_queue_key, 0, job_id_)
             pipeline.delete(taken_key(job_id_))
             pipeline.execute()
         job.delete()
-    return ctx.queue.enqueue_call(task, args=args, job_id=job_id_, timeout=JOB_TIMEOUT_S,
-                                  result_ttl=RESULT_TTL_S, failure_ttl=FAILURE_TTL_S,
-                                  depends_on=depends_on or None), True
+    return queue.enqueue_call(task, args=args, job_id=job_id_, timeout=JOB_TIMEOUT_S,
+                              result_ttl=RESULT_TTL_S, failure_ttl=FAILURE_TTL_S,
+                              depends_on=depends_on or None), True
 
 
 def enqueue_phase(run_id: int) -> str:
@@ -110,14 +114,15 @@ def enqueue_phase(run_id: int) -> str:
         if run.status not in ACTIVE or run.state is None:
             return f"nothing to enqueue: run {run_id} is {run.status}"
         config = RunConfig.from_stored(run.config)
-        state = GAState.model_validate(run.state)
+        algorithm = build_algorithm(config, checkpoints=ctx.stored_checkpoints(run_id))
+        state = algorithm.load_state(run.state)
         if state.done:
             return "done"
         done = set(crud.stored_chunks(session, run_id, state.generation, state.phase))
-    n_chunks = len(DeepGA(config).ask(state).chunks(config.chunk_size_for(state.phase)))
+    n_chunks = len(algorithm.ask(state).chunks(config.chunk_size_for(state.phase)))
     g, phase = state.generation, state.phase.value
     ensured = [_ensure(ctx, job_id(run_id, g, phase, f"chunk{k}"), CHUNK_TASK,
-                       (run_id, g, phase, k))
+                       (run_id, g, phase, k), config.numerics)
                for k in range(n_chunks) if k not in done]
     chunk_jobs = [job for job, _ in ensured]
     renewed = sum(new for _, new in ensured)
@@ -130,7 +135,7 @@ def enqueue_phase(run_id: int) -> str:
     stuck = (not chunk_jobs and _deferred(gather_id, ctx.connection) and not any(
         _live(_fetch(job_id(run_id, g, phase, f"chunk{k}"), ctx.connection), ctx.connection)
         for k in range(n_chunks)))
-    _, gather_new = _ensure(ctx, gather_id, GATHER_TASK, (run_id, g, phase),
+    _, gather_new = _ensure(ctx, gather_id, GATHER_TASK, (run_id, g, phase), config.numerics,
                             depends_on=chunk_jobs, renew=renewed > 0 or stuck)
     if not renewed and not gather_new:
         return f"{phase} {g}: all {len(chunk_jobs)} pending job(s) alive"
@@ -157,7 +162,8 @@ def bury_dead_workers() -> list[str]:
         if worker.name != ctx.name and not ctx.connection.exists(alive_key(worker.name)):
             worker.register_death()
             buried.append(f"worker {worker.name}: no heartbeat, registered dead")
-    clean_worker_registry(ctx.queue)
+    for name in QUEUE_NAMES:
+        clean_worker_registry(Queue(name, connection=ctx.connection))
     return buried
 
 
@@ -165,19 +171,21 @@ def reconcile() -> list[str]:
     """Re-enqueue the missing work of every active run (idempotent; any worker may run it)."""
     ctx = context()
     with ctx.sessions() as session:
-        runs = [(r.id, r.state is None) for r in crud.active_runs(session)]
+        runs = [(r.id, r.state is None, r.config.get("numerics"))
+                for r in crud.active_runs(session)]
     actions = []
-    for run_id, fresh in runs:
+    for run_id, fresh, numerics in runs:
         if fresh:
-            _, new = _ensure(ctx, f"{run_job_prefix(run_id)}start", START_TASK, (run_id,))
+            _, new = _ensure(ctx, f"{run_job_prefix(run_id)}start", START_TASK, (run_id,),
+                             numerics)
             if new:
                 actions.append(f"run {run_id}: start enqueued")
         else:
             actions.append(f"run {run_id}: {enqueue_phase(run_id)}")
     with ctx.sessions() as session:
         waiting = crud.queued_replays(session, older_than_s=REPLAY_GRACE_S)
-    for replay_id in waiting:
-        _, new = _ensure(ctx, replay_job_id(replay_id), REPLAY_TASK, (replay_id,))
+    for replay_id, numerics in waiting:
+        _, new = _ensure(ctx, replay_job_id(replay_id), REPLAY_TASK, (replay_id,), numerics)
         if new:
             actions.append(f"replay {replay_id}: enqueued again")
     return actions

@@ -21,6 +21,7 @@ def execute_replay(sessions: sessionmaker[Session], replay_id: int, render: bool
     from worker.evolution.elite_file import EliteDocument
     from worker.evolution.evaluation import Evaluator
     from worker.evolution.recording import record_episode
+    from worker.numerics import check_process
     from worker.video import encode_gif
 
     with sessions() as session:
@@ -31,7 +32,9 @@ def execute_replay(sessions: sessionmaker[Session], replay_id: int, render: bool
         seeds = list(replay.seeds)
     evaluator = None
     try:
-        evaluator = Evaluator(document.config, cache_bytes=0)
+        check_process(document.config.numerics)
+        evaluator = Evaluator(document.config, cache_bytes=0,
+                              checkpoints=document.checkpoint_store())
         genome = document.genome_object()
         result = evaluator.evaluate([genome], [seeds])
         video = video_frames = None

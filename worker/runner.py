@@ -27,7 +27,7 @@ import time
 from redis import Redis
 from rq import SimpleWorker, worker_registration
 
-from backend.queue import QUEUE_NAME, alive_key
+from backend.queue import alive_key, queue_name
 from backend.settings import Settings
 
 WORKER_TTL_S = 15
@@ -95,7 +95,9 @@ class HNEWorker(SimpleWorker):
         it (its registration is gone and RQ writes it only at birth): registered again here,
         so that the queue page and the reconciler see every worker that is alive."""
         with self.connection.pipeline() as pipeline:
-            pipeline.set(alive_key(self.name), "1", ex=ALIVE_TTL_S)
+            # The beat's time: RQ's own heartbeat is not renewed while a job runs, so the
+            # queue page reads a busy worker's last sign of life here.
+            pipeline.set(alive_key(self.name), repr(time.time()), ex=ALIVE_TTL_S)
             pipeline.sismember(self.redis_workers_keys, self.key)
             listed = pipeline.execute()[1]
         if self._born and not listed:
@@ -151,13 +153,16 @@ def run_worker(settings: Settings, name: str | None = None, burst: bool = False)
     from redis.exceptions import ConnectionError as RedisConnectionError
 
     from worker import tasks
+    from worker.numerics import process_profile
 
     if not settings.redis_url:
         raise SystemExit("hne worker: set REDIS_URL (or --redis-url)")
+    # A bf16 worker takes only bf16 runs' jobs, from their own queue; any other takes the rest.
+    queues = [queue_name("bf16" if process_profile() == "bf16" else None)]
     connection = Redis.from_url(settings.redis_url)
     ctx = tasks.configure(settings, connection, name=incarnation_name(name))
     while True:
-        worker = HNEWorker([QUEUE_NAME], connection=connection, name=ctx.name)
+        worker = HNEWorker(queues, connection=connection, name=ctx.name)
         try:
             worker.beat_once()  # alive before RQ lists it: a reconciler never judges it dead
         except Exception as exc:

@@ -34,11 +34,12 @@ from worker.context import (
     configure,
     context,
 )
+from worker.evolution.ask_tell import Algorithm, AlgorithmState, EvaluationTask
 from worker.evolution.config import RunConfig
 from worker.evolution.evaluation import EvaluationResult, Evaluator
 from worker.evolution.exceptions import EvaluationInterrupted
-from worker.evolution.ga import DeepGA, EvaluationTask, GAState
 from worker.evolution.loop import initial_state, with_diagnostics
+from worker.evolution.registry import build_algorithm
 from worker.evolution.reports import GenerationReport, TestReport
 from worker.numerics import numerics_profile
 from worker.reconciling import (
@@ -81,13 +82,19 @@ def start_run(run_id: int) -> str:
         run = crud.get_run(session, run_id)
         if run.status not in ACTIVE:
             return f"skipped: run {run_id} is {run.status}"
-        if run.state is None:
-            config = RunConfig.from_stored(run.config)
-            state, probed = initial_state(ctx.evaluator(config), config)
+        stored, config_data = run.state, run.config
+    # Made outside that session: an ES run writes its first mean meanwhile, and a SQLite
+    # reader that saw the database before that write could not write after it.
+    if stored is None:
+        config = RunConfig.from_stored(config_data)
+        state, probed = initial_state(ctx.evaluator(config), config,
+                                      ctx.stored_checkpoints(run_id))
+        with ctx.sessions() as session:
             crud.init_state(session, run_id, state.model_dump(mode="json"),
                             initial_policies=probed.model_dump(mode="json"))
-        else:
-            crud.init_state(session, run_id, run.state)
+    else:
+        with ctx.sessions() as session:
+            crud.init_state(session, run_id, stored)
     return enqueue_phase(run_id)
 
 
@@ -154,9 +161,9 @@ def gather(run_id: int, generation: int, phase: str) -> str:
 
 
 def tell_and_store(sessions: sessionmaker[Session], evaluator: Evaluator, run_id: int,
-                   algorithm: DeepGA, state: GAState, task: EvaluationTask,
+                   algorithm: Algorithm, state: AlgorithmState, task: EvaluationTask,
                    result: EvaluationResult
-                   ) -> tuple[GAState, GenerationReport | TestReport | None, bool]:
+                   ) -> tuple[AlgorithmState, GenerationReport | TestReport | None, bool]:
     """Tell the algorithm a phase's result and store the outcome in one transaction.
 
     The one path by which generations reach the database: the gather job takes it, and so
@@ -204,8 +211,8 @@ def _current(ctx: WorkerContext, run_id: int, generation: int, phase: str
     cached = ctx.phases.get(key)
     if cached is None:
         config = RunConfig.from_stored(config_data)
-        algorithm = DeepGA(config)
-        state = GAState.model_validate(state_data)
+        algorithm = build_algorithm(config, checkpoints=ctx.stored_checkpoints(run_id))
+        state = algorithm.load_state(state_data)
         cached = ctx.phases[key] = ParsedPhase(config, algorithm, state, algorithm.ask(state))
         while len(ctx.phases) > PHASES_KEPT:
             ctx.phases.popitem(last=False)

@@ -54,8 +54,9 @@ class Child:
 
 
 class Supervisor:
-    def __init__(self, port: int, workers: int, host: str) -> None:
+    def __init__(self, port: int, workers: int, host: str, bf16_workers: int = 0) -> None:
         self.port, self.workers, self.host = port, workers, host
+        self.bf16_workers = bf16_workers
         self.settings = get_settings()
         self.data = Path(self.settings.data_dir).resolve()
         self.children: dict[str, Child] = {}
@@ -95,15 +96,21 @@ class Supervisor:
                          "HNE_DATA_DIR": str(self.data), "HNE_MIGRATE_ON_START": "false",
                          PARENT_ENV: str(os.getpid())})
         if self.settings.eval_lanes is None:  # two lanes need about two cores per worker
-            lanes = 2 if (os.cpu_count() or 1) >= 2 * self.workers else 1
+            total = self.workers + self.bf16_workers
+            lanes = 2 if (os.cpu_count() or 1) >= 2 * total else 1
             self.env["HNE_EVAL_LANES"] = str(lanes)
         hne = [sys.executable, "-m", "worker.cli"]
         self._spawn("api", [*hne, "serve", "--host", self.host, "--port", str(self.port)])
         for i in range(self.workers):
             self._spawn(f"worker-{i + 1}", [*hne, "worker", "--name",
                                             f"{os.uname().nodename}-local-{i + 1}"])
+        for i in range(self.bf16_workers):
+            self._spawn(f"worker-bf16-{i + 1}", [
+                *hne, "worker", "--numerics", "bf16", "--name",
+                f"{os.uname().nodename}-bf16-{i + 1}"])
+        bf16 = f" and {self.bf16_workers} bf16 worker(s)" if self.bf16_workers else ""
         print(f"HNE Lab is up: API http://{self.host}:{self.port}/docs, {self.workers} "
-              f"worker(s), Redis {redis_url}, database {database_url}; logs in "
+              f"worker(s){bf16}, Redis {redis_url}, database {database_url}; logs in "
               f"{self.data / 'logs'}. Ctrl-C stops everything.", flush=True)
 
     def supervise(self) -> None:
@@ -152,8 +159,16 @@ def _terminate(processes: list[subprocess.Popen], deadline: float) -> None:
             process.wait()
 
 
-def up(port: int, workers: int | None, host: str) -> int:
-    supervisor = Supervisor(port, workers or os.cpu_count() or 1, host)
+def up(port: int, workers: int | None, host: str, bf16_workers: int = 0) -> int:
+    from worker.numerics import cpu_has_amx
+
+    if bf16_workers and not cpu_has_amx():
+        print("hne up: --bf16-workers: this CPU has no AMX, which the bf16 profile needs",
+              file=sys.stderr)
+        return 2
+    if workers is None or (workers < 1 and not bf16_workers):
+        workers = os.cpu_count() or 1  # `--workers 0` only beside bf16 workers
+    supervisor = Supervisor(port, workers, host, bf16_workers)
     signal.signal(signal.SIGTERM, supervisor.stop)
     signal.signal(signal.SIGINT, supervisor.stop)
     try:

@@ -4,12 +4,14 @@
 - ``costs``: a run's expected cost, timed by the speed measured on stored runs;
 - ``results``: generations, elites and weight statistics;
 - ``progress``: the queue's bookkeeping (state, chunks, the step past a phase, pause/resume);
-- ``replays``: replays, from validation to their stored returns and video.
+- ``replays``: replays, from validation to their stored returns and video;
+- ``checkpoints``: an ES run's dense vectors (its means and Adam moments), by digest.
 
 Callers use ``crud.<function>``; what each module defines is re-exported here.
 """
 
 from ..exceptions import NotFoundError
+from .checkpoints import checkpoint_bytes, put_checkpoint, run_checkpoints
 from .costs import cost_estimate, measured_speed
 from .progress import (
     active_progress,
@@ -24,6 +26,7 @@ from .progress import (
 )
 from .replays import create_replay, finish_replay, get_replay, queued_replays, start_replay
 from .results import (
+    by_method,
     compared_runs,
     elite_curve,
     elite_document,
@@ -31,6 +34,7 @@ from .results import (
     list_elites,
     list_generations,
     list_weight_stats,
+    without_repeats,
 )
 from .runs import (
     SORTABLE,
@@ -54,7 +58,9 @@ __all__ = [
     "active_progress",
     "active_runs",
     "advance_run",
+    "by_method",
     "check_run",
+    "checkpoint_bytes",
     "clone_run",
     "compared_runs",
     "cost_estimate",
@@ -75,10 +81,12 @@ __all__ = [
     "measured_speed",
     "new_run",
     "phase_progress",
+    "put_checkpoint",
     "queued_replays",
     "request_pause",
     "resolve_config",
     "resume",
+    "run_checkpoints",
     "run_status",
     "set_status",
     "start_replay",
@@ -86,4 +94,5 @@ __all__ = [
     "stored_chunks",
     "stored_config",
     "update_run",
+    "without_repeats",
 ]

@@ -122,8 +122,10 @@ def active_runs(session: Session) -> Sequence[Run]:
 
 def active_progress(session: Session) -> list[dict[str, Any]]:
     """For each queued or running run: when it last stored anything (a chunk, a generation,
-    a status) and how long its slowest stored phase took (None before any is measured)."""
-    runs = session.execute(select(Run.id, Run.status, Run.updated_at, Run.started_at).where(
+    a status), how long its slowest stored phase took (None before any is measured) and its
+    numerics (which queue's workers play it)."""
+    runs = session.execute(select(Run.id, Run.status, Run.updated_at, Run.started_at,
+                                  Run.config).where(
         Run.status.in_([RunStatus.QUEUED, RunStatus.RUNNING])).order_by(Run.id)).all()
     if not runs:
         return []
@@ -143,7 +145,8 @@ def active_progress(session: Session) -> list[dict[str, Any]]:
         stamps = [t for t in (run.updated_at, run.started_at, chunk_at) if t is not None]
         slowest = max([s for s in (phases.get(run.id), chunk_s) if s is not None], default=None)
         rows.append({"run_id": run.id, "status": run.status,
-                     "last_progress_at": max(stamps), "slowest_phase_s": slowest})
+                     "last_progress_at": max(stamps), "slowest_phase_s": slowest,
+                     "numerics": (run.config or {}).get("numerics")})
     return rows
 
 

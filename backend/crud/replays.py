@@ -23,10 +23,13 @@ from ..schemas import (
 from ..settings import Settings
 from ..status import ReplayStatus
 from .results import elite_document
+from .runs import Admit
 
 
-def create_replay(session: Session, body: ReplayCreate, settings: Settings) -> Replay:
-    """Validate what to replay (an uploaded elite, or a run's) and queue it."""
+def create_replay(session: Session, body: ReplayCreate, settings: Settings, admit: Admit
+                  ) -> Replay:
+    """Validate what to replay (an uploaded elite, or a run's) and queue it; ``admit``
+    refuses an elite of a profile no worker can play."""
     if (body.elite is None) == (body.run_id is None):
         raise InvalidRequestError("elite: give either an elite document or a run_id",
                                   field="elite")
@@ -40,6 +43,7 @@ def create_replay(session: Session, body: ReplayCreate, settings: Settings) -> R
         assert body.run_id is not None
         document = elite_document(session, body.run_id, body.generation)
         run_id = body.run_id
+    admit(document.config.numerics, "elite" if run_id is None else "run_id")
     recorded: list[float] | None = None
     if body.seeds is not None:
         seeds = list(body.seeds)
@@ -69,11 +73,13 @@ def get_replay(session: Session, replay_id: int) -> Replay:
     return replay
 
 
-def queued_replays(session: Session, older_than_s: float) -> list[int]:
-    """Replays still waiting for a worker after ``older_than_s`` (the reconciler's to check)."""
+def queued_replays(session: Session, older_than_s: float) -> list[tuple[int, str | None]]:
+    """Replays still waiting for a worker after ``older_than_s`` (the reconciler's to check),
+    each with its elite's numerics (the queue it belongs on)."""
     cutoff = datetime.now(UTC) - timedelta(seconds=older_than_s)
-    return list(session.scalars(select(Replay.id).where(Replay.status == ReplayStatus.QUEUED,
-                                                        Replay.created_at < cutoff)))
+    rows = session.execute(select(Replay.id, Replay.document).where(
+        Replay.status == ReplayStatus.QUEUED, Replay.created_at < cutoff))
+    return [(replay_id, document["config"].get("numerics")) for replay_id, document in rows]
 
 
 def start_replay(session: Session, replay_id: int) -> Replay | None:

@@ -11,7 +11,8 @@ import numpy as np
 from sqlalchemy import func, or_, select
 from sqlalchemy.orm import Session
 
-from worker.evolution.elite_file import EliteDocument, RecordedEpisodes
+from worker.evolution.elite_file import EliteDocument, RecordedEpisodes, embed
+from worker.evolution.registry import method_label
 from worker.evolution.reports import GenerationReport, TestReport
 
 from ..exceptions import (
@@ -24,6 +25,7 @@ from ..schemas import (
     GENERATION_FIELDS,
 )
 from ..status import RunStatus
+from .checkpoints import run_checkpoints
 from .runs import get_run, stored_config, transition
 
 
@@ -38,6 +40,7 @@ def add_generation(session: Session, run: Run, report: GenerationReport,
         fitness=np.asarray(report.fitness, dtype="<f8").tobytes(),
         elite_validation_mean=report.elite_validation_mean,
         elite_validation_std=report.elite_validation_std, layer_scales=report.layer_scales,
+        algorithm_stats=report.algorithm_stats or None,
         evaluation_wall_s=report.evaluation_wall_s, validation_wall_s=report.validation_wall_s,
         decode_wall_s=report.decode_wall_s)
     session.add(generation)
@@ -66,6 +69,8 @@ def add_generation(session: Session, run: Run, report: GenerationReport,
 
 def add_test(run: Run, report: TestReport) -> None:
     run.test_score = report.test_mean
+    run.test_returns = list(report.test_returns)
+    run.frames_test = report.frames_test
     if run.status == RunStatus.RUNNING:
         transition(run, RunStatus.COMPLETED)
 
@@ -150,7 +155,10 @@ def elite_document(session: Session, run_id: int, generation: int | None) -> Eli
     """A run's elite of ``generation`` (default: the latest) as a downloadable document."""
     run = get_run(session, run_id)
     elite = get_elite(session, run_id, generation)
+    base = elite.genome.get("base")  # an ES mean: the document carries the vector
+    carried = run_checkpoints(session, run_id, {base} if base else set())
     return EliteDocument(config=stored_config(run), genome=elite.genome,
+                         checkpoints=embed(carried),
                          generation=elite.generation,
                          validation=RecordedEpisodes(seeds=elite.validation_seeds,
                                                      returns=elite.validation_returns),
@@ -175,6 +183,38 @@ def compared_runs(session: Session, run_ids: Sequence[int], groups: Sequence[str
             raise NotFoundError(f"runs: run {run_id} does not exist", field="runs")
         members.setdefault(run.group_name or f"run {run.id}", []).append(run)
     return members
+
+
+def by_method(members: dict[str, list[Run]]) -> dict[str, list[Run]]:
+    """The same runs regrouped by algorithm x encoding (``registry.method_label``), each run
+    once, in the order of the method labels."""
+    regrouped: dict[str, dict[int, Run]] = {}
+    for runs in members.values():
+        for run in runs:
+            regrouped.setdefault(method_label(run.algorithm, run.encoding), {})[run.id] = run
+    return {label: list(regrouped[label].values()) for label in sorted(regrouped)}
+
+
+def without_repeats(members: dict[str, list[Run]]
+                    ) -> tuple[dict[str, list[Run]], list[dict[str, Any]]]:
+    """Each group's runs with one run per config, and the runs left out.
+
+    A run is deterministic, so two runs of one config and seed (a clone, a resubmitted form)
+    are the same sample twice: counted as two they would give a zero-width interval and a
+    spurious test. Configs are compared as the engine reads them (``stored_config``), so a
+    clone of a run stored before a field existed still matches it. The first run is kept."""
+    kept: dict[str, list[Run]] = {}
+    repeats: list[dict[str, Any]] = []
+    for name, runs in members.items():
+        first: dict[str, Run] = {}
+        for run in runs:
+            key = stored_config(run).model_dump_json()
+            if key in first:
+                repeats.append({"group": name, "run": run.id, "repeats": first[key].id})
+            else:
+                first[key] = run
+        kept[name] = list(first.values())
+    return kept, repeats
 
 
 def elite_curve(session: Session, run_id: int) -> tuple[np.ndarray, np.ndarray]:

@@ -3,7 +3,7 @@ list, edit, delete and their status changes."""
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from datetime import UTC, datetime
 from typing import Any, get_args
 
@@ -27,6 +27,10 @@ from ..schemas import RunCheckPublic, RunCreate, RunSortKey, RunUpdate
 from ..settings import Settings
 from ..status import FINISHED, RunStatus, check_transition
 from .costs import cost_estimate
+
+# Called with a run's numerics and the request field that chose it, before anything is
+# stored: raises where no worker could play that profile (``backend.queue.require_workers``).
+Admit = Callable[[str, str], None]
 
 SORTABLE: dict[RunSortKey, Any] = {
     "id": Run.id, "created_at": Run.created_at, "name": Run.name, "best_score": Run.best_score,
@@ -70,11 +74,12 @@ def new_run(config: RunConfig, name: str, group: str | None, tags: list[str],
                genome_size=genome_size, policy_params=policy_params)
 
 
-def check_run(session: Session, body: RunCreate, settings: Settings, workers: int
-              ) -> RunCheckPublic:
+def check_run(session: Session, body: RunCreate, settings: Settings, workers: int,
+              admit: Admit) -> RunCheckPublic:
     """What ``create_runs`` would make of this body (the same checks), without storing."""
     config = resolve_config(body.preset, body.config)
     _check_limits(config, settings, body.repeats)
+    admit(config.numerics, "config.numerics")
     genome_size, policy_params = parameter_counts(config)
     cost = cost_estimate(session, config, workers)
     return RunCheckPublic(config=config, runs=body.repeats, genome_size=genome_size,
@@ -84,9 +89,14 @@ def check_run(session: Session, body: RunCreate, settings: Settings, workers: in
                           + cost.warnings)
 
 
-def create_runs(session: Session, body: RunCreate, settings: Settings) -> list[Run]:
+def create_runs(session: Session, body: RunCreate, settings: Settings,
+                admit: Admit | None = None) -> list[Run]:
+    """The body's runs, stored queued; ``admit`` refuses a profile no worker can play (None:
+    no such check, for callers that store runs to play them directly, as the tests do)."""
     config = resolve_config(body.preset, body.config)
     _check_limits(config, settings, body.repeats)
+    if admit is not None:
+        admit(config.numerics, "config.numerics")
     name = body.name or f"{config.algorithm}-{config.encoding}-{config.env.id}"
     group = body.group
     if body.repeats > 1 and group is None:
@@ -127,10 +137,13 @@ def run_status(session: Session, run_id: int) -> str | None:
 
 def list_runs(session: Session, *, status: str | None = None, env: str | None = None,
               algorithm: str | None = None, encoding: str | None = None,
-              group: str | None = None, tag: str | None = None, sort: str = "id",
-              order: str = "desc", limit: int = 50, offset: int = 0
+              group: str | None = None, tag: str | None = None, q: str | None = None,
+              sort: str = "id", order: str = "desc", limit: int = 50, offset: int = 0
               ) -> tuple[Sequence[Run], int]:
     query = select(Run)
+    if q:  # a name search: LIKE's own wildcards in the text are matched as themselves
+        escaped = q.replace("\\", "\\\\").replace("%", "\\%").replace("_", "\\_")
+        query = query.where(func.lower(Run.name).like(f"%{escaped.lower()}%", escape="\\"))
     for column, value in ((Run.status, status), (Run.env_id, env),
                           (Run.algorithm, algorithm), (Run.encoding, encoding),
                           (Run.group_name, group)):
@@ -186,11 +199,13 @@ def set_status(session: Session, run_id: int, target: RunStatus,
     return run
 
 
-def clone_run(session: Session, run_id: int) -> Run:
+def clone_run(session: Session, run_id: int, admit: Admit) -> Run:
     source = get_run(session, run_id)
     config = stored_config(source)
+    admit(config.numerics, "run_id")
     clone = new_run(config, f"{source.name} (clone)", source.group_name, list(source.tags),
                      source.notes)
+    clone.repeat_of = source.repeat_of or source.id
     session.add(clone)
     session.commit()
     return clone

@@ -79,6 +79,8 @@ export const api = {
   pauseRun: (id) => post(`/runs/${id}/pause`),
   resumeRun: (id) => post(`/runs/${id}/resume`),
   cloneRun: (id) => post(`/runs/${id}/clone`),
+  updateRun: (id, changes) => request("PATCH", `/runs/${id}`, changes),
+  deleteRun: (id) => request("DELETE", `/runs/${id}`),
 
   generations: (id, { since, fields, maxPoints } = {}) =>
     get(`/runs/${id}/generations`, { since, fields: fields && fields.join(","), max_points: maxPoints }),

@@ -6,6 +6,12 @@ export const COLORS = ["#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#
 
 const X_TITLES = { frames: "frames", generations: "generation", wall: "wall time (s)" };
 
+// A generation axis with whole ticks only: Plotly's automatic step is at least range/nticks,
+// so nticks no larger than the generations drawn never gives 0.5 (it did, early in a run).
+export const generationAxis = (count) => ({ title: { text: "generation" },
+  nticks: Math.min(10, Math.max(2, count)) });
+const xAxis = (x, count) => (x === "generations" ? generationAxis(count) : { title: { text: X_TITLES[x] } });
+
 export function baseLayout(title, extra = {}) {
   return {
     title: { text: title, font: { size: 14 }, x: 0, xanchor: "left" },
@@ -53,11 +59,32 @@ function onScale(traces, logY) {
     ...(t.hoverinfo === "skip" ? {} : { hovertemplate: "%{customdata:.4g}" }) }));
 }
 
+// Smoothing as TensorBoard's slider does it: an exponential moving average with weight w in
+// [0, 1), debiased so that the first points are not pulled towards zero; null stays null.
+export function ema(ys, weight) {
+  if (!weight) return ys;
+  let last = 0;
+  let seen = 0;
+  return ys.map((y) => {
+    if (y === null || y === undefined || !Number.isFinite(y)) return y;
+    last = last * weight + (1 - weight) * y;
+    seen += 1;
+    return last / (1 - weight ** seen);
+  });
+}
+
+// The traces smoothed (every y but the hover-less band edges' raw values go through ema).
+function smoothed(traces, weight) {
+  return weight ? traces.map((t) => ({ ...t, y: ema(t.y, weight) })) : traces;
+}
+
+const smoothTitle = (title, weight) => (weight ? `${title}, smoothed ${weight}` : title);
+
 // Learning curve: elite validation mean with a ±std band, and population max / mean / median.
 // Traces, in order: band upper, band lower (fills to upper), max, mean, median, and the elite
 // last, drawn on top (it often equals the population max on solved tasks).
 export const ELITE_TRACE = 5;
-export function learningCurve(generations, { x = "frames", logY = false, start = 0 } = {}) {
+export function learningCurve(generations, { x = "frames", logY = false, start = 0, smoothing = 0 } = {}) {
   const xs = generations.map((g) => xOf(g, x, start));
   const elite = generations.map((g) => g.elite_validation_mean);
   const std = generations.map((g) => g.elite_validation_std || 0);
@@ -65,7 +92,7 @@ export function learningCurve(generations, { x = "frames", logY = false, start =
     type: "scatter", mode: "lines", name, x: xs, y: ys, line: { color, width: 1.5 }, ...extra,
   });
   return {
-    data: onScale([
+    data: onScale(smoothed([
       line("elite + std", elite.map((m, i) => m + std[i]), "rgba(0,0,0,0)",
         { showlegend: false, hoverinfo: "skip" }),
       line("elite ± std", elite.map((m, i) => m - std[i]), "rgba(0,0,0,0)",
@@ -75,9 +102,10 @@ export function learningCurve(generations, { x = "frames", logY = false, start =
       line("population median", generations.map((g) => g.fitness_median), COLORS[3],
         { line: { color: COLORS[3], width: 1.5, dash: "dot" } }),
       line("elite (validation mean)", elite, COLORS[0], { line: { color: COLORS[0], width: 3 } }),
-    ], logY),
+    ], smoothing), logY),
     layout: baseLayout("Reward", {
-      xaxis: { title: { text: X_TITLES[x] } }, yaxis: valueAxis("episode return", logY),
+      xaxis: xAxis(x, generations.length),
+      yaxis: valueAxis(smoothTitle("episode return", smoothing), logY),
     }),
   };
 }
@@ -91,7 +119,7 @@ export function extension(figureOfNew) {
 }
 
 // Spread of the population's fitness per generation: min-max, 5-95% and 25-75% fans, median.
-export function fitnessFan(generations, { x = "generations", start = 0, logY = false } = {}) {
+export function fitnessFan(generations, { x = "generations", start = 0, logY = false, smoothing = 0 } = {}) {
   const xs = generations.map((g) => xOf(g, x, start));
   const q = (key) => generations.map((g) => (g.summary || {})[key]);
   const band = (lo, hi, name, alpha) => [
@@ -101,15 +129,15 @@ export function fitnessFan(generations, { x = "generations", start = 0, logY = f
       fillcolor: rgba(COLORS[2], alpha), name, hoverinfo: "skip" },
   ];
   return {
-    data: onScale([
+    data: onScale(smoothed([
       ...band("min", "max", "min–max", 0.12),
       ...band("q05", "q95", "5–95%", 0.22),
       ...band("q25", "q75", "25–75%", 0.35),
       { type: "scatter", mode: "lines", x: xs, y: q("median"), name: "median",
         line: { color: COLORS[2], width: 2 } },
-    ], logY),
+    ], smoothing), logY),
     layout: baseLayout("Population fitness spread", {
-      xaxis: { title: { text: X_TITLES[x] } }, yaxis: valueAxis("fitness", logY),
+      xaxis: xAxis(x, generations.length), yaxis: valueAxis(smoothTitle("fitness", smoothing), logY),
     }),
   };
 }
@@ -126,8 +154,8 @@ function stackedPart(generations, name, key, color, group) {
   };
 }
 
-function stackedLayout(title, yTitle) {
-  return baseLayout(title, { barmode: "stack", xaxis: { title: { text: "generation" } },
+function stackedLayout(title, yTitle, count) {
+  return baseLayout(title, { barmode: "stack", xaxis: generationAxis(count),
     yaxis: { title: { text: yTitle } } });
 }
 
@@ -140,7 +168,7 @@ export function timingBreakdown(generations) {
       { type: "scatter", mode: bars ? "lines+markers" : "lines", name: "of which decoding",
         x: generations.map((g) => g.index), y: generations.map((g) => g.decode_wall_s),
         line: { color: COLORS[8] } }],
-    layout: stackedLayout("Time per generation", "seconds (summed over chunks)"),
+    layout: stackedLayout("Time per generation", "seconds (summed over chunks)", generations.length),
   };
 }
 
@@ -149,7 +177,7 @@ export function framesSplit(generations) {
   return {
     data: [stackedPart(generations, "evaluation", "frames_evaluation", COLORS[0], "frames"),
       stackedPart(generations, "validation", "frames_validation", COLORS[4], "frames")],
-    layout: stackedLayout("Frames per generation", "frames"),
+    layout: stackedLayout("Frames per generation", "frames", generations.length),
   };
 }
 
@@ -163,7 +191,24 @@ export function layerScales(generations) {
       line: { color: COLORS[i % COLORS.length] },
     })),
     layout: baseLayout("Layer scales", {
-      xaxis: { title: { text: "generation" } }, yaxis: { title: { text: "scale" } },
+      xaxis: generationAxis(generations.length), yaxis: { title: { text: "scale" } },
+    }),
+  };
+}
+
+// What an algorithm reports of its own update, one line per statistic (OpenAI-ES: the gradient
+// estimate's norm, the update ratio ‖Δθ‖/‖θ‖ and the mean's norm), on a log axis: they differ
+// by orders of magnitude. The names are the data's, so a new algorithm's statistics show too.
+export function algorithmStats(generations) {
+  const names = [...new Set(generations.flatMap((g) => Object.keys(g.algorithm_stats || {})))];
+  return {
+    data: names.map((name, i) => ({
+      type: "scatter", mode: "lines", name: name.replaceAll("_", " "), x: generations.map((g) => g.index),
+      y: generations.map((g) => (g.algorithm_stats || {})[name] ?? null),
+      line: { color: COLORS[(i + 3) % COLORS.length] },
+    })),
+    layout: baseLayout("Update statistics", {
+      xaxis: generationAxis(generations.length), yaxis: { type: "log", dtick: "D2", title: { text: "value" } },
     }),
   };
 }
@@ -177,7 +222,9 @@ export function parameterCounts(run) {
       textposition: "auto",
     }],
     layout: baseLayout(`Parameters (${run.encoding})`, {
-      height: 180, hovermode: "closest", xaxis: { type: "log", title: { text: "count" } },
+      height: 180, hovermode: "closest",
+      // Ticks at 1, 2 and 5 of each decade, not at every digit (they ran into each other).
+      xaxis: { type: "log", dtick: "D2", title: { text: "count" } },
     }),
   };
 }
@@ -205,7 +252,7 @@ export function weightsOverTime(stats, name, kind = "policy") {
       trace("min", v((s) => s.min), COLORS[8], { line: { color: COLORS[8], dash: "dot", width: 1 } }),
     ],
     layout: baseLayout(`Weights of ${name} over generations`, {
-      xaxis: { title: { text: "generation" } }, yaxis: { title: { text: "value" } },
+      xaxis: generationAxis(xs.length), yaxis: { title: { text: "value" } },
     }),
   };
 }

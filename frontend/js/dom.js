@@ -24,7 +24,8 @@ export function clear(el) {
 
 export function fmtNumber(value, digits = 1) {
   if (value === null || value === undefined || Number.isNaN(value)) return "–";
-  return Number(value).toLocaleString(undefined, { maximumFractionDigits: digits });
+  const text = Number(value).toLocaleString(undefined, { maximumFractionDigits: digits });
+  return /^-0([.,]0*)?$/.test(text) ? "0" : text; // -0.004 rounds to 0, not "-0"
 }
 
 export function fmtFrames(value) {

@@ -14,7 +14,7 @@ from backend.settings import Settings
 from worker.evolution import loop
 from worker.evolution.config import RunConfig
 from worker.evolution.evaluation import Evaluator
-from worker.evolution.ga import DeepGA
+from worker.evolution.registry import build_algorithm
 from worker.evolution.reports import GenerationReport
 
 
@@ -57,7 +57,7 @@ def evolve_into(sessions: sessionmaker[Session], run_id: int, pace_s: float = 0.
 
     with sessions() as session:
         config = RunConfig.model_validate(crud.get_run(session, run_id).config)
-    algorithm, evaluator = DeepGA(config), Evaluator(config)
+    algorithm, evaluator = build_algorithm(config), Evaluator(config)
     state, probe = initial_state(evaluator, config)
     with sessions() as session:
         crud.init_state(session, run_id, state.model_dump(mode="json"),

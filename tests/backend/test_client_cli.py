@@ -57,6 +57,8 @@ def test_runs_verbs_submit_list_show_control_and_download(server, tmp_path):
     assert submitted.stdout.count("submitted run") == 2
     listed = _hne(base, "runs", "list", "--env", "Acrobot-v1")
     assert "2 of 2 runs" in listed.stdout
+    named = _hne(base, "runs", "list", "--name", "RESULTS")
+    assert "1 of 1 runs" in named.stdout and "results" in named.stdout
     shown = json.loads(_hne(base, "runs", "show", "2").stdout)
     assert shown["config"]["sigma"] == 0.02 and shown["config"]["env"]["id"] == "Acrobot-v1"
     assert "run 3: cancelled" in _hne(base, "runs", "cancel", "3").stdout

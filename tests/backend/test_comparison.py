@@ -251,7 +251,8 @@ def test_identical_constant_groups_give_p_one_and_no_effect(test: str) -> None:
     result = compare_final_scores([0.1] * 3, [0.1] * 4, test)  # type: ignore[arg-type]
     assert result["p_value"] == 1.0
     assert result["effect_size"] == 0.0
-    assert result["statistic"] == 0.0
+    # Welch's t of no difference is 0; Mann-Whitney's U is n_a·n_b/2 (0 would mean a < b).
+    assert result["statistic"] == (0.0 if test == "welch" else 6.0)
     assert result["mean_a"] == result["mean_b"] == 0.1
     assert_plain_json(result)
 
@@ -318,6 +319,13 @@ def test_table_output_is_strict_json_even_for_degenerate_groups() -> None:
         assert_plain_json(final_score_table(finals, test=test))  # type: ignore[arg-type]
 
 
-def test_table_raises_naming_the_group_with_one_run() -> None:
-    with pytest.raises(ComparisonError, match="'dne'"):
-        final_score_table({"hne": [1.0, 2.0], "dne": [3.0]})
+def test_a_one_run_group_is_summarised_but_tested_against_nothing() -> None:
+    table = final_score_table({"hne": [1.0, 2.0], "dne": [3.0], "rs": [0.0, 0.5]})
+    assert table["groups"]["dne"] == {"n": 1, "mean": 3.0, "std": None, "ci_low": None,
+                                      "ci_high": None}
+    assert [(p["a"], p["b"]) for p in table["pairs"]] == [("hne", "rs")]
+    assert "'dne' (1 run)" in table["note"]
+    assert_plain_json(table)
+    with pytest.raises(ComparisonError, match="'empty'"):
+        final_score_table({"empty": [], "hne": [1.0, 2.0]})
+

@@ -178,6 +178,41 @@ def test_compare_two_groups_gives_bands_and_a_significance_test(database_url):
     assert empty.status_code == 422
 
 
+def test_compare_by_method_regroups_the_chosen_runs_by_algorithm_and_encoding(database_url):
+    with make_client(database_url) as client:
+        ids = [_run_with_results(client, tiny_config(seed=seed, algorithm=algorithm,
+                                                     encoding=encoding), group="mixed")[0]
+               for seed, algorithm, encoding in ((1, "ga", "direct"), (2, "ga", "hyper"),
+                                                 (3, "rs", "direct"), (4, "ga", "direct"))]
+        body = client.post("/api/v1/compare", json={"groups": ["mixed"], "runs": [ids[1]],
+                                                    "by": "method"}).json()
+        bad = client.post("/api/v1/compare", json={"groups": ["mixed"], "by": "seed"})
+    # Each run once, whichever way it was chosen; labels in order.
+    assert body["groups"] == {"GA-DNE": [ids[0], ids[3]], "GA-HNE": [ids[1]], "RS": [ids[2]]}
+    assert bad.status_code == 422 and bad.json()["detail"][0]["field"] == "by"
+
+
+def test_a_clone_is_marked_a_repeat_and_compare_counts_a_config_and_seed_once(database_url):
+    with make_client(database_url) as client:
+        first, second = (_run_with_results(client, tiny_config(seed=seed), group="ga")[0]
+                         for seed in (1, 2))
+        clone = client.post(f"/api/v1/runs/{first}/clone").json()
+        evolve_into(client.app.state.sessions, clone["id"])
+        clone_of_clone = client.post(f"/api/v1/runs/{clone['id']}/clone").json()
+        for seed in (3, 4):
+            _run_with_results(client, tiny_config(seed=seed, algorithm="rs"), group="rs")
+        body = client.post("/api/v1/compare", json={"groups": ["ga", "rs"]}).json()
+        listed = client.get(f"/api/v1/runs/{second}").json()
+    assert clone["repeat_of"] == first and clone_of_clone["repeat_of"] == first
+    assert listed["repeat_of"] is None
+    assert body["groups"]["ga"] == [first, second]  # the clone is the same sample again
+    # The clone of the clone, not run yet, is left out as well: it repeats the first run.
+    assert body["repeats"] == [{"group": "ga", "run": clone["id"], "repeats": first},
+                               {"group": "ga", "run": clone_of_clone["id"], "repeats": first}]
+    assert f"run {clone['id']} repeats run {first}" in body["repeats_note"]
+    assert body["final_scores"]["groups"]["ga"]["n"] == 2
+
+
 def test_runs_whose_curves_share_no_frames_still_get_their_final_scores_compared(
         database_url):
     with make_client(database_url) as client:

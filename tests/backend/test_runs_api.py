@@ -90,6 +90,24 @@ def test_list_filters_sorts_and_paginates(database_url):
         assert page["total"] == 3 and [r["name"] for r in page["items"]] == ["r2"]
 
 
+def test_q_finds_runs_by_a_part_of_their_name_in_any_case_wildcards_as_text(database_url):
+    with make_client(database_url) as client:
+        for name in ("Alpha 50% sticky", "beta_1", "betax1", "gamma"):
+            client.post("/api/v1/runs", json={"name": name, "config": tiny_config()})
+
+        def names(q: str) -> list[str]:
+            body = client.get("/api/v1/runs", params={"q": q, "sort": "name", "order": "asc"})
+            return [r["name"] for r in body.json()["items"]]
+
+        assert names("ALPHA") == ["Alpha 50% sticky"]
+        assert names("%") == ["Alpha 50% sticky"]  # not "anything"
+        assert names("_") == ["beta_1"]  # not "any one character"
+        assert names("beta") == ["beta_1", "betax1"]
+        assert names("nothing like it") == []
+        too_long = client.get("/api/v1/runs", params={"q": "x" * 201})
+    assert too_long.status_code == 422 and too_long.json()["detail"][0]["field"] == "q"
+
+
 def test_patch_and_delete(database_url):
     with make_client(database_url) as client:
         run_id = client.post("/api/v1/runs", json={"name": "old"}).json()["id"]

@@ -40,6 +40,16 @@ def test_the_reason_names_what_the_queue_shows():
     assert stuck["stalled"] and "hne-7-3-evaluate-chunk1" in stuck["reason"]
 
 
+def test_a_bf16_run_with_no_live_worker_on_its_queue_says_which_worker_to_start():
+    portable = {"available": True, "workers": [{"name": "w-1-ab", "alive": True,
+                                                "current_job": None, "queues": ["hne"]}]}
+    (waiting,) = stalls.judge([{**_row(idle_s=90), "numerics": "bf16"}], portable, NOW)
+    (served,) = stalls.judge([{**_row(idle_s=90), "numerics": "fp32"}], portable, NOW)
+    assert waiting["stalled"] and waiting["reason"] == (
+        "no live worker reads the run's queue hne-bf16: start one (hne worker --numerics bf16)")
+    assert "no worker is on the run's jobs" in served["reason"]
+
+
 def test_an_unmeasured_first_chunk_in_progress_is_given_time_and_queued_runs_wait():
     busy = {"available": True, "workers": [{"name": "w-2-cd", "alive": True,
                                             "current_job": "hne-7-0-evaluate-chunk0"}]}

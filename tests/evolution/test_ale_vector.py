@@ -107,13 +107,14 @@ def test_a_config_stored_before_backends_and_numerics_reads_as_gymnasium_and_leg
 
 
 def test_an_atari_elite_written_before_backends_existed_replays_its_recorded_returns():
-    """Written by the code of commit fc8d5a1 (replays.json says how and on which CPU): read
+    """Written by the code of commit fc8d5a1 (replays.json says how and on which CPUs): read
     as the gymnasium backend and legacy numerics, it plays its validation and test episodes
     to the returns it recorded."""
     name = "dne-frostbite-gymnasium.json"
-    made_on = json.loads((FIXTURES / "replays.json").read_text())[name]["cpu_vendor"]
-    if cpu_vendor() != made_on:
-        pytest.skip(f"recorded on a {made_on} CPU; MKL rounds differently on {cpu_vendor()}")
+    made_on = json.loads((FIXTURES / "replays.json").read_text())[name]["cpu_vendors"]
+    if cpu_vendor() not in made_on:
+        pytest.skip(f"recorded on {', '.join(made_on)} CPUs only; MKL rounds by vendor, and "
+                    f"this one is {cpu_vendor()}")
     document = load_elite((FIXTURES / name).read_bytes())
     evaluator = Evaluator(document.config, cache_bytes=0)
     genome = document.genome_object()

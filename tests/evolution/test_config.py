@@ -18,7 +18,7 @@ def test_defaults_are_a_valid_cartpole_ga():
 @pytest.mark.parametrize("field,value", [("population_size", 1), ("sigma", 0.0),
                                          ("sigma", -1.0), ("validation_episodes", 0),
                                          ("max_generations", 0), ("seed", -3),
-                                         ("algorithm", "es"), ("device", "tpu")])
+                                         ("algorithm", "cma-es"), ("device", "tpu")])
 def test_out_of_bounds_value_is_refused_naming_the_field(field, value):
     with pytest.raises(ValidationError) as info:
         RunConfig.model_validate({field: value})
@@ -130,3 +130,9 @@ def test_a_bad_layer_width_names_its_position():
     with pytest.raises(ValidationError) as info:
         RunConfig.model_validate({"policy": {"hidden_sizes": [64, 0]}})
     assert _error_locations(info.value) == ["policy.hidden_sizes.1"]
+
+
+def test_bf16_numerics_is_a_cpu_profile_refused_on_a_gpu_at_numerics():
+    assert RunConfig(numerics="bf16").numerics == "bf16"
+    with pytest.raises(ValidationError, match="numerics: 'bf16' is the CPU profile for AMX"):
+        RunConfig(numerics="bf16", device="cuda")

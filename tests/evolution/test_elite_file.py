@@ -9,7 +9,8 @@ import pytest
 
 from tests.factories import make_config, make_genome
 from worker.evolution.elite_file import EliteDocument, RecordedEpisodes, load_elite
-from worker.evolution.exceptions import GenomeFormatError
+from worker.evolution.exceptions import GenomeFormatError, MissingCheckpointError
+from worker.evolution.genome import Genome
 
 FIXTURES = Path(__file__).parents[1] / "fixtures" / "elites"
 
@@ -53,3 +54,32 @@ def test_a_bad_document_is_refused_naming_the_field(change, field):
 def test_text_that_is_not_json_is_refused():
     with pytest.raises(GenomeFormatError, match="elite: not valid JSON"):
         load_elite("{not json")
+
+
+def test_an_es_elite_carries_its_mean_and_is_refused_without_it_or_with_other_bytes(tmp_path):
+    """An ES genome starts from a dense mean: the document carries it (base64 under its
+    digest), so it decodes alone; a seed-list document has no 'checkpoints' key at all."""
+    import torch
+
+    from worker.evolution.checkpoints import MemoryCheckpoints, to_bytes
+    from worker.evolution.elite_file import embed
+
+    store = MemoryCheckpoints()
+    mean = torch.arange(6, dtype=torch.float32)
+    digest = store.put(mean)
+    genome = Genome(1, (), digest).mutate(5, -0.1, "theta")
+    document = EliteDocument(config=make_config(algorithm="es"), genome=genome.to_dict(),
+                             checkpoints=embed(store.blobs), generation=0,
+                             validation=RecordedEpisodes(seeds=[1], returns=[9.0]))
+    loaded = load_elite(document.model_dump_json())
+    assert torch.equal(loaded.checkpoint_store().get(digest), mean)
+    assert "checkpoints" not in json.loads(EliteDocument(
+        config=make_config(), genome=make_genome().to_dict(), generation=0,
+        validation=RecordedEpisodes(seeds=[1], returns=[9.0])).model_dump_json())
+    bare = json.loads(document.model_dump_json())
+    bare.pop("checkpoints")
+    with pytest.raises(GenomeFormatError, match=r"elite\.checkpoints"):
+        load_elite(json.dumps(bare))
+    other = {**bare, "checkpoints": embed({digest: to_bytes(mean + 1)})}
+    with pytest.raises(MissingCheckpointError, match="do not match"):
+        load_elite(json.dumps(other)).checkpoint_store().get(digest)

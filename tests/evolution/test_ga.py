@@ -5,10 +5,12 @@ import torch
 
 from tests.factories import make_config
 from worker.evolution import loop
+from worker.evolution.ask_tell import Phase
 from worker.evolution.evaluation import Evaluator
 from worker.evolution.exceptions import AlgorithmStateError
-from worker.evolution.ga import DeepGA, GAState, Phase
 from worker.evolution.genome import Genome
+from worker.evolution.population import PopulationState
+from worker.evolution.registry import build_algorithm
 from worker.evolution.reports import GenerationReport
 
 
@@ -41,7 +43,7 @@ _TIMINGS = {"evaluation_wall_s", "validation_wall_s", "decode_wall_s"}
 
 def test_generation_zero_is_fresh_and_later_ones_carry_the_elite_unmutated():
     config = make_config(seed=5, max_generations=3)
-    algorithm = DeepGA(config)
+    algorithm = build_algorithm(config)
     state = algorithm.init()
     assert len(state.population) == 16 and all(len(g) == 0 for g in state.population)
     assert len({g.init_seed for g in state.population}) == 16
@@ -59,7 +61,7 @@ def test_generation_zero_is_fresh_and_later_ones_carry_the_elite_unmutated():
 
 def test_children_descend_from_the_top_t_of_the_previous_generation():
     config = make_config(seed=6, population_size=20, truncation=3, max_generations=2)
-    algorithm, evaluator = DeepGA(config), Evaluator(config)
+    algorithm, evaluator = build_algorithm(config), Evaluator(config)
     state = algorithm.init()
     task = algorithm.ask(state)
     state, _ = algorithm.tell(state, task, evaluator.evaluate(task.genomes, task.seeds))
@@ -105,7 +107,7 @@ def test_state_round_trips_through_json_and_resumes_identically():
     config = make_config(seed=10, max_generations=4)
     reference = _reports(config)
     saved: list[str] = []
-    algorithm = DeepGA(config)
+    algorithm = build_algorithm(config)
     evaluator = Evaluator(config)
     state = algorithm.init()
     resumed_reports = []
@@ -115,14 +117,14 @@ def test_state_round_trips_through_json_and_resumes_identically():
         if report is not None:
             resumed_reports.append(loop.with_diagnostics(evaluator, report))
         saved.append(state.model_dump_json())
-        state = GAState.model_validate_json(saved[-1])  # as if the process restarted here
+        state = PopulationState.model_validate_json(saved[-1])  # as if the process restarted here
     assert [r.model_dump(exclude=_TIMINGS) for r in resumed_reports] == [
         r.model_dump(exclude=_TIMINGS) for r in reference]
 
 
 def test_tell_refuses_results_that_do_not_answer_the_pending_ask():
     config = make_config()
-    algorithm, evaluator = DeepGA(config), Evaluator(config)
+    algorithm, evaluator = build_algorithm(config), Evaluator(config)
     state = algorithm.init()
     task = algorithm.ask(state)
     result = evaluator.evaluate(task.genomes, task.seeds)
@@ -144,7 +146,7 @@ def test_live_parameters_equal_parameters_decoded_from_the_elite_seed_list():
 
 def test_random_search_draws_fresh_genomes_and_keeps_the_best_ever_elite():
     config = make_config(algorithm="rs", seed=13, max_generations=4)
-    algorithm, evaluator = DeepGA(config), Evaluator(config)
+    algorithm, evaluator = build_algorithm(config), Evaluator(config)
     state = algorithm.init()
     reports = []
     seen_init_seeds = set()
@@ -172,3 +174,27 @@ def test_test_phase_scores_the_final_elite_apart_from_the_budget():
     assert test.kind == "test" and len(test.test_returns) == 7
     assert test.elite == generations[-1].elite
     assert generations[-1].frames_total == sum(r.frames_generation for r in generations)
+
+
+def test_the_final_test_fans_out_in_jobs_of_test_chunk_episodes_and_reports_the_same():
+    config = make_config(seed=14, max_generations=1, test_episodes=7, test_chunk_episodes=3)
+    one_job = config.with_overrides({"test_chunk_episodes": None})
+    fanned, whole = _reports(config)[-1], _reports(one_job)[-1]
+    assert fanned.model_dump(exclude={"wall_s"}) == whole.model_dump(exclude={"wall_s"})
+    assert len(fanned.test_seeds) == 7 and fanned.test_seeds == build_algorithm(config).test_seeds()
+    algorithm = build_algorithm(config)
+    state = algorithm.init().model_copy(update={"phase": Phase.TEST,
+                                                "elite": Genome(3).mutate(4, 0.1, "theta")})
+    jobs = algorithm.ask(state).chunks(config.chunk_size_for("test"))
+    assert [len(job.seeds[0]) for job in jobs] == [3, 3, 1]
+    old = build_algorithm(one_job).ask(state).chunks(one_job.chunk_size_for("test"))
+    assert len(old) == 1 and old[0].seeds[0] == fanned.test_seeds
+
+
+def test_a_config_stored_before_test_chunk_episodes_existed_tests_in_one_job():
+    from worker.evolution.config import RunConfig
+
+    stored = make_config(test_episodes=5).model_dump(mode="json")
+    del stored["test_chunk_episodes"]
+    assert RunConfig.from_stored(stored).test_chunk_episodes is None
+    assert RunConfig().test_chunk_episodes == 25  # new runs fan out

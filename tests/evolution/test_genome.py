@@ -40,8 +40,12 @@ def test_mutate_appends_and_parent_removes_the_last_mutation():
      "genome.init_seed"),
     ('{"format": "hne-genome", "version": 1, "init_seed": 1, "mutations": [[1, 0.1]]}',
      "genome.mutations[0]"),
-    ('{"format": "hne-genome", "version": 1, "init_seed": 1, "mutations": [[1, -2, "theta"]]}',
+    ('{"format": "hne-genome", "version": 1, "init_seed": 1, "mutations": [[1, 0, "theta"]]}',
      "genome.mutations[0].sigma"),
+    ('{"format": "hne-genome", "version": 1, "init_seed": 1, "mutations": [[1, true, "theta"]]}',
+     "genome.mutations[0].sigma"),
+    ('{"format": "hne-genome", "version": 1, "init_seed": 1, "mutations": [], "base": "abc"}',
+     "genome.base"),
     ('{"format": "hne-genome", "version": 1, "init_seed": 1, "mutations": [[1.5, 1, "theta"]]}',
      "genome.mutations[0].seed"),
     ('{"format": "hne-genome", "version": 1, "init_seed": true, "mutations": []}',
@@ -51,3 +55,16 @@ def test_mutate_appends_and_parent_removes_the_last_mutation():
 def test_malformed_genome_documents_are_refused_naming_the_field(document, field):
     with pytest.raises(GenomeFormatError, match=field.replace("[", r"\[").replace("]", r"\]")):
         Genome.from_json(document)
+
+
+def test_a_genome_starting_from_a_checkpoint_round_trips_and_a_seed_list_has_no_base_key():
+    """ES genomes name a dense base by digest; a mirrored mutation has a negative sigma. A
+    seed-list document is written exactly as before (no 'base'), so older elites stay byte
+    for byte what they were."""
+    base = "sha256:" + "ab" * 32
+    genome = Genome(7, (), base).mutate(3, -0.02, "theta")
+    assert genome.parent == Genome(7, (), base) and genome != Genome(7).mutate(3, -0.02, "theta")
+    assert Genome.from_json(genome.to_json()) == genome
+    assert genome.to_dict()["base"] == base and genome.to_dict()["mutations"] == [
+        [3, -0.02, "theta"]]
+    assert "base" not in Genome(7).mutate(3, 0.02, "theta").to_dict()

@@ -161,15 +161,15 @@ def test_ga_records_h_and_z_mutations_with_their_own_sigmas():
     config = _hyper_config(seed=3, max_generations=3, hyper={"sigma_h": 0.01, "sigma_z": 0.2})
     reports = list(loop.run(config))
     elite = Genome.from_dict(reports[-1].elite)
-    from worker.evolution.ga import DeepGA
+    from worker.evolution.registry import build_algorithm
 
-    algorithm = DeepGA(config)
+    algorithm = build_algorithm(config)
     children = [algorithm._child([elite], 7, i) for i in range(1, 200)]
     sigmas = {(c.mutations[-1].target, c.mutations[-1].sigma) for c in children}
     assert sigmas == {("H", 0.01), ("z", 0.2)}
     share = sum(c.mutations[-1].target == "z" for c in children) / len(children)
     assert 0.35 < share < 0.65
-    only_h = DeepGA(_hyper_config(hyper={"z_mutation_prob": 0.0}))
+    only_h = build_algorithm(_hyper_config(hyper={"z_mutation_prob": 0.0}))
     assert {only_h._child([elite], 1, i).mutations[-1].target for i in range(50)} == {"H"}
 
 

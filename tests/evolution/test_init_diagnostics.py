@@ -7,7 +7,6 @@ import torch
 from tests.factories import make_config
 from worker.evolution.config import LEGACY_HYPER
 from worker.evolution.evaluation import Evaluator
-from worker.evolution.ga import DeepGA
 from worker.evolution.init_diagnostics import (
     PROBE_OBSERVATIONS,
     PROBED_POLICIES,
@@ -15,11 +14,12 @@ from worker.evolution.init_diagnostics import (
     initial_policies,
     observations,
 )
+from worker.evolution.registry import build_algorithm
 
 
 def _probe(config):
     return initial_policies(Evaluator(config, vectorised_env=False),
-                            DeepGA(config).init().population, config.seed)
+                            build_algorithm(config).init().population, config.seed)
 
 
 def test_chunk_correlation_is_the_mean_over_every_pair_of_chunks():

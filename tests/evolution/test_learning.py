@@ -47,3 +47,12 @@ def test_hne_ga_solves_cartpole_within_50_generations_for_3_of_5_seeds():
     base = get_preset("cartpole-quick").config.with_overrides({"encoding": "hyper"})
     solved = [_generations_to_solve(base.with_overrides({"seed": s}), 50) for s in range(1, 6)]
     assert sum(g is not None for g in solved) >= 3, solved
+
+
+@pytest.mark.slow
+def test_openai_es_solves_cartpole_within_50_generations_for_5_of_5_seeds():
+    """The issue's bar is 4 of 5 seeds at 475 or more; the generation at which each seed first
+    gets there is pinned exactly (the preset: N = 40, sigma 0.1, Adam 0.05, E = 5)."""
+    base = get_preset("cartpole-es").config
+    solved = [_generations_to_solve(base.with_overrides({"seed": s}), 50) for s in range(1, 6)]
+    assert solved == [10, 10, 10, 0, 10]

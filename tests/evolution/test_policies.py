@@ -1,4 +1,5 @@
 import numpy as np
+import pytest
 import torch
 
 from tests.factories import make_atari_config, make_config
@@ -124,3 +125,55 @@ def test_forward_reports_each_layers_pre_activation_and_act_takes_its_argmax():
                          for r in range(3)])
     assert torch.allclose(pre[0], first, atol=1e-6)
     assert batch.act(obs.numpy()).tolist() == out.argmax(dim=1).tolist()
+
+
+def test_bf16_is_refused_where_onednn_has_no_amx_kernels_saying_what_would_run_it():
+    """This test process has the portable profile, oneDNN capped at AVX2."""
+    from worker.evolution.exceptions import NumericsUnavailableError
+    from worker.numerics import cpu_has_amx
+
+    arch = build_architecture(make_atari_config())
+    reason = ("caps oneDNN at ONEDNN_MAX_CPU_ISA=AVX2" if cpu_has_amx()
+              else "this CPU has no AMX")
+    with pytest.raises(NumericsUnavailableError, match=reason) as refused:
+        PolicyBatch(arch, 2, torch.device("cpu"), numerics="bf16")
+    assert str(refused.value).startswith("numerics: 'bf16' needs oneDNN's AMX kernels")
+
+
+BF16_ROWS = """
+import json, torch
+from tests.evolution.test_policies import _batch_of, _nature_dqns
+arch, params, obs = _nature_dqns(11)
+try:
+    batch = _batch_of(arch, params, "bf16")
+except Exception as exc:
+    print(json.dumps({"refused": str(exc)}))
+    raise SystemExit
+out = batch.forward(obs)
+stable = [torch.equal(_batch_of(arch, params[rows], "bf16").forward(obs[rows]), out[rows])
+          for rows in ([4], [10, 2], [0, 5, 9, 3, 1, 7, 8, 6, 2])]
+fp32 = _batch_of(arch, params, "fp32").forward(obs)
+print(json.dumps({"stable": stable, "dtype": str(batch.weights[3].dtype),
+                  "same_actions": (fp32.argmax(1) == out.argmax(1)).tolist(),
+                  "max_difference": (fp32 - out).abs().max().item()}))
+"""
+
+
+def test_under_bf16_a_nature_dqn_row_has_the_same_bits_in_any_batch_and_fp32s_actions():
+    """In a process of the bf16 profile; where the CPU has no AMX, it refuses instead."""
+    import json
+    import os
+    import subprocess
+    import sys
+
+    from worker.numerics import cpu_has_amx, profile_environment
+
+    done = subprocess.run([sys.executable, "-c", BF16_ROWS], capture_output=True, text=True,
+                          env={**profile_environment("bf16"), "PYTHONPATH": os.getcwd()},
+                          check=True, timeout=300)
+    found = json.loads(done.stdout.strip().splitlines()[-1])
+    if not cpu_has_amx():
+        assert "this CPU has no AMX" in found["refused"]
+        return
+    assert found["stable"] == [True, True, True] and found["dtype"] == "torch.bfloat16"
+    assert all(found["same_actions"]) and found["max_difference"] < 0.05

@@ -1,6 +1,7 @@
 // Evaluated in the page by test_chart_builders_are_pure_data_to_figure_functions.
 async () => {
   const charts = await import("/js/charts.js");
+  const dom = await import("/js/dom.js");
   const gens = [0, 1, 2].map((i) => ({
     index: i, frames_total: 100 * (i + 1), fitness_max: 10 + i, fitness_mean: 5 + i,
     fitness_median: 4 + i, elite_validation_mean: 8 + i, elite_validation_std: 1,
@@ -19,6 +20,8 @@ async () => {
   const signed = charts.learningCurve(negative, { x: "generations", logY: true });
   const signedExt = charts.extension(charts.learningCurve(negative.slice(2), { logY: true }));
   const signedFan = charts.fitnessFan(negative, { logY: true });
+  const smooth = charts.learningCurve(gens, { x: "generations", smoothing: 0.5 });
+  const round6 = (ys) => ys.map((v) => (v === null ? null : Number(v.toFixed(6))));
   return {
     timingShort: types(charts.timingBreakdown(gens)),
     timingLong: types(charts.timingBreakdown(long)),
@@ -36,5 +39,11 @@ async () => {
     signedFanMedian: signedFan.data[6].y.map((v) => Number(v.toFixed(6))),
     signedFanAxis: signedFan.layout.yaxis.title.text,
     plainExtKeys: Object.keys(ext.update),
+    ema: round6(charts.ema([1, 2, 3, null, 4], 0.5)), emaOff: charts.ema([1, 2], 0),
+    smoothElite: round6(smooth.data[charts.ELITE_TRACE].y), smoothAxis: smooth.layout.yaxis.title.text,
+    nticks: [charts.fitnessFan(gens).layout.xaxis.nticks, charts.framesSplit(gens).layout.xaxis.nticks,
+      charts.generationAxis(1).nticks, charts.generationAxis(500).nticks],
+    framesXTitle: charts.learningCurve(gens).layout.xaxis.title.text,
+    fmt: [dom.fmtNumber(-0.004, 2), dom.fmtNumber(-0.05, 2), dom.fmtNumber(0, 1), dom.fmtNumber(-0, 3)],
   };
 }

@@ -80,6 +80,49 @@ def test_a_run_submitted_through_the_form_gains_points_live(browser, system):
     browser.assert_no_console_errors()
 
 
+def test_runs_are_searched_paged_edited_and_deleted_with_a_confirmation(browser, system):
+    ids = []
+    for name in ("Searched one", "searched two", "another"):
+        ids.append(system.create_run(preset="cartpole-quick", name=name, config=QUICK)["id"])
+        system.api.post(f"/runs/{ids[-1]}/cancel")  # listed, edited, deleted: never played
+    page = browser.open("#/runs?limit=1")
+    page.fill("#run-search", "SEARCHED")
+    page.press("#run-search", "Enter")
+    page.wait_for_function("() => document.getElementById('runs-summary')?.textContent"
+                           ".includes('of 2 runs')")
+    assert page.inner_text("#runs-summary") == "1–1 of 2 runs"
+    assert page.locator("table.runs tbody tr").all_inner_texts()[0].count("searched two") == 1
+    page.click("#runs-next")
+    page.wait_for_function("() => document.getElementById('runs-summary')?.textContent"
+                           " === '2–2 of 2 runs'")
+    assert "Searched one" in page.inner_text("table.runs tbody")
+    assert page.locator("#runs-next").count() == 0 and page.locator("#runs-prev").count() == 1
+
+    page = browser.open(f"#/runs/{ids[0]}")
+    page.click("#edit")
+    page.fill("#run-edit-form [name=name]", "renamed in the page")
+    page.fill("#run-edit-form [name=tags]", "kept, edited")
+    page.fill("#run-edit-form [name=notes]", "notes written on the run page")
+    page.click("#run-edit-save")
+    page.wait_for_function("() => document.getElementById('run-name').textContent"
+                           ".startsWith('renamed in the page')")
+    assert page.locator("#run-page-tags .chip").all_inner_texts() == ["kept", "edited"]
+    assert page.inner_text("#run-page-notes") == "notes written on the run page"
+    stored = system.api.get(f"/runs/{ids[0]}").json()
+    assert (stored["name"], stored["tags"]) == ("renamed in the page", ["kept", "edited"])
+
+    page.once("dialog", lambda dialog: dialog.dismiss())  # "Cancel": nothing is deleted
+    page.click("#delete")
+    assert system.api.get(f"/runs/{ids[0]}").status_code == 200
+    asked = []
+    page.once("dialog", lambda dialog: (asked.append(dialog.message), dialog.accept()))
+    page.click("#delete")
+    page.wait_for_url("**/#/runs")
+    assert f"Delete run #{ids[0]}" in asked[0] and "cannot be undone" in asked[0]
+    assert system.api.get(f"/runs/{ids[0]}").status_code == 404
+    browser.assert_no_console_errors()
+
+
 def test_the_run_page_says_how_far_the_generation_playing_now_is(browser, system):
     # One long Atari chunk (8 Frostbite episodes, 2 at a time): seconds before it is stored.
     run = system.create_run(config={"env": {"id": "ALE/Frostbite-v5", "max_episode_frames": 8000},
@@ -261,11 +304,82 @@ def test_compare_draws_bands_for_three_runs_in_two_groups(browser, finished_runs
     browser.assert_no_console_errors()
 
 
+def test_a_clone_says_it_repeats_its_run_and_compare_counts_the_pair_once(
+        browser, system, finished_runs):
+    runs = [system.create_run(preset="cartpole-quick", group="repeats", config={
+        **QUICK, "seed": seed})["id"] for seed in (21, 22)]
+    clone = system.api.post(f"/runs/{runs[0]}/clone").json()["id"]
+    for run_id in (*runs, clone):
+        assert system.wait_finished(run_id)["status"] == "completed"
+    page = browser.open(f"#/runs/{clone}")
+    page.wait_for_selector("#repeat-of")
+    assert f"repeat of #{runs[0]} (the same config and seed)" in page.inner_text("#repeat-of")
+    page.wait_for_function("() => document.getElementById('curve')?.data?.length === 6")
+    page.wait_for_selector("#fan .xtick text")
+    ticks = page.evaluate("() => [...document.querySelectorAll('#fan .xtick text')]"
+                          ".map((t) => t.textContent)")
+    assert ticks and all(t.strip().isdigit() for t in ticks), ticks  # no "0.5" generation
+    raw = page.evaluate("() => document.getElementById('curve').data[5].y")
+    page.locator("#smoothing").fill("0.9")  # the EMA slider redraws both curves
+    page.wait_for_function("() => document.getElementById('curve').layout.yaxis.title.text"
+                           ".endsWith('smoothed 0.9')")
+    smooth = page.evaluate("() => document.getElementById('curve').data[5].y")
+    last, expected = 0.0, []
+    for n, y in enumerate(raw, start=1):
+        last = last * 0.9 + 0.1 * y
+        expected.append(last / (1 - 0.9 ** n))
+    assert smooth == pytest.approx(expected, abs=1e-9) and smooth[0] == pytest.approx(raw[0])
+    assert "smoothed 0.9" in page.evaluate(
+        "() => document.getElementById('fan').layout.yaxis.title.text")
+    page = browser.open("#/compare?groups=repeats")
+    page.wait_for_selector("#repeats")
+    assert f"run {clone} repeats run {runs[0]}" in page.inner_text("#repeats")
+    members = page.inner_text("#compare-tables")
+    assert f"#{runs[0]}" in members and f"#{runs[1]}" in members and f"#{clone}" not in (
+        members.split("Repeats left out")[0])
+    # One group: its final scores are shown (n = 2, the clone not counted), tested against
+    # nothing; a one-run group is shown as well (n = 1, no interval).
+    assert page.locator("table.final-scores tbody tr td").nth(1).inner_text() == "2"
+    assert page.locator("#no-pairs").count() == 1
+    page = browser.open(f"#/compare?groups=repeats&runs={finished_runs[2]}")
+    page.wait_for_selector("#no-test")
+    assert "(1 run)" in page.inner_text("#no-test")
+    browser.assert_no_console_errors()
+
+
+PHONE = {"width": 390, "height": 844}
+WIDER_THAN_PHONE = """() => {
+  const scrolls = (e) => { for (let a = e.parentElement; a; a = a.parentElement) {
+    if (['auto', 'scroll'].includes(getComputedStyle(a).overflowX)) return true; } return false; };
+  return [...document.querySelectorAll('body *')]
+    .filter((e) => e.getBoundingClientRect().right > window.innerWidth + 1 && !scrolls(e))
+    .slice(0, 5).map((e) => `${e.tagName}.${e.className}#${e.id}`); }"""
+
+
+def test_every_page_fits_a_390_px_phone_without_scrolling_sideways(browser, finished_runs):
+    """Wide tables scroll inside their own box; the page itself never does."""
+    page = browser.page
+    page.set_viewport_size(PHONE)
+    for route, ready in ((f"#/runs/{finished_runs[0]}", "#curve .main-svg"),
+                         ("#/runs", "table.runs tbody tr"), ("#/new", "#submit-run"),
+                         ("#/compare?groups=dne,hne", "#compare-chart .main-svg"),
+                         ("#/workers", "table.workers")):
+        browser.open(route)
+        page.wait_for_selector(ready)
+        width = page.evaluate("() => document.documentElement.scrollWidth")
+        assert width <= PHONE["width"], (route, width, page.evaluate(WIDER_THAN_PHONE))
+        if route.startswith("#/runs/"):
+            browser.screenshot("run-phone")
+    browser.assert_no_console_errors()
+
+
 def test_the_workers_page_shows_the_worker_and_the_queue(browser, system):
     page = browser.open("#/workers")
     page.wait_for_selector("table.workers tbody td")
     assert "yes" in page.inner_text("table.workers")
-    assert page.locator("table.queues tbody tr").count() == 1
+    assert "hne" in page.inner_text("table.workers")  # the queue it reads
+    assert page.locator("table.queues tbody tr").count() == 2  # portable runs' and bf16 runs'
+    assert "hne-bf16" in page.inner_text("table.queues")
     browser.screenshot("workers")
     browser.assert_no_console_errors()
 
@@ -288,6 +402,14 @@ def test_chart_builders_are_pure_data_to_figure_functions(browser):
     # log y: a signed log, so negative returns are drawn; hovered with the raw values
     assert result["symlog"] == [-3.0, -1.0, 0.0, 1.0, 3.0]
     assert result["signedElite"] == [-3.000434, -2.741152, -2.004321]  # -1000, -550, -100
+    # smoothing: TensorBoard's debiased EMA, nulls kept as gaps; 0 draws the values as stored
+    assert result["ema"] == [1.0, 1.666667, 2.428571, None, 3.266667]
+    assert result["emaOff"] == [1, 2]
+    assert result["smoothElite"] == [8.0, 8.666667, 9.428571]
+    assert result["smoothAxis"] == "episode return, smoothed 0.5"
+    # generation axes: no more ticks than generations (whole ticks), at most 10
+    assert result["nticks"] == [3, 3, 2, 10] and result["framesXTitle"] == "frames"
+    assert result["fmt"] == ["0", "-0.05", "0", "0"]  # a correlation of -0.004 is not "-0"
     assert result["signedRaw"] == [-1000, -550, -100]
     assert result["signedAxis"] == ["linear", "episode return (signed log)", True]
     assert result["signedExtCustom"] == [-100] and result["plainExtKeys"] == ["x", "y"]

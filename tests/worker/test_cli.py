@@ -7,6 +7,8 @@ import sys
 import time
 from pathlib import Path
 
+import pytest
+
 HNE = [sys.executable, "-m", "worker.cli"]
 
 
@@ -53,9 +55,14 @@ def test_evolve_probes_generation_0_and_warns_of_a_relu_hypernetworks_repeated_c
     assert "warning: hyper: the genome (54,500 parameters) is larger" in done.stderr
 
 
+@pytest.mark.parametrize("algorithm", [
+    ["--truncation", "5"],
+    # ES: the resumed state names its mean and Adam moments by digest, in DIR/checkpoints.
+    ["--algorithm", "es", "--es-sigma", "0.1", "--es-learning-rate", "0.05"],
+], ids=["ga", "es"])
 def test_run_killed_mid_way_resumes_to_results_identical_to_an_uninterrupted_one(
-        tmp_path: Path):
-    args = ["--seed", "3", "--population", "24", "--truncation", "5", "--validation-episodes",
+        tmp_path: Path, algorithm: list[str]):
+    args = ["--seed", "3", "--population", "24", *algorithm, "--validation-episodes",
             "10", "--generations", "8", "--quiet"]
     reference = tmp_path / "reference"
     assert _hne("evolve", *args, "--out", str(reference)).returncode == 0

@@ -1,5 +1,8 @@
+import json
 import subprocess
 import sys
+
+import pytest
 
 
 def _capability(code: str, env_extra: dict[str, str] | None = None) -> str:
@@ -48,3 +51,45 @@ def test_this_test_process_runs_with_the_pinned_profile():
 def test_native_numerics_can_be_chosen_explicitly():
     code = "import worker, os; print(os.environ.get('MKL_CBWR', 'unset'))"
     assert _capability(code, {"HNE_NUMERICS": "native"}) == "unset"
+
+
+def test_the_bf16_profile_lets_onednn_use_amx_and_is_recorded_as_such():
+    from worker.numerics import cpu_has_amx
+
+    code = ("import worker, torch, json; from worker.numerics import numerics_profile; "
+            "print(json.dumps([numerics_profile(), "
+            "torch.ops.mkldnn._is_mkldnn_bf16_supported()]))")
+    profile, bf16 = json.loads(_capability(code, {"HNE_NUMERICS": "bf16"}))
+    assert profile["onednn_max_cpu_isa"] == "AVX512_CORE_AMX"
+    pinned, pinned_bf16 = json.loads(_capability(code))
+    assert pinned["onednn_max_cpu_isa"] == "AVX2" and not pinned_bf16
+    if cpu_has_amx():
+        assert bf16 and profile["cpu_capability"] == "AVX512"
+
+
+def test_a_process_runs_one_profile_refusing_the_others_runs(monkeypatch):
+    from worker.evolution.exceptions import NumericsUnavailableError
+    from worker.numerics import check_process, process_mismatch
+
+    assert process_mismatch("fp32") is None and process_mismatch("legacy") is None
+    assert process_mismatch("bf16") == "bf16"  # `hne evolve` reruns itself under it
+    check_process("fp32")
+    monkeypatch.setenv("HNE_NUMERICS", "bf16")
+    assert process_mismatch("bf16") is None and process_mismatch("fp32") == "pinned"
+    with pytest.raises(NumericsUnavailableError, match="without --numerics bf16"):
+        check_process("fp32")
+    monkeypatch.setenv("HNE_NUMERICS", "native")  # the user's choice, left alone
+    assert process_mismatch("bf16") is None and process_mismatch("fp32") is None
+
+
+def test_a_process_cannot_change_profile_once_torch_has_loaded():
+    import os
+
+    import torch  # noqa: F401
+
+    from worker.numerics import use_process_profile
+
+    before = dict(os.environ)
+    with pytest.raises(RuntimeError, match="torch is loaded already"):
+        use_process_profile("bf16")
+    assert dict(os.environ) == before

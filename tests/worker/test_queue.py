@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import json
 import os
 import signal
 import subprocess
 import sys
 import time
+from datetime import UTC, datetime
 
 import httpx
 import pytest
@@ -69,20 +71,35 @@ def _stored(client, run_id: int):
 
 
 def test_run_through_two_workers_equals_the_in_process_evolution(system):
+    """Its final test too, fanned out in three jobs of at most two episodes."""
     client, add_worker, _ = system
     add_worker("w1")
     add_worker("w2")
-    run_id = client.post("/api/v1/runs", json={"config": CONFIG}).json()["id"]
+    _run_equals_the_in_process_one(client, {**CONFIG, "test_episodes": 5,
+                                            "test_chunk_episodes": 2})
+
+
+def _run_equals_the_in_process_one(client, config: dict) -> tuple[int, list]:
+    """Submit, wait, and compare every stored generation and the test with ``loop.run``."""
+    run_id = client.post("/api/v1/runs", json={"config": config}).json()["id"]
     run = wait_for(lambda: _finished(client, run_id))
     assert run["status"] == "completed", run["error"]
     items, elites = _stored(client, run_id)
-    reference = _reference(client.get(f"/api/v1/runs/{run_id}").json()["config"])
+    *reference, test = loop.run(RunConfig.model_validate(run["config"]))
     assert [g["fitness"] for g in items] == [r.fitness for r in reference]
     assert elites == [r.elite for r in reference]
     assert [g["frames_total"] for g in items] == [r.frames_total for r in reference]
+    assert test.kind == "test" and run["test_score"] == test.test_mean
+    assert run["test_returns"] == test.test_returns and run["frames_test"] == test.frames_test
+    return run_id, reference
 
 
 SLOW = {**CONFIG, "eval_slots": 1, "validation_episodes": 20, "max_generations": 4}
+# OpenAI-ES: its means live in the database (checkpoints), its perturbations name them.
+ES_CONFIG = {**CONFIG, "algorithm": "es", "population_size": 12, "chunk_size": 4,
+             "validation_episodes": 4, "max_generations": 4,
+             "es": {"sigma": 0.1, "learning_rate": 0.05}}
+ES_SLOW = {**ES_CONFIG, "eval_slots": 1, "validation_episodes": 20}
 
 
 def _generations(client, run_id: int) -> int:
@@ -100,10 +117,11 @@ def _assert_identical_to_reference(client, run_id: int) -> None:
     assert elites == [r.elite for r in reference]
 
 
-def test_a_worker_killed_mid_chunk_costs_time_not_results(system):
+@pytest.mark.parametrize("config", [SLOW, ES_SLOW], ids=["ga", "es"])
+def test_a_worker_killed_mid_chunk_costs_time_not_results(system, config):
     client, add_worker, redis_url = system
     victim = add_worker("victim")
-    run_id = client.post("/api/v1/runs", json={"config": SLOW}).json()["id"]
+    run_id = client.post("/api/v1/runs", json={"config": config}).json()["id"]
     started = StartedJobRegistry("hne", connection=Redis.from_url(redis_url))
     wait_for(lambda: any("chunk" in j for j in started.get_job_ids()), every=0.02)
     time.sleep(0.3)
@@ -196,6 +214,27 @@ def test_queue_status_lists_workers_queue_lengths_and_failed_jobs(system):
     worker = next(w for w in body["workers"] if w["name"].startswith("w-status-"))
     assert worker["state"] in ("idle", "busy") and worker["last_heartbeat"]
     assert worker["name"] == f"w-status-{worker['pid']}-{worker['name'].rsplit('-', 1)[1]}"
+    assert worker["queues"] == ["hne"] and set(body["queues"]) == {"hne", "hne-bf16"}
+    # Busy for seconds on one chunk, it still shows a heartbeat of seconds ago (RQ's own is
+    # not renewed during a job) and the run its job belongs to.
+    run_id = client.post("/api/v1/runs", json={"config": {  # 200-step episodes, one at a time
+        **CONFIG, "env": {"id": "Pendulum-v1"}, "eval_slots": 1,
+        "episodes_per_individual": 100}}).json()["id"]
+
+    def busy():
+        found = [w for w in client.get("/api/v1/queue").json()["workers"]
+                 if w["name"] == worker["name"] and w["current_job"]]
+        return found and found[0]
+
+    first = wait_for(busy, timeout=60)
+    time.sleep(5)
+    later = busy()
+    client.post(f"/api/v1/runs/{run_id}/cancel")
+    assert later and later["run_id"] == run_id and later["current_job"].startswith(
+        f"hne-{run_id}-")
+    seen = datetime.fromisoformat(later["last_heartbeat"])
+    assert (datetime.now(UTC) - seen).total_seconds() < 4
+    assert later["last_heartbeat"] != first["last_heartbeat"]
 
 
 def test_a_run_that_fails_is_marked_failed_with_its_traceback(system):
@@ -296,3 +335,28 @@ def test_a_replay_is_played_by_a_worker_and_matches_its_recorded_returns(system)
     assert client.get(done["video_url"]).content[:6] == b"GIF89a"
     job = Job.fetch(f"hne-replay-{replay_id}", connection=Redis.from_url(redis_url))
     assert job.get_status() == JobStatus.FINISHED and job.return_value() == "completed"
+
+
+def test_an_es_run_through_two_workers_equals_the_in_process_run_and_replays_in_a_fresh_process(
+        system, tmp_path):
+    """The means live in the database (by digest); the downloaded elite carries its mean and
+    replays its recorded returns in a new process; the weights download decodes it too."""
+    client, add_worker, _ = system
+    add_worker("w1")
+    add_worker("w2")
+    run_id, reference = _run_equals_the_in_process_one(
+        client, {**ES_CONFIG, "test_episodes": 4, "test_chunk_episodes": 2})
+    stats = client.get(f"/api/v1/runs/{run_id}/generations?fields=index,algorithm_stats"
+                       ).json()["items"]
+    assert [g["algorithm_stats"] for g in stats] == [r.algorithm_stats or None
+                                                     for r in reference]
+    document = client.get(f"/api/v1/runs/{run_id}/elites/2").json()
+    assert list(document["checkpoints"]) == [document["genome"]["base"]]
+    path = tmp_path / "elite.json"
+    path.write_text(json.dumps(document))
+    replayed = subprocess.run([sys.executable, "-m", "worker.cli", "replay", str(path)],
+                              capture_output=True, text=True, timeout=120)
+    assert replayed.returncode == 0, replayed.stderr
+    assert "matches the recorded validation returns" in replayed.stdout
+    weights = client.get(f"/api/v1/runs/{run_id}/elites/2/weights.safetensors")
+    assert weights.status_code == 200 and len(weights.content) > 1000

@@ -16,7 +16,7 @@ from harness.processes import redis_server
 from worker import tasks
 from worker.evolution.config import RunConfig
 from worker.evolution.evaluation import Evaluator
-from worker.evolution.ga import DeepGA
+from worker.evolution.registry import build_algorithm
 
 CONFIG = {"env": {"id": "CartPole-v1"}, "population_size": 8, "truncation": 2,
           "elite_candidates": 2, "validation_episodes": 2, "max_generations": 2,
@@ -33,7 +33,7 @@ def _first_chunk(ctx, run_id: int) -> list:
 def _expected_first_chunk(config: dict) -> list:
     """The same chunk evaluated by the engine alone: what any worker must store."""
     run_config = RunConfig.model_validate(config)
-    algorithm = DeepGA(run_config)
+    algorithm = build_algorithm(run_config)
     part = algorithm.ask(algorithm.init()).chunks(run_config.chunk_size)[0]
     return Evaluator(run_config).evaluate(part.genomes, part.seeds).returns
 
@@ -137,7 +137,7 @@ def test_a_job_taken_by_a_worker_killed_before_it_started_is_enqueued_again(star
     """RQ takes a job by moving it to an intermediate list, then marks it started: a worker
     killed in between leaves it "queued" in no queue (RQ's clean-up fails it after 11 min)."""
     ctx, run_id = started_run
-    queue, connection = ctx.queue, ctx.connection
+    queue, connection = ctx.queue(), ctx.connection
     taken = connection.lmove(queue.key, queue.intermediate_queue_key).decode()
     assert taken == tasks.job_id(run_id, 0, "evaluate", "chunk0")
     assert Job.fetch(taken, connection=connection).get_status() == JobStatus.QUEUED
@@ -163,7 +163,7 @@ def test_starting_a_run_stores_the_probe_of_its_generation_0(started_run):
     with ctx.sessions() as session:
         stored = crud.get_run(session, run_id).initial_policies
     config = RunConfig.model_validate(CONFIG)
-    expected = initial_policies(Evaluator(config), DeepGA(config).init().population,
+    expected = initial_policies(Evaluator(config), build_algorithm(config).init().population,
                                 config.seed)
     assert stored == expected.model_dump(mode="json")
     assert stored["policies"] == CONFIG["population_size"]

@@ -87,3 +87,32 @@ def test_up_uses_the_redis_and_database_it_is_given(tmp_path):
         finally:
             process.send_signal(signal.SIGTERM)
             process.wait(timeout=60)
+
+
+def test_up_starts_bf16_workers_where_the_cpu_has_amx_and_refuses_them_elsewhere(tmp_path):
+    from worker.numerics import cpu_has_amx
+
+    port = free_port()
+    env = {k: v for k, v in os.environ.items() if k not in ("REDIS_URL", "DATABASE_URL")}
+    command = [*HNE, "up", "--port", str(port), "--workers", "1", "--bf16-workers", "1"]
+    if not cpu_has_amx():
+        refused = subprocess.run(command, cwd=tmp_path, env=env, capture_output=True,
+                                 text=True, timeout=60)
+        assert refused.returncode == 2 and "this CPU has no AMX" in refused.stderr
+        return
+    process = subprocess.Popen(command, cwd=tmp_path, env=env, stdout=subprocess.PIPE,
+                               stderr=subprocess.STDOUT)
+    base = f"http://127.0.0.1:{port}/api/v1"
+    try:
+        wait_healthy(base)
+        assert len(_child_pids(process.pid)) == 4  # redis-server, the API, two workers
+        wait_for(lambda: sorted(w["queues"] for w in httpx.get(f"{base}/queue").json()[
+            "workers"] if w["alive"]) == [["hne"], ["hne-bf16"]], timeout=120)
+        run = httpx.post(f"{base}/runs", json={"preset": "cartpole-quick", "config": {
+            "max_generations": 2, "numerics": "bf16"}}).json()
+        done = wait_for(lambda: (r := httpx.get(f"{base}/runs/{run['id']}").json())["status"]
+                        in ("completed", "failed") and r, timeout=120)
+        assert done["status"] == "completed", done["error"]
+    finally:
+        process.send_signal(signal.SIGTERM)
+        assert process.wait(timeout=60) == 0

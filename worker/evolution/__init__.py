@@ -1,4 +1,4 @@
-"""The pure evolution engine: genomes as seed lists, the Deep GA and random search, policies,
+"""The pure evolution engine: genomes as seed lists, the algorithms of the registry, policies,
 environments and batched evaluation.
 
 It does no I/O of its own — no database, web, Redis or queue — and returns reports for the
@@ -16,7 +16,9 @@ from typing import Any
 _EXPORTS = {
     "EnvConfig": "config", "PolicyConfig": "config", "RunConfig": "config",
     "HyperConfig": "config", "EvaluationResult": "evaluation", "Evaluator": "evaluation",
-    "DeepGA": "ga", "EvaluationTask": "ga", "GAState": "ga", "Phase": "ga",
+    "DeepGA": "ga", "EvaluationTask": "ask_tell", "Phase": "ask_tell",
+    "PopulationState": "population", "RandomSearch": "random_search", "OpenAIES": "openai_es",
+    "ALGORITHMS": "registry", "build_algorithm": "registry",
     "Genome": "genome", "Mutation": "genome", "PRESETS": "presets", "get_preset": "presets",
     "GenerationReport": "reports", "TestReport": "reports",
 }

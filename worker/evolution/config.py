@@ -26,6 +26,8 @@ from pydantic import (
 from .environments import ENVIRONMENTS, get_spec
 from .episode_priors import length_ratio
 from .exceptions import UnknownEnvironmentError
+from .registry import ALGORITHM_NAMES, ALGORITHMS, ENCODINGS
+from .registry import describe as describe_algorithms
 
 DEFAULT_ENV_ID = "CartPole-v1"
 DEFAULT_HIDDEN_SIZES = (64, 64)
@@ -35,7 +37,7 @@ MAX_LAYER_WIDTH = 4096
 
 LayerWidth = Annotated[int, Field(ge=1, le=MAX_LAYER_WIDTH)]
 EnvBackend = Literal["gymnasium", "ale_vector"]
-Numerics = Literal["legacy", "fp32"]
+Numerics = Literal["legacy", "fp32", "bf16"]
 
 
 class _Strict(BaseModel):
@@ -149,7 +151,8 @@ DEFAULT_HYPER_FORM: HyperForm = "linear"  # measured: bench/hne_initial_policies
 # behaviour): stored configs and elite documents lacking them are read with these values.
 LEGACY_HYPER = {"form": "relu", "sizing": "explicit"}
 LEGACY_ENV = {"backend": "gymnasium"}
-LEGACY_RUN = {"numerics": "legacy"}
+LEGACY_RUN = {"numerics": "legacy", "test_chunk_episodes": None}
+DEFAULT_TEST_CHUNK_EPISODES = 25
 PAPER_Z_DIM, PAPER_HYPER_HIDDEN, PAPER_HYPER_CHUNK = 32, (128, 128), 256
 
 
@@ -233,15 +236,33 @@ def upgrade_stored(data: Any) -> Any:
     return upgraded
 
 
+class ESConfig(_Strict):
+    """OpenAI-ES (Salimans et al. 2017, openai/evolution-strategies-starter): the settings of
+    algorithm 'es'; the Deep GA and random search ignore them. Defaults: the paper's MuJoCo and
+    Atari settings (noise 0.02, Adam 0.01, L2 0.005)."""
+
+    sigma: float = Field(
+        0.02, gt=0.0, le=10.0,
+        description="Noise std: each perturbation is the mean plus and minus sigma x N(0, I) "
+        "(mirrored sampling), over every part of the genome (H and z under HNE).")
+    learning_rate: float = Field(
+        0.01, gt=0.0, le=10.0, description="Adam's step size on the estimated gradient.")
+    weight_decay: float = Field(
+        0.005, ge=0.0, le=1.0,
+        description="L2 coefficient: weight_decay x mean is added to the (negated) gradient "
+        "estimate before Adam, as in OpenAI's code; 0 turns it off.")
+    beta1: float = Field(0.9, ge=0.0, lt=1.0, description="Adam's first-moment decay.")
+    beta2: float = Field(0.999, ge=0.0, lt=1.0, description="Adam's second-moment decay.")
+    epsilon: float = Field(1e-8, gt=0.0, le=1.0,
+                           description="Adam's epsilon, added to the root of the second moment.")
+
+
 class RunConfig(_Strict):
     """Everything that determines a run: same config and seed, same results, bit for bit."""
 
-    algorithm: Literal["ga", "rs"] = Field(
-        "ga",
-        description="'ga': the Deep GA of Such et al. (truncation selection, one elite); 'rs': "
-        "random search, N fresh genomes every generation (the paper's baseline).",
-    )
-    encoding: Literal["direct", "hyper"] = Field(
+    algorithm: Literal[ALGORITHM_NAMES] = Field(  # type: ignore[valid-type]
+        "ga", description=describe_algorithms())
+    encoding: Literal[ENCODINGS] = Field(  # type: ignore[valid-type]
         "direct",
         description="'direct': the genome's parameters are the policy's weights (DNE); 'hyper': "
         "they are a hypernetwork and embeddings that generate them (HNE).",
@@ -249,6 +270,8 @@ class RunConfig(_Strict):
     hyper: HyperConfig = Field(
         default_factory=HyperConfig, description="The hypernetwork, when encoding is 'hyper'."
     )
+    es: ESConfig = Field(
+        default_factory=ESConfig, description="OpenAI-ES, when the algorithm is 'es'.")
     env: EnvConfig = Field(default_factory=EnvConfig, description="The environment.")
     policy: PolicyConfig = Field(default_factory=PolicyConfig, description="The policy network.")
     population_size: int = Field(
@@ -284,6 +307,13 @@ class RunConfig(_Strict):
         0, ge=0, le=100_000,
         description="Episodes the final elite is tested on after the run (0: no test); "
         "reported apart from the training curve and not counted in the budget.",
+    )
+    test_chunk_episodes: int | None = Field(
+        DEFAULT_TEST_CHUNK_EPISODES, ge=1, le=100_000,
+        description="Test episodes per job, so that the final test fans out across workers "
+        "like the other phases (the Frostbite preset's 200 episodes: 8 jobs). None: all in "
+        "one job, what a run made before this field existed did. Changes speed only, never "
+        "results.",
     )
     max_generations: int = Field(
         100, ge=1, le=MAX_GENERATIONS, description="Stop after this many generations."
@@ -321,7 +351,10 @@ class RunConfig(_Strict):
         "a wide dense layer (the Nature-DQN's 3136x512) is one matrix-vector product per "
         "policy on weights stored output-major, 1.5x faster than 'legacy'. 'legacy': every "
         "dense layer through one batched matrix product, the only profile before this field "
-        "existed; it rounds differently, so a run's returns belong to its profile.",
+        "existed; it rounds differently, so a run's returns belong to its profile. 'bf16': "
+        "opt-in, the forward in bfloat16 on AMX (Intel Xeon 4th generation or later), ~1.5x "
+        "faster on the Nature-DQN; it runs only on workers started with `hne worker "
+        "--numerics bf16` on such a CPU, and its returns belong to CPUs with AMX.",
     )
 
     @model_validator(mode="after")
@@ -330,6 +363,11 @@ class RunConfig(_Strict):
             raise ValueError("truncation: must not exceed population_size")
         if (self.elite_candidates or 0) > self.population_size:
             raise ValueError("elite_candidates: must not exceed population_size")
+        if ALGORITHMS[self.algorithm].mirrored and self.population_size % 2:
+            raise ValueError(f"population_size: {self.algorithm} samples mirrored pairs, so "
+                             "it must be even")
+        if self.numerics == "bf16" and self.device != "cpu":
+            raise ValueError("numerics: 'bf16' is the CPU profile for AMX; on a GPU use 'fp32'")
         spec = get_spec(self.env.id)
         kind = self.policy.kind
         if kind == "nature_cnn" and not spec.is_atari:
@@ -340,10 +378,12 @@ class RunConfig(_Strict):
 
     @property
     def validation_split(self) -> tuple[int, int]:
-        """(C, E): as set, or by the rule of ``auto_validation`` for what is unset."""
+        """(C, E): as set, or by the rule of ``auto_validation`` for what is unset. An
+        algorithm that validates its mean (ES) has one candidate, whatever C says."""
+        candidates = 1 if ALGORITHMS[self.algorithm].validates_mean else self.elite_candidates
         auto_c, auto_e = auto_validation(self.population_size, self.episodes_per_individual,
-                                         self.elite_candidates, length_ratio(self.env.id))
-        return (self.elite_candidates or auto_c, self.validation_episodes or auto_e)
+                                         candidates, length_ratio(self.env.id))
+        return (candidates or auto_c, self.validation_episodes or auto_e)
 
     def resolved(self) -> RunConfig:
         """The config a new run stores: C and E given their values, the env's backend, and an
@@ -358,8 +398,14 @@ class RunConfig(_Strict):
                                        "env": env})
 
     def chunk_size_for(self, phase: str) -> int:
-        """Genomes per evaluation job in this phase (validation and test: the candidates)."""
-        return self.chunk_size if phase == "evaluate" else self.validation_chunk_size
+        """Rows (genomes with their seeds) per evaluation job in this phase; the test's rows
+        are the elite's episodes cut into ``test_chunk_episodes`` (``population.test_task``),
+        one a job."""
+        if phase == "evaluate":
+            return self.chunk_size
+        if phase == "test" and self.test_chunk_episodes is not None:
+            return 1
+        return self.validation_chunk_size
 
     @property
     def policy_kind(self) -> Literal["mlp", "nature_cnn"]:

@@ -3,17 +3,20 @@
 ``params(init) = init_std * N(0, I)[init_seed]`` and each mutation adds
 ``sigma * N(0, I)[seed]`` to its target slice, in order. The noise is multiplied and added as
 two separately rounded float32 operations, so no fused multiply-add can make two machines or
-two code paths disagree. A cached parent makes a child cost one ``randn`` and one add.
+two code paths disagree. A cached parent makes a child cost one ``randn`` and one add. A genome
+with a dense ``base`` (an ES perturbation) starts from that stored vector instead of its init.
 """
 
 from __future__ import annotations
 
 from collections import OrderedDict
+from collections.abc import Hashable
 
 import torch
 
+from .checkpoints import Checkpoints
 from .encoding import Encoding
-from .exceptions import IncompatibleGenomeError
+from .exceptions import IncompatibleGenomeError, MissingCheckpointError
 from .genome import Genome
 
 DEFAULT_CACHE_BYTES = 512 * 1024 * 1024
@@ -21,16 +24,17 @@ SCALE_CACHE_ENTRIES = 4096
 
 
 class ParameterCache:
-    """Least-recently-used map Genome → vector, bounded by the bytes its tensors hold."""
+    """Least-recently-used map Genome → vector, bounded by the bytes its tensors hold (also
+    digest → vector, for checkpoints: any hashable key)."""
 
     def __init__(self, max_bytes: int = DEFAULT_CACHE_BYTES) -> None:
         self.max_bytes = max_bytes
-        self._items: OrderedDict[Genome, torch.Tensor] = OrderedDict()
+        self._items: OrderedDict[Hashable, torch.Tensor] = OrderedDict()
         self.bytes = 0
         self.hits = 0
         self.misses = 0
 
-    def get(self, genome: Genome) -> torch.Tensor | None:
+    def get(self, genome: Hashable) -> torch.Tensor | None:
         vector = self._items.get(genome)
         if vector is None:
             self.misses += 1
@@ -39,7 +43,7 @@ class ParameterCache:
         self.hits += 1
         return vector
 
-    def put(self, genome: Genome, vector: torch.Tensor) -> None:
+    def put(self, genome: Hashable, vector: torch.Tensor) -> None:
         size = vector.numel() * vector.element_size()
         if size > self.max_bytes or genome in self._items:
             return
@@ -52,16 +56,18 @@ class ParameterCache:
     def __len__(self) -> int:
         return len(self._items)
 
-    def __contains__(self, genome: Genome) -> bool:
+    def __contains__(self, genome: Hashable) -> bool:
         return genome in self._items
 
 
 class Decoder:
     """Rebuilds genome vectors for one encoding; reuses the longest cached ancestor."""
 
-    def __init__(self, encoding: Encoding, cache: ParameterCache | None = None) -> None:
+    def __init__(self, encoding: Encoding, cache: ParameterCache | None = None,
+                 checkpoints: Checkpoints | None = None) -> None:
         self.encoding = encoding
         self.cache = cache
+        self.checkpoints = checkpoints  # where a genome's dense base is read from
         self._generator = torch.Generator(device="cpu")
         self._targets = encoding.targets
         self._scales: OrderedDict[int, torch.Tensor] = OrderedDict()
@@ -78,12 +84,25 @@ class Decoder:
             pending.append(node)
             node = node.parent
         if vector is None:
-            vector = self.encoding.init_vector(self._generator.manual_seed(genome.init_seed))
-            pending.pop()  # the mutation-free root is what init_vector built
+            vector = self._root(genome)
+            pending.pop()  # the mutation-free root is what _root built
         for node in reversed(pending):
             vector = self._apply(vector, node.mutations[-1])
         if self.cache is not None:
             self.cache.put(genome, vector)
+        return vector
+
+    def _root(self, genome: Genome) -> torch.Tensor:
+        if genome.base is None:
+            return self.encoding.init_vector(self._generator.manual_seed(genome.init_seed))
+        if self.checkpoints is None:
+            raise MissingCheckpointError(
+                f"genome starts from checkpoint {genome.base}, and no store was given")
+        vector = self.checkpoints.get(genome.base)
+        if vector.numel() != self.encoding.genome_size:
+            raise IncompatibleGenomeError(
+                f"checkpoint {genome.base} holds {vector.numel()} numbers; the "
+                f"{self.encoding.name} encoding's genome has {self.encoding.genome_size}")
         return vector
 
     def _apply(self, vector: torch.Tensor, mutation) -> torch.Tensor:

@@ -1,18 +1,25 @@
 """The elite document: a genome with the config that gives it meaning, and its recorded scores.
 
 A few hundred bytes that rebuild and replay the policy anywhere: ``hne replay elite.json``.
+An ES elite starts from a dense mean, so its document also carries that vector (base64 of its
+float32 bytes, under its digest): still one complete file that replays in a fresh process.
 """
 
 from __future__ import annotations
 
+import base64
+import binascii
 import json
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
 from .config import RunConfig, upgrade_stored
 from .exceptions import GenomeFormatError
 from .genome import Genome
+
+if TYPE_CHECKING:  # the API reads these documents without torch
+    from .checkpoints import MemoryCheckpoints
 
 ELITE_FORMAT = "hne-elite"
 ELITE_FORMAT_VERSION = 1
@@ -30,6 +37,10 @@ class EliteDocument(BaseModel):
     version: int = ELITE_FORMAT_VERSION
     config: RunConfig
     genome: dict[str, Any] = Field(description="The seed-list genome document.")
+    checkpoints: dict[str, str] = Field(
+        default_factory=dict, exclude_if=lambda value: not value,
+        description="The dense vector the genome starts from (an ES mean), base64 of its "
+        "float32 little-endian bytes, under its digest; absent for a seed list.")
     generation: int
     validation: RecordedEpisodes
     test: RecordedEpisodes | None = None
@@ -53,6 +64,25 @@ class EliteDocument(BaseModel):
     def genome_object(self) -> Genome:
         return Genome.from_dict(self.genome)
 
+    def checkpoint_store(self) -> MemoryCheckpoints:
+        """What the genome decodes from; each vector is checked against its digest."""
+        from .checkpoints import MemoryCheckpoints
+
+        base = self.genome_object().base
+        if base is not None and base not in self.checkpoints:
+            raise GenomeFormatError(f"elite.checkpoints: the genome starts from {base}, which "
+                                    "the document does not carry")
+        try:
+            blobs = {k: base64.b64decode(v, validate=True) for k, v in self.checkpoints.items()}
+        except binascii.Error:
+            raise GenomeFormatError("elite.checkpoints: not base64") from None
+        return MemoryCheckpoints(blobs)
+
+
+def embed(blobs: dict[str, bytes]) -> dict[str, str]:
+    """Checkpoint bytes as an elite document carries them."""
+    return {digest: base64.b64encode(data).decode("ascii") for digest, data in blobs.items()}
+
 
 def load_elite(text: str | bytes) -> EliteDocument:
     """Parse and check an elite document, with errors that name the bad field."""
@@ -71,4 +101,7 @@ def load_elite(text: str | bytes) -> EliteDocument:
         where = ".".join(str(p) for p in first["loc"])
         raise GenomeFormatError(f"elite.{where}: {first['msg']}") from None
     document.genome_object()  # raises GenomeFormatError naming the field
+    if document.genome_object().base is not None and \
+            document.genome_object().base not in document.checkpoints:
+        raise GenomeFormatError("elite.checkpoints: the genome's base vector is missing")
     return document

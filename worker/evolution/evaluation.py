@@ -21,6 +21,7 @@ import numpy as np
 import torch
 
 from . import weight_stats
+from .checkpoints import Checkpoints
 from .config import RunConfig
 from .decoding import DEFAULT_CACHE_BYTES, Decoder, ParameterCache
 from .encoding import build_encoding
@@ -90,11 +91,13 @@ class Evaluator:
     """Evaluates genomes of one run configuration; keeps its envs and decode cache warm."""
 
     def __init__(self, config: RunConfig, cache_bytes: int = DEFAULT_CACHE_BYTES,
-                 vectorised_env: bool = True, lanes: int = 2) -> None:
+                 vectorised_env: bool = True, lanes: int = 2,
+                 checkpoints: Checkpoints | None = None) -> None:
         self.config = config
         self.spec = get_spec(config.env.id)
         self.encoding = build_encoding(config)
-        self.decoder = Decoder(self.encoding, ParameterCache(cache_bytes) if cache_bytes else None)
+        self.decoder = Decoder(self.encoding, ParameterCache(cache_bytes) if cache_bytes else None,
+                               checkpoints)
         self.device = resolve_device(config.device)
         self._vectorised = vectorised_env
         self._lanes = lanes  # for pools that emulate in threads of their own (ALE): 1 or 2

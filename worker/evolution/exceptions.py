@@ -39,5 +39,13 @@ class DeviceUnavailableError(EvolutionError, RuntimeError):
     """The configured device (e.g. CUDA) is not present on this machine."""
 
 
+class NumericsUnavailableError(EvolutionError, RuntimeError):
+    """The configured numerics profile (``bf16``) cannot run in this process or on this CPU."""
+
+
 class EvaluationInterrupted(EvolutionError, RuntimeError):
     """The caller's ``should_stop`` said stop (a cancelled run): the chunk's work is dropped."""
+
+
+class MissingCheckpointError(EvolutionError, LookupError):
+    """A genome starts from a dense vector (an ES mean) that the checkpoint store lacks."""

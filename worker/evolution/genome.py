@@ -1,7 +1,13 @@
 """Genomes as seed lists (Such et al. 2017): a few hundred bytes rebuild a million weights.
 
 A genome is ``[init_seed, (seed, sigma, target), ...]``: the seed that initialised its first
-ancestor and one entry per mutation. Each entry keeps its own sigma and target, so a genome stays
+ancestor and one entry per mutation. An evolution strategy's genome starts instead from a dense
+``base`` (the content digest of a stored mean vector, ``checkpoints.py``) and adds one
+perturbation per part of the genome; its ``init_seed`` still names the lineage, whose derived
+factors (HNE's layer scales) come from it. A document without ``base`` is a seed list, as
+before; a mirrored perturbation has a negative sigma (``-sigma * N(0, I)`` of the same seed).
+
+Each entry keeps its own sigma and target, so a genome stays
 decodable after the run's hyperparameters change, and an HNE genome says which part (H or z) each
 mutation touched. Genomes are immutable and hashable; the hash is the decode cache's key.
 """
@@ -9,6 +15,8 @@ mutation touched. Genomes are immutable and hashable; the hash is the decode cac
 from __future__ import annotations
 
 import json
+import math
+import re
 from dataclasses import dataclass
 from typing import Any
 
@@ -18,6 +26,7 @@ GENOME_FORMAT = "hne-genome"
 GENOME_FORMAT_VERSION = 1
 # Which noise generator the seeds feed; part of the format so that a change can never go unseen.
 NOISE_GENERATOR = "torch-cpu-randn-float32"
+DIGEST = re.compile(r"sha256:[0-9a-f]{64}")
 
 
 @dataclass(frozen=True, slots=True)
@@ -36,29 +45,34 @@ class Mutation:
 class Genome:
     init_seed: int
     mutations: tuple[Mutation, ...] = ()
+    base: str | None = None  # a dense starting vector's digest ("sha256:..."), or None
 
     def mutate(self, seed: int, sigma: float, target: str) -> Genome:
         """The child: this genome with one more mutation appended."""
-        return Genome(self.init_seed, (*self.mutations, Mutation(seed, float(sigma), target)))
+        return Genome(self.init_seed, (*self.mutations, Mutation(seed, float(sigma), target)),
+                      self.base)
 
     @property
     def parent(self) -> Genome | None:
         """The genome without its last mutation (None for a fresh one)."""
         if not self.mutations:
             return None
-        return Genome(self.init_seed, self.mutations[:-1])
+        return Genome(self.init_seed, self.mutations[:-1], self.base)
 
     def __len__(self) -> int:
         return len(self.mutations)
 
     def to_dict(self) -> dict[str, Any]:
-        return {
+        document = {
             "format": GENOME_FORMAT,
             "version": GENOME_FORMAT_VERSION,
             "noise": NOISE_GENERATOR,
             "init_seed": self.init_seed,
             "mutations": [m.to_list() for m in self.mutations],
         }
+        if self.base is not None:  # absent: a seed list (every document before ES)
+            document["base"] = self.base
+        return document
 
     def to_json(self) -> str:
         return json.dumps(self.to_dict(), separators=(",", ":"))
@@ -90,12 +104,17 @@ class Genome:
             seed, sigma, target = entry
             if not _is_seed(seed):
                 raise GenomeFormatError(f"genome.mutations[{i}].seed: must be an integer >= 0")
-            if isinstance(sigma, bool) or not isinstance(sigma, int | float) or not sigma > 0:
-                raise GenomeFormatError(f"genome.mutations[{i}].sigma: must be a number > 0")
+            if isinstance(sigma, bool) or not isinstance(sigma, int | float) or sigma == 0 \
+                    or not math.isfinite(sigma):
+                raise GenomeFormatError(
+                    f"genome.mutations[{i}].sigma: must be a finite number other than 0")
             if not isinstance(target, str) or not target:
                 raise GenomeFormatError(f"genome.mutations[{i}].target: must be a non-empty str")
             mutations.append(Mutation(seed, float(sigma), target))
-        return cls(init_seed, tuple(mutations))
+        base = data.get("base")
+        if base is not None and not (isinstance(base, str) and DIGEST.fullmatch(base)):
+            raise GenomeFormatError("genome.base: must be 'sha256:' and 64 hex digits")
+        return cls(init_seed, tuple(mutations), base)
 
     @classmethod
     def from_json(cls, text: str | bytes) -> Genome:

@@ -4,11 +4,13 @@ from __future__ import annotations
 
 from collections.abc import Callable, Iterator
 
+from .ask_tell import AlgorithmState, EvaluationTask
+from .checkpoints import Checkpoints, MemoryCheckpoints
 from .config import RunConfig
 from .evaluation import EvaluationProgress, EvaluationResult, Evaluator
-from .ga import DeepGA, EvaluationTask, GAState
 from .genome import Genome
 from .init_diagnostics import initial_policies
+from .registry import build_algorithm
 from .reports import GenerationReport, InitialPolicies, TestReport
 
 
@@ -27,23 +29,33 @@ def evaluate_task(evaluator: Evaluator, task: EvaluationTask, chunk_size: int,
     return EvaluationResult.concat(parts)
 
 
-def initial_state(evaluator: Evaluator, config: RunConfig) -> tuple[GAState, InitialPolicies]:
+def initial_state(evaluator: Evaluator, config: RunConfig,
+                  checkpoints: Checkpoints | None = None
+                  ) -> tuple[AlgorithmState, InitialPolicies]:
     """A run's generation-0 state and the probe of its policies, stored together by the
     queue's ``start_run``, ``hne evolve`` and the tests' factories. Probed before generation 0
     plays: on Atari a run shows what its policies do with their inputs minutes before its
     first generation is stored."""
-    state = DeepGA(config).init()
-    return state, initial_policies(evaluator, state.population, config.seed)
+    checkpoints = checkpoints if checkpoints is not None else MemoryCheckpoints()
+    evaluator.decoder.checkpoints = checkpoints
+    algorithm = build_algorithm(config, evaluator.encoding, checkpoints)
+    state = algorithm.init()
+    first = algorithm.ask(state)  # generation 0's population
+    return state, initial_policies(evaluator, first.genomes, config.seed)
 
 
-def run(config: RunConfig, evaluator: Evaluator | None = None, state: GAState | None = None,
-        on_state: Callable[[GAState], None] | None = None,
-        on_progress: Callable[[EvaluationTask, EvaluationProgress], None] | None = None
-        ) -> Iterator[GenerationReport | TestReport]:
+def run(config: RunConfig, evaluator: Evaluator | None = None,
+        state: AlgorithmState | None = None,
+        on_state: Callable[[AlgorithmState], None] | None = None,
+        on_progress: Callable[[EvaluationTask, EvaluationProgress], None] | None = None,
+        checkpoints: Checkpoints | None = None) -> Iterator[GenerationReport | TestReport]:
     """Evolve to the end (or from a saved ``state``), yielding each report as it is made;
-    ``on_progress`` hears how far each phase is while it plays."""
-    algorithm = DeepGA(config)
+    ``on_progress`` hears how far each phase is while it plays. ``checkpoints`` keeps an ES
+    run's dense vectors (in memory unless given)."""
     evaluator = evaluator or Evaluator(config)
+    checkpoints = checkpoints if checkpoints is not None else MemoryCheckpoints()
+    evaluator.decoder.checkpoints = checkpoints
+    algorithm = build_algorithm(config, evaluator.encoding, checkpoints)
     state = state or algorithm.init()
     while not state.done:
         task = algorithm.ask(state)

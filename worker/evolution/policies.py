@@ -16,9 +16,19 @@ change, both measured on the Nature-DQN with 16 policies and 1 thread:
 - A wide dense layer is stored output-major and computed as one matrix-vector product per row:
   streaming each policy's contiguous rows once beats the batched product on a layer that is all
   memory traffic (3136x512: 4.9 ms against 7.7 ms), and the loop costs nothing there.
+
+``bf16`` (opt-in) is ``fp32``'s layout and blocks with weights, activations and products in
+bfloat16, which oneDNN runs on AMX's tile units: on a 2-core Xeon with AMX (16 policies, one
+thread) the convolutions took 4.2 ms against 9.5 and the dense layer 5.8 against 9.3, the whole
+forward 12.7 ms against 21.3 ms under the pinned fp32 profile. Rows stay bit-stable (the same
+blocks, one product per row). The last layer's outputs are returned as float32, so argmax and
+the continuous head read them as under ``fp32``. It is refused where oneDNN has no AMX kernels
+(``require_bf16``): emulated, bfloat16 was 1.1-2.2x *slower* than float32 on an AMD EPYC.
 """
 
 from __future__ import annotations
+
+import os
 
 import numpy as np
 import torch
@@ -26,6 +36,7 @@ import torch.nn.functional as F
 
 from .architecture import PolicyArchitecture, build_architecture
 from .config import Numerics
+from .exceptions import NumericsUnavailableError
 
 # Under ``fp32``, dense layers of at least this many weights are one matrix-vector product per
 # row: below it the per-call overhead of a loop over rows outweighs what the layout saves.
@@ -33,6 +44,20 @@ ROW_MAJOR_MIN_WEIGHTS = 1 << 18
 CONV_BLOCK = 8  # rows per convolution under ``fp32``: 2: 7.7 ms, 4: 6.3, 8: 5.6, 16: 5.2
 
 __all__ = ["PolicyArchitecture", "PolicyBatch", "build_architecture", "init_std_vector"]
+
+
+def require_bf16() -> None:
+    """Refuse ``numerics: bf16`` in a process whose oneDNN cannot use AMX."""
+    if not torch.cpu._is_amx_tile_supported():
+        reason = "this CPU has no AMX (Intel Xeon of the 4th generation or later has)"
+    elif not torch.ops.mkldnn._is_mkldnn_bf16_supported():
+        isa = os.environ.get("ONEDNN_MAX_CPU_ISA", "native")
+        reason = (f"this process caps oneDNN at ONEDNN_MAX_CPU_ISA={isa}, the portable "
+                  "profile; start it with HNE_NUMERICS=bf16 (`hne worker --numerics bf16`; "
+                  "`hne evolve` and `hne replay` do it themselves)")
+    else:
+        return
+    raise NumericsUnavailableError(f"numerics: 'bf16' needs oneDNN's AMX kernels, but {reason}")
 
 
 def init_std_vector(arch: PolicyArchitecture) -> torch.Tensor:
@@ -51,14 +76,18 @@ class PolicyBatch:
         self.arch = arch
         self.device = device
         self._offsets = arch.offsets()
+        if numerics == "bf16":
+            require_bf16()
+        self.dtype = torch.bfloat16 if numerics == "bf16" else torch.float32
         # Layers stored output-major, (out, in) per row, and computed row by row.
-        self.blocked = numerics == "fp32"
-        self.row_major = [numerics == "fp32" and layer.kind == "dense"
+        self.blocked = numerics != "legacy"
+        self.row_major = [self.blocked and layer.kind == "dense"
                           and layer.weight_size >= ROW_MAJOR_MIN_WEIGHTS for layer in arch.layers]
         self.weights = [torch.zeros((capacity, *(layer.weight_shape[::-1] if by_row
-                                                 else layer.weight_shape)), device=device)
+                                                 else layer.weight_shape)),
+                                    dtype=self.dtype, device=device)
                         for layer, by_row in zip(arch.layers, self.row_major, strict=True)]
-        self.biases = [torch.zeros((capacity, layer.n_out), device=device)
+        self.biases = [torch.zeros((capacity, layer.n_out), dtype=self.dtype, device=device)
                        for layer in arch.layers]
 
     @property
@@ -93,6 +122,7 @@ class PolicyBatch:
         layers do, e.g. bench/hne_initial_policies.py)."""
         x = torch.from_numpy(np.ascontiguousarray(observations)).to(self.device)
         x = x.float() / 255.0 if x.dtype == torch.uint8 else x.float()
+        x = x.to(self.dtype)
         k = x.shape[0]
         n_layers = len(self.arch.layers)
         for i, (layer, w, b, by_row) in enumerate(zip(self.arch.layers, self.weights,
@@ -103,13 +133,15 @@ class PolicyBatch:
                 x = _conv(x, w, b, layer.stride)
             elif by_row:
                 x = _dense_by_row(x.reshape(k, -1), w, b)
+            elif self.blocked and k == 1:
+                x = _dense_alone(x.reshape(1, -1), w[:1], b[:1])
             else:
                 x = _dense(x.reshape(k, -1), w, b)
             if pre_activations is not None:
-                pre_activations.append(x)
+                pre_activations.append(x.float())
             if i < n_layers - 1:
                 x = torch.tanh(x) if self.arch.activation == "tanh" else torch.relu(x)
-        return x
+        return x.float()
 
     def _head(self, out: torch.Tensor) -> np.ndarray:
         if self.arch.discrete:
@@ -160,6 +192,17 @@ def _dense(x: torch.Tensor, w: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
         return y
     return torch.baddbmm(b.unsqueeze(1), x.unsqueeze(1), w).squeeze(1)
 
+
+
+def _dense_alone(x: torch.Tensor, w: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
+    """``_dense`` of one row, computed beside a zero row: on an Intel Xeon (MKL_CBWR=AVX2) a
+    batched product of *one* matrix runs another MKL kernel than a batch of two or more, and
+    rounds differently for every layer of 256 inputs or more tried (512x18, 256x256, 3136x512);
+    an AMD EPYC gave the same bits either way. So under ``fp32`` the last live episode of a
+    lane would have played by other bits than the same policy beside others."""
+    pair = _dense(torch.cat([x, x.new_zeros(x.shape)]), torch.cat([w, w.new_zeros(w.shape)]),
+                  torch.cat([b, b.new_zeros(b.shape)]))
+    return pair[:1]
 
 
 def _dense_by_row(x: torch.Tensor, w: torch.Tensor, b: torch.Tensor) -> torch.Tensor:

@@ -14,6 +14,9 @@ PAPER_TRUNCATION = 10
 PAPER_TRIALS = 1
 PAPER_Z_MUTATION_PROB = 0.5
 SUCH_MAX_EPISODE_FRAMES = 20_000
+# Uber's ES on Atari (deep-neuroevolution/es_distributed configurations): 5,000 perturbations.
+UBER_ES_SIGMA = 0.02
+UBER_ES_LEARNING_RATE = 0.01
 
 
 @dataclass(frozen=True)
@@ -58,6 +61,21 @@ def _frostbite(algorithm: str, encoding: str = "direct", hyper: dict | None = No
     })
 
 
+def _es(env_id: str, population: int, sigma: float, learning_rate: float,
+        encoding: str = "direct", **fields) -> RunConfig:
+    """OpenAI-ES (algorithm 'es') with L2 0.005 and Adam's usual betas."""
+    return RunConfig.model_validate({
+        "algorithm": "es", "encoding": encoding, "env": {"id": env_id},
+        "population_size": population,
+        "es": {"sigma": sigma, "learning_rate": learning_rate}, **fields})
+
+
+def _frostbite_es(encoding: str) -> RunConfig:
+    config = _frostbite("es", encoding)
+    return config.model_copy(update={"es": config.es.model_copy(update={
+        "sigma": UBER_ES_SIGMA, "learning_rate": UBER_ES_LEARNING_RATE})})
+
+
 PRESETS: dict[str, Preset] = {
     p.name: p
     for p in (
@@ -91,6 +109,37 @@ PRESETS: dict[str, Preset] = {
                RunConfig.model_validate({"env": {"id": "CartPole-v1"}, "encoding": "hyper",
                                          "population_size": 64, "truncation": 10,
                                          "sigma": 0.05, "max_generations": 50})),
+        Preset("cartpole-es", "OpenAI-ES on CartPole-v1: 20 mirrored pairs, sigma 0.1, Adam "
+               "0.05; solves it (475+) within 50 generations on 5 of 5 seeds (tested).",
+               _es("CartPole-v1", 40, 0.1, 0.05, max_generations=50, validation_episodes=5)),
+        Preset("cartpole-es-hne", "Hyper-ES on CartPole-v1: cartpole-es with the noise over the "
+               "hypernetwork genome.",
+               _es("CartPole-v1", 40, 0.1, 0.05, "hyper", max_generations=50,
+                   validation_episodes=5)),
+        Preset("lunarlander-es", "OpenAI-ES on LunarLander-v3 with lunarlander-ga's network, "
+               "population and frame budget (8-64-64-4 MLP, N = 256, 2 episodes each).",
+               _es("LunarLander-v3", 256, 0.05, 0.05, episodes_per_individual=2,
+                   max_generations=200, chunk_size=128)),
+        Preset("lunarlander-es-hne", "Hyper-ES on LunarLander-v3: lunarlander-es with the noise "
+               "over the hypernetwork genome.",
+               _es("LunarLander-v3", 256, 0.05, 0.05, "hyper", episodes_per_individual=2,
+                   max_generations=200, chunk_size=128)),
+        Preset("bipedalwalker-es", "OpenAI-ES on BipedalWalker-v3 with two hidden layers of 256 "
+               "(72,708 weights), large enough for a hypernetwork to compress.",
+               _es("BipedalWalker-v3", 256, 0.02, 0.01, policy={"hidden_sizes": [256, 256]},
+                   max_generations=300, chunk_size=64)),
+        Preset("bipedalwalker-es-hne", "Hyper-ES on BipedalWalker-v3: bipedalwalker-es with the "
+               "noise over the hypernetwork genome.",
+               _es("BipedalWalker-v3", 256, 0.02, 0.01, "hyper",
+                   policy={"hidden_sizes": [256, 256]}, max_generations=300, chunk_size=64)),
+        Preset("frostbite-es", "OpenAI-ES on deterministic Frostbite with Uber's ES Atari "
+               "settings (sigma 0.02, Adam 0.01, L2 0.005) scaled down from N = 5,000 to the GA "
+               "presets' N = 1,000 (so a generation costs what theirs does) and their budget, "
+               "1B frames; E = 30 episodes validate the mean each generation.",
+               _frostbite_es("direct")),
+        Preset("frostbite-es-hne", "Hyper-ES on deterministic Frostbite: frostbite-es with the "
+               "noise over the default hypernetwork's genome (6.4x fewer dimensions).",
+               _frostbite_es("hyper")),
     )
 }
 

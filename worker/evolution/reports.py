@@ -90,6 +90,10 @@ class GenerationReport(BaseModel):
     direct_init_stats: list[TensorStats] = Field(
         default_factory=list,
         description="Generation 0 only: the direct encoding's init distribution of each layer.")
+    algorithm_stats: dict[str, float] = Field(
+        default_factory=dict,
+        description="What the algorithm reports of its own update (OpenAI-ES: grad_norm, "
+        "update_ratio, mean_norm); empty for the Deep GA and random search.")
 
 
 class TestReport(BaseModel):

@@ -20,6 +20,8 @@ PURPOSE_VALIDATION_EPISODE = "validation-episode"
 PURPOSE_TEST_EPISODE = "test-episode"
 PURPOSE_HYPER_TARGET = "hyper-target"
 PURPOSE_DIAGNOSTICS = "diagnostics"  # the observations generation 0 is probed on
+PURPOSE_ES_NOISE = "es-noise"  # a mirrored pair's perturbation, per part of the genome
+PURPOSE_ES_EPISODE = "es-episode"  # the episodes both members of a pair are scored on
 
 
 def derive_seed(run_seed: int, purpose: str, *coordinates: int, bits: int = SEED_BITS) -> int:

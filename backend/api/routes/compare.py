@@ -1,5 +1,7 @@
 """Compare runs or groups: curves on a common frames grid with 95% bootstrap bands, and the
-final scores with a significance test and effect size between every pair of groups."""
+final scores with a significance test and effect size between every pair of groups. A run that
+repeats another of its group (the same config and seed: a clone) is left out and named in
+``repeats``: it is the same sample again, not an independent one."""
 
 from __future__ import annotations
 
@@ -22,7 +24,10 @@ MAX_RUNS = 500
 def compare(body: CompareRequest, session: SessionDep) -> dict[str, Any]:
     if not body.runs and not body.groups:
         raise InvalidRequestError("runs: give run ids or groups to compare", field="runs")
-    members = crud.compared_runs(session, body.runs, body.groups)
+    chosen = crud.compared_runs(session, body.runs, body.groups)
+    if body.by == "method":
+        chosen = crud.by_method(chosen)
+    members, repeats = crud.without_repeats(chosen)
     if sum(len(v) for v in members.values()) > MAX_RUNS:
         raise InvalidRequestError(f"runs: at most {MAX_RUNS} runs at once", field="runs")
     curves: dict[str, list[tuple[np.ndarray, np.ndarray]]] = {}
@@ -44,11 +49,14 @@ def compare(body: CompareRequest, session: SessionDep) -> dict[str, Any]:
     except comparison.ComparisonError as exc:
         result["curves_note"] = str(exc)
     try:
-        if len(finals) >= 2 and all(len(v) >= 2 for v in finals.values()):
-            result["final_scores"] = comparison.final_score_table(finals, test=body.test)
+        result["final_scores"] = comparison.final_score_table(finals, test=body.test)
     except comparison.ComparisonError as exc:
         raise NotReadyError(str(exc), field="runs") from None
     if result["curves"] is None and result["final_scores"] is None:
         raise NotReadyError(result["curves_note"], field="runs")
     result["groups"] = {name: [r.id for r in runs] for name, runs in members.items()}
+    result["repeats"] = repeats
+    result["repeats_note"] = "; ".join(
+        f"run {r['run']} repeats run {r['repeats']} (the same config and seed) and is "
+        f"counted once in {r['group']}" for r in repeats) or None
     return result

@@ -48,7 +48,8 @@ def elite_weights(run_id: RunId, generation: GenerationIndex, session: SessionDe
 
     document = crud.elite_document(session, run_id, generation)
     encoding = build_encoding(document.config)
-    params = Decoder(encoding).policy_params([document.genome_object()])[0]
+    decoder = Decoder(encoding, checkpoints=document.checkpoint_store())
+    params = decoder.policy_params([document.genome_object()])[0]
     arch = encoding.architecture
     body = save(sequential_tensors(arch, params),
                 metadata={"run_id": str(run_id), "generation": str(generation),

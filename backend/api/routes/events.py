@@ -111,9 +111,11 @@ async def run_list_events(request: Request,
     feed: ChangeFeed = request.app.state.feed
     factory = request.app.state.sessions
 
-    def count() -> int:
+    def snapshot() -> tuple[int, int]:
+        """How many runs there are and the sequence they are counted at, in one read: the
+        feed may not yet have heard of a commit the count includes (a publish in flight)."""
         with factory() as session:
-            return changes.run_count(session)
+            return changes.run_count(session), changes.current_seq(session)
 
     def stored_after(after: int) -> Batch:
         with factory() as session:
@@ -124,9 +126,9 @@ async def run_list_events(request: Request,
     async def stream() -> AsyncIterator[str]:
         try:
             if last_event_id is None:
-                cursor = feed.seq
-                yield sse("ready", {"runs": await run_in_threadpool(count), "seq": cursor},
-                          cursor)
+                runs, stored = await run_in_threadpool(snapshot)
+                cursor = max(feed.seq, stored)
+                yield sse("ready", {"runs": runs, "seq": cursor}, cursor)
             else:
                 cursor = max(last_event_id, 0)
             while True:

@@ -11,12 +11,14 @@ from sqlalchemy import text
 from worker.evolution.config import RunConfig
 from worker.evolution.environments import ENVIRONMENTS
 from worker.evolution.presets import PRESETS
+from worker.evolution.registry import ALGORITHMS, ENCODINGS
 
 from ... import crud, queue, stalls
 from ...deps import ReadAccess, SessionDep, SettingsDep
 from ...schemas import (
     CURVE_FIELDS,
     GENERATION_FIELDS,
+    AlgorithmPublic,
     ContractsPublic,
     EnvironmentPublic,
     HealthPublic,
@@ -87,7 +89,11 @@ def contracts() -> ContractsPublic:
         replay_statuses=list(ReplayStatus),
         replay_finished=[s for s in ReplayStatus if s in REPLAY_FINISHED],
         sort_keys=list(get_args(RunSortKey)), curve_fields=list(CURVE_FIELDS),
-        generation_fields=list(GENERATION_FIELDS))
+        generation_fields=list(GENERATION_FIELDS),
+        algorithms=[AlgorithmPublic(name=s.name, title=s.title, label=s.label,
+                                    description=s.description, section=s.section,
+                                    unused=list(s.unused)) for s in ALGORITHMS.values()],
+        encodings=list(ENCODINGS))
 
 
 @router.get("/schema/config", dependencies=[ReadAccess])

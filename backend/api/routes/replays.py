@@ -15,7 +15,7 @@ from ... import crud
 from ...deps import MAX_ID, ReadAccess, SessionDep, SettingsDep, WriteAccess
 from ...exceptions import NotFoundError
 from ...models import Replay
-from ...queue import LOCAL_REPLAY_TASK, enqueue_replay, run_in_process
+from ...queue import LOCAL_REPLAY_TASK, admitter, enqueue_replay, run_in_process
 from ...schemas import ReplayCreate, ReplayPublic
 from ...settings import API_PREFIX
 from ..responses import errors
@@ -43,8 +43,9 @@ def _public(replay: Replay) -> ReplayPublic:
              dependencies=[WriteAccess], responses=errors(404, 409))
 def create_replay(body: ReplayCreate, request: Request, session: SessionDep,
                   settings: SettingsDep, background: BackgroundTasks) -> ReplayPublic:
-    replay = crud.create_replay(session, body, settings)
-    if not enqueue_replay(settings, replay.id):  # no queue: the API's thread pool plays it
+    replay = crud.create_replay(session, body, settings, admitter(settings))
+    numerics = replay.document["config"].get("numerics")
+    if not enqueue_replay(settings, replay.id, numerics):  # no queue: the API plays it
         background.add_task(run_in_process, LOCAL_REPLAY_TASK, request.app.state.sessions,
                             replay.id)
     return _public(replay)

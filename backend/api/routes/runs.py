@@ -6,6 +6,8 @@ from typing import Literal
 
 from fastapi import APIRouter, Query, Response, status
 
+from worker.evolution.registry import ALGORITHM_NAMES, ENCODINGS
+
 from ... import crud, queue
 from ...deps import MAX_ID, ReadAccess, RunId, SessionDep, SettingsDep, WriteAccess
 from ...schemas import (
@@ -31,9 +33,9 @@ MAX_PAGE = 500
 @router.post("", response_model=RunCreated, status_code=status.HTTP_201_CREATED,
              dependencies=[WriteAccess])
 def create_run(body: RunCreate, session: SessionDep, settings: SettingsDep) -> RunCreated:
-    runs = crud.create_runs(session, body, settings)
+    runs = crud.create_runs(session, body, settings, queue.admitter(settings))
     for run in runs:
-        queue.enqueue_start(settings, run.id)
+        queue.enqueue_start(settings, run.id, run.config.get("numerics"))
     first = RunPublic.model_validate(runs[0])
     cost = crud.cost_estimate(session, crud.stored_config(runs[0]),
                               queue.live_workers(settings))
@@ -45,7 +47,8 @@ def check_run(body: RunCreate, session: SessionDep, settings: SettingsDep) -> Ru
     """Check a create body without creating anything: the full config, the genome's and the
     policy's sizes, the expected cost (timed by this installation's measured speed and its
     live workers), and the warnings (the form asks as one types)."""
-    return crud.check_run(session, body, settings, queue.live_workers(settings))
+    return crud.check_run(session, body, settings, queue.live_workers(settings),
+                          queue.admitter(settings))
 
 
 @router.get("", response_model=RunList, dependencies=[ReadAccess])
@@ -53,17 +56,19 @@ def list_runs(
     session: SessionDep,
     status: RunStatus | None = None,
     env: str | None = Query(None, max_length=64),
-    algorithm: Literal["ga", "rs"] | None = None,
-    encoding: Literal["direct", "hyper"] | None = None,
+    algorithm: Literal[ALGORITHM_NAMES] | None = None,  # type: ignore[valid-type]
+    encoding: Literal[ENCODINGS] | None = None,  # type: ignore[valid-type]
     group: str | None = Query(None, max_length=200),
     tag: str | None = Query(None, max_length=64),
+    q: str | None = Query(None, max_length=200, description="Runs whose name contains this "
+                          "text, in any case."),
     sort: RunSortKey = "id",
     order: Literal["asc", "desc"] = "desc",
     limit: int = Query(50, ge=1, le=MAX_PAGE),
     offset: int = Query(0, ge=0, le=MAX_ID),
 ) -> RunList:
     items, total = crud.list_runs(session, status=status, env=env, algorithm=algorithm,
-                                  encoding=encoding, group=group, tag=tag, sort=sort,
+                                  encoding=encoding, group=group, tag=tag, q=q, sort=sort,
                                   order=order, limit=limit, offset=offset)
     return RunList(items=[RunPublic.model_validate(r) for r in items], total=total,
                    limit=limit, offset=offset)
@@ -113,13 +118,13 @@ def pause_run(run_id: RunId, session: SessionDep) -> RunPublic:
              responses=errors(409))
 def resume_run(run_id: RunId, session: SessionDep, settings: SettingsDep) -> RunPublic:
     run = crud.resume(session, run_id)
-    queue.enqueue_start(settings, run_id)
+    queue.enqueue_start(settings, run_id, run.config.get("numerics"))
     return RunPublic.model_validate(run)
 
 
 @router.post("/{run_id}/clone", response_model=RunPublic, status_code=status.HTTP_201_CREATED,
              dependencies=[WriteAccess], responses=errors(409))
 def clone_run(run_id: RunId, session: SessionDep, settings: SettingsDep) -> RunPublic:
-    clone = crud.clone_run(session, run_id)
-    queue.enqueue_start(settings, clone.id)
+    clone = crud.clone_run(session, run_id, queue.admitter(settings))
+    queue.enqueue_start(settings, clone.id, clone.config.get("numerics"))
     return RunPublic.model_validate(clone)

@@ -1,17 +1,19 @@
 // Compare: runs or groups, mean ± 95% CI bands against frames (the paper's Fig. 3 comparison),
 // and the final-score table with the backend's significance test and effect size. The URL
-// (#/compare?groups=a,b&runs=1,2&test=welch) is the shareable state.
+// (#/compare?groups=a,b&runs=1,2&test=welch&by=method) is the shareable state; by=method regroups
+// the chosen runs by algorithm x encoding (GA-DNE, GA-HNE, ES-DNE, ES-HNE, RS).
 import { api } from "../api.js";
 import { compareBands } from "../charts.js";
 import { clear, errorBox, fmtNumber, h, plot } from "../dom.js";
 
 const list = (value) => (value || "").split(",").map((s) => s.trim()).filter(Boolean);
 
-function hashOf({ groups, runs, test }) {
+function hashOf({ groups, runs, test, by }) {
   const params = new URLSearchParams();
   if (groups.length) params.set("groups", groups.join(","));
   if (runs.length) params.set("runs", runs.join(","));
   if (test && test !== "welch") params.set("test", test);
+  if (by === "method") params.set("by", by);
   return `#/compare?${params.toString()}`;
 }
 
@@ -19,6 +21,7 @@ export async function comparePage(view, params) {
   const groups = list(params.get("groups"));
   const runs = list(params.get("runs")).map(Number).filter(Number.isInteger);
   const test = params.get("test") === "mannwhitney" ? "mannwhitney" : "welch";
+  const by = params.get("by") === "method" ? "method" : "group";
 
   const recent = await api.listRuns({ limit: 200, sort: "id", order: "desc" });
   const knownGroups = [...new Set(recent.items.map((r) => r.group).filter(Boolean))].sort();
@@ -28,15 +31,20 @@ export async function comparePage(view, params) {
   const testSelect = h("select", { id: "compare-test" },
     [["welch", "Welch t-test (Cohen's d)"], ["mannwhitney", "Mann–Whitney U (rank-biserial)"]]
       .map(([v, t]) => h("option", { value: v, selected: v === test }, t)));
+  const bySelect = h("select", { id: "compare-by" },
+    [["group", "run group"], ["method", "method (algorithm × encoding)"]]
+      .map(([v, t]) => h("option", { value: v, selected: v === by }, t)));
   const pick = h("form", { class: "filters", onsubmit: (e) => {
     e.preventDefault();
     location.hash = hashOf({
       groups: [...pick.querySelectorAll("input[name=group]:checked")].map((i) => i.value),
       runs: list(runsInput.value).map(Number).filter(Number.isInteger), test: testSelect.value,
+      by: bySelect.value,
     });
   } },
   h("div", {}, h("strong", {}, "Groups: "), groupBoxes.length ? groupBoxes : h("span", { class: "muted" }, "no groups yet")),
   h("label", {}, "Runs ", runsInput), " ", h("label", {}, "Test ", testSelect), " ",
+  h("label", {}, "Group by ", bySelect), " ",
   h("button", { type: "submit", id: "compare-button" }, "Compare"));
 
   const chart = h("div", { class: "chart tall", id: "compare-chart" });
@@ -50,7 +58,7 @@ export async function comparePage(view, params) {
   share.append("Shareable link: ", h("a", { href: location.href, id: "share-link" }, location.href));
   let result;
   try {
-    result = await api.compare({ groups, runs, test });
+    result = await api.compare({ groups, runs, test, by });
   } catch (error) {
     chart.replaceChildren(errorBox(error));
     return null;
@@ -66,12 +74,10 @@ export async function comparePage(view, params) {
   const members = h("p", { class: "muted" }, Object.entries(result.groups).map(([name, ids]) =>
     h("span", { class: "member" }, `${name}: `, ids.map((id, i) => [i ? ", " : "", h("a", { href: `#/runs/${id}` }, `#${id}`)]), "  ")));
   clear(tables).append(members);
-  const finals = result.final_scores;
-  if (!finals) {
-    tables.append(h("p", { class: "muted", id: "no-test" },
-      "The significance test needs at least two groups with two runs or more each."));
-    return null;
+  if (result.repeats_note) {  // runs of one config and seed are one sample, not two
+    tables.append(h("p", { class: "warning", id: "repeats" }, `Repeats left out: ${result.repeats_note}.`));
   }
+  const finals = result.final_scores;
   const level = Math.round(finals.ci_level * 100);
   tables.append(
     h("h2", {}, "Final scores"),
@@ -81,7 +87,10 @@ export async function comparePage(view, params) {
       h("tbody", {}, Object.entries(finals.groups).map(([name, g]) => h("tr", {},
         h("td", {}, name), h("td", { class: "num" }, g.n), h("td", { class: "num" }, fmtNumber(g.mean, 2)),
         h("td", { class: "num" }, fmtNumber(g.std, 2)),
-        h("td", { class: "num" }, `[${fmtNumber(g.ci_low, 2)}, ${fmtNumber(g.ci_high, 2)}]`))))),
+        h("td", { class: "num" }, g.ci_low === null ? "–" : `[${fmtNumber(g.ci_low, 2)}, ${fmtNumber(g.ci_high, 2)}]`))))),
+    finals.note ? h("p", { class: "muted", id: "no-test" }, `Some groups are ${finals.note}.`) : "",
+    finals.pairs.length ? "" : h("p", { class: "muted", id: "no-pairs" },
+      "The significance test needs at least two groups with two runs or more each."),
     h("h2", {}, `Pairwise tests (${finals.test === "welch" ? "Welch t-test" : "Mann–Whitney U"})`),
     h("table", { class: "pairs" },
       h("thead", {}, h("tr", {}, ["a", "b", "mean a", "mean b", "statistic", "p-value", "effect size", "note"].map((t) => h("th", {}, t)))),

@@ -1,6 +1,6 @@
 // New run: a preset picker and a form generated from the config schema; the API validates, and
 // its errors are shown beside the fields they name.
-import { api } from "../api.js";
+import { api, contract } from "../api.js";
 import { errorBox, fmtCompression, fmtDuration, fmtFrames, fmtNumber, h } from "../dom.js";
 import { schemaForm, showErrors } from "../form.js";
 
@@ -34,16 +34,29 @@ export async function newRunPage(view, params) {
     presets.map((p) => h("option", { value: p.name }, p.name)));
   const presetHelp = h("small", { class: "help" });
   // The hypernetwork's fields matter only to an HNE run: shown when the encoding is 'hyper'.
-  const hyperFields = form.element.querySelector("fieldset[data-field='config.hyper']");
-  const showHyper = () => {
+  // An algorithm's own section (ES's config.es) shows only when it is chosen, and the fields
+  // it does not use (the GA's truncation, for ES) hide: the registry says which (contract).
+  const row = (path) => form.element.querySelector(`[data-field='${path}']`);
+  const showSections = () => {
+    const hyperFields = row("config.hyper");
     if (hyperFields) hyperFields.hidden = form.fields.get("config.encoding")?.read() !== "hyper";
+    const chosen = form.fields.get("config.algorithm")?.read();
+    for (const algorithm of contract.algorithms) {
+      const section = algorithm.section && row(`config.${algorithm.section}`);
+      if (section) section.hidden = algorithm.name !== chosen;
+    }
+    const unused = new Set(contract.algorithms.find((a) => a.name === chosen)?.unused || []);
+    for (const path of contract.algorithms.flatMap((a) => a.unused)) {
+      const field = form.element.querySelector(`.field[data-field='config.${path}']`);
+      if (field) field.hidden = unused.has(path);
+    }
   };
   const applyPreset = () => {
     const preset = presets.find((p) => p.name === presetSelect.value);
     presetHelp.textContent = preset ? `${preset.description} ${preset.validation_split}` : "";
     if (preset) form.write(preset.config);
     else form.reset(); // "(none: the defaults below)" means the defaults, not the last preset
-    showHyper();
+    showSections();
   };
   presetSelect.addEventListener("change", applyPreset);
 
@@ -91,7 +104,7 @@ export async function newRunPage(view, params) {
   }
   const scheduleCheck = () => { clearTimeout(checkTimer); checkTimer = setTimeout(check, 300); };
 
-  const element = h("form", { class: "new-run", novalidate: true, oninput: scheduleCheck, onchange: () => { showHyper(); scheduleCheck(); }, onsubmit: async (e) => {
+  const element = h("form", { class: "new-run", novalidate: true, oninput: scheduleCheck, onchange: () => { showSections(); scheduleCheck(); }, onsubmit: async (e) => {
     e.preventDefault();
     submit.disabled = true;
     message.replaceChildren();
@@ -134,7 +147,7 @@ export async function newRunPage(view, params) {
       const run = await api.getRun(Number(params.get("from")));
       presetSelect.value = "";
       form.write(run.config);
-      showHyper();
+      showSections();
       groupInput.value = run.group || "";
       check();
     } catch (error) { message.append(errorBox(error)); }

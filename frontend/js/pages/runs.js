@@ -1,10 +1,12 @@
-// Runs: the table of every run, filtered and sorted through the URL, updated live over SSE.
-// The statuses to filter by and the columns to sort by are the API's (contract).
+// Runs: the table of every run, searched, filtered, sorted and paged through the URL, updated
+// live over SSE. The statuses, algorithms and encodings to filter by and the columns to sort by are
+// the API's (contract).
 import { api, contract, runListEvents } from "../api.js";
 import { sparklinePath } from "../charts.js";
 import { clear, errorBox, fmtAge, fmtCompression, fmtFrames, fmtNumber, h, statusBadge } from "../dom.js";
 
-const FILTERS = ["status", "env", "algorithm", "encoding", "group", "tag"];
+const FILTERS = ["q", "status", "env", "algorithm", "encoding", "group", "tag"];
+const PAGE = 100; // rows a page shows unless the URL says (?limit=, at most the API's 500)
 const COLUMNS = [
   ["", null], ["id", "id"], ["name", "name"], ["status", "status"], ["env", "env"],
   ["method", null], ["group", null], ["best elite", "best_score"], ["frames", "frames_total"],
@@ -20,6 +22,8 @@ function hashWith(params) {
 export async function runsPage(view, params) {
   const sort = params.get("sort") || "id";
   const order = params.get("order") || "desc";
+  const offset = Math.max(0, Number.parseInt(params.get("offset") || "0", 10) || 0);
+  const limit = Math.min(500, Math.max(1, Number.parseInt(params.get("limit") || "", 10) || PAGE));
   const selected = new Set();
   const rows = new Map(); // run id -> <tr>
   const sparkDone = new Map(); // run id -> generations_done drawn
@@ -29,15 +33,17 @@ export async function runsPage(view, params) {
     const next = new URLSearchParams();
     for (const name of FILTERS) next.set(name, filterBar.elements[name].value.trim());
     next.set("sort", sort); next.set("order", order);
+    if (params.get("limit")) next.set("limit", params.get("limit"));
     location.hash = hashWith(next);
   } },
+  h("label", {}, "name ", h("input", { name: "q", type: "search", value: params.get("q") || "", size: 14, placeholder: "search", id: "run-search" })),
   h("label", {}, "status ", h("select", { name: "status" },
     ["", ...contract.statuses].map((s) => h("option", { value: s, selected: params.get("status") === s }, s || "any")))),
   h("label", {}, "env ", h("input", { name: "env", value: params.get("env") || "", size: 14, placeholder: "CartPole-v1" })),
   h("label", {}, "algorithm ", h("select", { name: "algorithm" },
-    ["", "ga", "rs"].map((s) => h("option", { value: s, selected: params.get("algorithm") === s }, s || "any")))),
+    ["", ...contract.algorithms.map((a) => a.name)].map((s) => h("option", { value: s, selected: params.get("algorithm") === s }, s || "any")))),
   h("label", {}, "encoding ", h("select", { name: "encoding" },
-    ["", "direct", "hyper"].map((s) => h("option", { value: s, selected: params.get("encoding") === s }, s || "any")))),
+    ["", ...contract.encodings].map((s) => h("option", { value: s, selected: params.get("encoding") === s }, s || "any")))),
   h("label", {}, "group ", h("input", { name: "group", value: params.get("group") || "", size: 12 })),
   h("label", {}, "tag ", h("input", { name: "tag", value: params.get("tag") || "", size: 10 })),
   h("button", { type: "submit" }, "Filter"));
@@ -52,16 +58,23 @@ export async function runsPage(view, params) {
     const next = new URLSearchParams(params);
     next.set("sort", key);
     next.set("order", active && order === "desc" ? "asc" : "desc");
+    next.delete("offset");
     return h("th", { class: active ? `sorted ${order}` : "" },
       h("a", { href: hashWith(next) }, label, active ? (order === "desc" ? " ▼" : " ▲") : ""));
   }));
-  const summary = h("p", { class: "muted" });
+  const summary = h("span", { class: "muted", id: "runs-summary" });
+  const pageLink = (to, label, id) => {
+    const next = new URLSearchParams(params);
+    next.set("offset", String(to));
+    return h("a", { class: "button", id, href: hashWith(next) }, label);
+  };
+  const pager = h("p", { class: "pager" }, summary);
   view.append(h("section", {},
     h("div", { class: "page-head" }, h("h1", {}, "Runs"),
       h("div", {}, compareButton, " ", h("a", { class: "button", href: "#/new" }, "New run"))),
-    filterBar, h("table", { class: "runs" }, h("thead", {}, header), tbody), summary));
+    filterBar, h("table", { class: "runs" }, h("thead", {}, header), tbody), pager));
 
-  const query = { sort, order, limit: 100 };
+  const query = { sort, order, limit, offset };
   for (const name of FILTERS) if (params.get(name)) query[name] = params.get(name);
 
   const paths = new Map(); // run id -> the sparkline drawn last (rows are re-made on updates)
@@ -124,7 +137,11 @@ export async function runsPage(view, params) {
       clear(tbody);
       rows.clear();
       page.items.forEach((run) => { const tr = rowOf(run); rows.set(run.id, tr); tbody.append(tr); });
-      summary.textContent = `${page.items.length} of ${page.total} runs`;
+      summary.textContent = page.items.length
+        ? `${offset + 1}–${offset + page.items.length} of ${page.total} runs` : `0 of ${page.total} runs`;
+      pager.querySelectorAll("a").forEach((a) => a.remove());
+      if (offset > 0) pager.prepend(pageLink(Math.max(0, offset - limit), "← previous", "runs-prev"), " ");
+      if (offset + page.items.length < page.total) pager.append(" ", pageLink(offset + limit, "next →", "runs-next"));
       if (!page.items.length) tbody.append(h("tr", {}, h("td", { colspan: COLUMNS.length, class: "muted" },
         "No runs yet: start one from “New run”.")));
     } catch (error) {
@@ -136,12 +153,14 @@ export async function runsPage(view, params) {
   const matches = (run) => FILTERS.every((name) => {
     const want = query[name];
     if (!want) return true;
+    if (name === "q") return run.name.toLowerCase().includes(want.toLowerCase());
     const have = { status: run.status, env: run.env_id, algorithm: run.algorithm, encoding: run.encoding,
       group: run.group, tag: null }[name];
     return name === "tag" ? (run.tags || []).includes(want) : have === want;
   });
   return runListEvents({
-    run: (run) => { if (rows.has(run.id) || matches(run)) put(run); },
+    // A new run belongs on the first page; later pages keep their rows (and update them).
+    run: (run) => { if (rows.has(run.id) || (offset === 0 && matches(run))) put(run); },
     deleted: ({ id }) => { rows.get(id)?.remove(); rows.delete(id); },
     refresh: load,
   });

@@ -25,12 +25,13 @@ export async function workersPage(view) {
     body.append(
       h("h2", {}, `Workers (${status.workers.length})`),
       h("table", { class: "workers" },
-        h("thead", {}, h("tr", {}, ["name", "host", "pid", "state", "current job", "last heartbeat", "alive"].map((t) => h("th", {}, t)))),
+        h("thead", {}, h("tr", {}, ["name", "host", "pid", "queue", "state", "current job", "last heartbeat", "alive"].map((t) => h("th", {}, t)))),
         h("tbody", {}, status.workers.length ? status.workers.map((w) => h("tr", {},
-          h("td", {}, w.name), h("td", {}, w.hostname), h("td", { class: "num" }, w.pid), h("td", {}, w.state),
-          h("td", {}, w.current_job || "–"), h("td", { title: w.last_heartbeat || "" }, w.last_heartbeat ? `${fmtAge(w.last_heartbeat)} ago` : "–"),
+          h("td", {}, w.name), h("td", {}, w.hostname), h("td", { class: "num" }, w.pid),
+          h("td", {}, (w.queues || []).join(", ") || "–"), h("td", {}, w.state),
+          h("td", {}, w.current_job ? (w.run_id ? h("a", { href: `#/runs/${w.run_id}` }, w.current_job) : w.current_job) : "–"), h("td", { title: w.last_heartbeat || "" }, w.last_heartbeat ? `${fmtAge(w.last_heartbeat)} ago` : "–"),
           h("td", {}, w.alive ? "yes" : "no")))
-          : h("tr", {}, h("td", { colspan: 7, class: "muted" }, "No worker is registered: start one with `hne worker`."))),
+          : h("tr", {}, h("td", { colspan: 8, class: "muted" }, "No worker is registered: start one with `hne worker`."))),
       ),
       h("h2", {}, `Active runs (${(status.runs || []).length})`),
       h("table", { class: "active-runs" },

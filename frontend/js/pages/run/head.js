@@ -34,6 +34,10 @@ export function headSection(state, onRun) {
   const stallBox = h("div", { id: "run-stall" });
   const progressBox = h("p", { id: "run-progress", class: "muted" });
   const warningsBox = h("div", { class: "warning", id: "run-warnings" });
+  const title = h("span", { id: "run-name" });
+  const tagsBox = h("p", { id: "run-page-tags" });
+  const notesBox = h("p", { id: "run-page-notes", class: "notes" });
+  const editBox = h("div", { id: "run-edit" });
   const cards = {
     gens: card("generations", run.generations_done, "card-gens"),
     frames: card("frames", fmtFrames(run.frames_total), "card-frames"),
@@ -59,8 +63,16 @@ export function headSection(state, onRun) {
       moves.includes("queued") ? act("Resume", () => api.resumeRun(id), "resume") : "",
       moves.includes("cancelled") ? act("Cancel", () => api.cancelRun(id), "cancel") : "",
       act("Clone", () => api.cloneRun(id), "clone"),
+      h("button", { type: "button", id: "edit", onclick: () => openEdit() }, "Edit"),
+      h("button", { type: "button", id: "delete", onclick: () => remove() }, "Delete"),
       h("a", { class: "button", href: `#/new?from=${id}` }, "Edit as new"),
       h("a", { class: "button", href: urls.csv(id), download: `run-${id}-generations.csv` }, "CSV"));
+    title.textContent = `${current.name} `;
+    tagsBox.replaceChildren(...current.tags.map((t) =>
+      h("a", { class: "chip", href: `#/runs?tag=${encodeURIComponent(t)}` }, t)));
+    tagsBox.hidden = !current.tags.length;
+    notesBox.textContent = current.notes;
+    notesBox.hidden = !current.notes;
     cards.gens.lastChild.textContent = current.generations_done;
     cards.frames.lastChild.textContent = fmtFrames(current.frames_total);
     cards.best.lastChild.textContent = fmtNumber(current.best_score);
@@ -68,6 +80,41 @@ export function headSection(state, onRun) {
     if (progressTimer === null && contract.active.includes(current.status)) checkProgress();
     warningsBox.replaceChildren(...current.warnings.map((w) => h("p", {}, w)));
     warningsBox.hidden = !current.warnings.length;
+  }
+
+  // Name, group, tags and notes are the run's own labels (PATCH); its config never changes.
+  function openEdit() {
+    const current = state.run;
+    const field = (label, name, value, multiline = false) => h("label", { class: "field", dataset: { field: name } },
+      label, multiline ? h("textarea", { name, rows: 3 }, value) : h("input", { name, value }));
+    const form = h("form", { id: "run-edit-form", onsubmit: async (e) => {
+      e.preventDefault();
+      const values = Object.fromEntries(new FormData(form).entries());
+      const changes = { name: values.name.trim(), group: values.group.trim() || null,
+        tags: values.tags.split(",").map((t) => t.trim()).filter(Boolean), notes: values.notes };
+      message.replaceChildren();
+      try {
+        onRun(await api.updateRun(state.runId, changes));
+        editBox.replaceChildren();
+      } catch (error) { message.append(errorBox(error)); }
+    } },
+    field("name ", "name", current.name), field("group ", "group", current.group || ""),
+    field("tags (comma-separated) ", "tags", current.tags.join(", ")),
+    field("notes ", "notes", current.notes, true),
+    h("button", { type: "submit", id: "run-edit-save" }, "Save"), " ",
+    h("button", { type: "button", onclick: () => editBox.replaceChildren() }, "Cancel"));
+    editBox.replaceChildren(form);
+  }
+
+  async function remove() {
+    const current = state.run;
+    const what = `Delete run #${current.id} “${current.name}” and its ${current.generations_done} stored generations? This cannot be undone.`;
+    if (!window.confirm(what)) return;
+    message.replaceChildren();
+    try {
+      await api.deleteRun(state.runId);
+      location.hash = "#/runs";
+    } catch (error) { message.append(errorBox(error)); }
   }
 
   let stallTimer = null;
@@ -96,12 +143,14 @@ export function headSection(state, onRun) {
   const method = `${run.algorithm.toUpperCase()} · ${run.encoding === "hyper" ? "HNE" : "DNE"}`;
   const element = h("div", {},
     h("div", { class: "page-head" },
-      h("h1", {}, `${run.name} `, h("span", { class: "muted" }, `#${run.id}`), " ", status), controls),
+      h("h1", {}, title, h("span", { class: "muted" }, `#${run.id}`), " ", status), controls),
+    editBox,
     h("p", { class: "muted" }, `${run.env_id} · ${method} · seed ${run.seed}`,
-      run.group ? [" · group ", h("a", { href: `#/runs?group=${encodeURIComponent(run.group)}` }, run.group)] : ""),
-    run.tags.length ? h("p", { id: "run-page-tags" }, run.tags.map((t) =>
-      h("a", { class: "chip", href: `#/runs?tag=${encodeURIComponent(t)}` }, t))) : "",
-    run.notes ? h("p", { id: "run-page-notes", class: "notes" }, run.notes) : "",
+      run.group ? [" · group ", h("a", { href: `#/runs?group=${encodeURIComponent(run.group)}` }, run.group)] : "",
+      run.repeat_of ? [" · ", h("span", { id: "repeat-of", title: "A run is deterministic: this one's results are that run's again, and compare counts them once" },
+        "repeat of ", h("a", { href: `#/runs/${run.repeat_of}` }, `#${run.repeat_of}`), " (the same config and seed)")] : ""),
+    tagsBox,
+    notesBox,
     message,
     progressBox,
     stallBox,

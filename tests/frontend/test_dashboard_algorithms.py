@@ -1,0 +1,87 @@
+"""The dashboard learns the algorithms from the engine's registry (through /contracts and
+/schema/config): the form offers ES with its own settings, an ES run shows its update
+statistics, and compare groups runs by method (algorithm x encoding). In a real Chromium
+against `hne up`, like test_dashboard.py."""
+
+from __future__ import annotations
+
+import pytest
+
+from harness.system import chromium, running_system
+
+ES_QUICK = {"population_size": 12, "validation_episodes": 3, "max_generations": 4}
+
+
+@pytest.fixture(scope="module")
+def system(tmp_path_factory):
+    with running_system(tmp_path_factory.mktemp("algorithms")) as running:
+        yield running
+
+
+@pytest.fixture
+def browser(system):
+    with chromium(system.base) as session:
+        yield session
+
+
+def _visible(page, selector: str) -> bool:
+    return page.locator(selector).first.is_visible()
+
+
+def test_the_form_offers_es_with_its_own_section_and_an_es_run_draws_its_update_statistics(
+        browser, system):
+    page = browser.open("#/new")
+    algorithm = "select[data-field='config.algorithm']"
+    page.wait_for_selector(f"{algorithm} option", state="attached")  # built from the schema
+    options = page.eval_on_selector_all(f"{algorithm} option", "os => os.map(o => o.value)")
+    assert options == ["ga", "rs", "es"]  # the registry's, in its order
+    assert not _visible(page, "fieldset[data-field='config.es']")  # the GA is the default
+    assert _visible(page, ".field[data-field='config.truncation']")
+    page.select_option("#preset", "cartpole-es")
+    assert page.input_value(algorithm) == "es"
+    assert _visible(page, "fieldset[data-field='config.es']")
+    assert not _visible(page, ".field[data-field='config.truncation']")  # ES ignores it
+    assert page.input_value("[data-field='config.es.sigma'] input") == "0.1"
+    page.select_option(algorithm, "ga")
+    assert not _visible(page, "fieldset[data-field='config.es']")
+    page.select_option(algorithm, "es")
+    page.fill("[data-field='config.population_size'] input", "12")
+    page.fill("[data-field='config.max_generations'] input", "4")
+    page.fill("#run-name", "es from the form")
+    browser.screenshot("new-run-es")
+    page.click("#submit-run")
+    page.wait_for_url("**/#/runs/*")
+    run_id = int(page.url.rsplit("/", 1)[1])
+    run = system.wait_finished(run_id)
+    assert (run["status"], run["algorithm"], run["config"]["es"]["sigma"]) == (
+        "completed", "es", 0.1)
+    page.reload()  # the finished run as a new visitor sees it (stats, elites, weights)
+    page.wait_for_function("() => document.getElementById('algorithm-stats')?.data?.length === 3")
+    page.wait_for_selector("#weights-over-time .main-svg")
+    names = page.evaluate("() => document.getElementById('algorithm-stats').data.map(t => t.name)")
+    assert names == ["grad norm", "update ratio", "mean norm"]
+    # Three updates: the last generation's mean is the run's elite and is not updated.
+    assert page.evaluate("() => document.getElementById('algorithm-stats').data[0].y"
+                         ".filter((y) => y !== null).length") == 3
+    browser.screenshot("run-es")
+    browser.assert_no_console_errors()
+
+
+def test_compare_groups_the_chosen_runs_by_algorithm_and_encoding(browser, system):
+    ids = [system.create_run(preset=preset, config={**ES_QUICK, "seed": seed})["id"]
+           for preset in ("cartpole-quick", "cartpole-es", "cartpole-es-hne")
+           for seed in (1, 2)]
+    for run_id in ids:
+        assert system.wait_finished(run_id)["status"] == "completed"
+    page = browser.open(f"#/compare?runs={','.join(map(str, ids))}&by=method")
+    page.wait_for_function("() => document.getElementById('compare-chart')?.data?.length === 9")
+    groups = page.locator("table.final-scores tbody tr td:first-child").all_inner_texts()
+    assert groups == ["ES-DNE", "ES-HNE", "GA-DNE"]
+    assert page.input_value("#compare-by") == "method"
+    page.select_option("#compare-by", "group")
+    page.click("#compare-button")
+    # Each run alone: six groups of one run.
+    page.wait_for_function("() => !location.hash.includes('by=method') && document"
+                           ".querySelectorAll('table.final-scores tbody tr').length === 6")
+    browser.screenshot("compare-by-method")
+    browser.assert_no_console_errors()

@@ -1,0 +1,111 @@
+"""What every algorithm shares: its phases, the work it asks for, and the interface it keeps.
+
+An algorithm owns no environment and does no I/O. The caller loops::
+
+    state = algorithm.init()
+    while not state.done:
+        task = algorithm.ask(state)          # genomes and the episode seeds to run them on
+        result = evaluate(task)              # anywhere: in-process, or fanned out over RQ
+        state, report = algorithm.tell(state, task, result)
+
+The state is a pydantic model: persist it (``model_dump(mode="json")``) between any two calls,
+read it back with ``algorithm.load_state`` and resume. This is evosax's ask/tell with explicit
+state (Lange 2022), for seed-list genomes whose evaluation may be fanned out over a queue.
+"""
+
+from __future__ import annotations
+
+from enum import StrEnum
+from typing import Annotated, Any, Protocol
+
+from pydantic import BaseModel, ConfigDict, PlainSerializer, PlainValidator
+
+from .config import RunConfig
+from .encoding import Encoding
+from .evaluation import EvaluationResult
+from .genome import Genome
+from .reports import GenerationReport, TestReport
+
+
+def _genome_in(value: Any) -> Genome:
+    return value if isinstance(value, Genome) else Genome.from_dict(value)
+
+
+GenomeField = Annotated[Genome, PlainValidator(_genome_in), PlainSerializer(Genome.to_dict)]
+
+
+class Phase(StrEnum):
+    EVALUATE = "evaluate"
+    VALIDATE = "validate"
+    TEST = "test"
+    DONE = "done"
+
+
+class EvaluationTask(BaseModel):
+    """Work for an evaluator: run ``seeds[i]`` episodes of ``genomes[i]``."""
+
+    model_config = ConfigDict(frozen=True)
+
+    phase: Phase
+    generation: int
+    genomes: list[GenomeField]
+    seeds: list[list[int]]
+
+    def chunks(self, size: int) -> list[EvaluationTask]:
+        """The task cut into pieces of at most ``size`` genomes (results concatenate back)."""
+        return [
+            EvaluationTask(phase=self.phase, generation=self.generation,
+                           genomes=self.genomes[i:i + size], seeds=self.seeds[i:i + size])
+            for i in range(0, len(self.genomes), size)
+        ]
+
+
+class PhaseState(BaseModel):
+    """What every algorithm's state holds: where the run is, the pending phase's fitness, the
+    elite, and the frames and times of the generation not reported yet."""
+
+    generation: int = 0
+    phase: Phase = Phase.EVALUATE
+    fitness: list[float] | None = None  # the evaluated population's, until it is reported
+    elite: GenomeField | None = None
+    frames_total: int = 0
+    frames_evaluation: int = 0  # this generation's evaluation frames, until it is reported
+    evaluation_wall_s: float = 0.0
+    decode_wall_s: float = 0.0
+    elite_validation_mean: float | None = None
+
+    @property
+    def done(self) -> bool:
+        return self.phase == Phase.DONE
+
+
+class AlgorithmState(Protocol):
+    generation: int
+    phase: Phase
+
+    @property
+    def done(self) -> bool: ...
+
+    def model_dump(self, *, mode: str = ...) -> dict[str, Any]: ...
+
+
+class Algorithm(Protocol):
+    """An algorithm of the registry (``registry.py``), built for one run configuration."""
+
+    config: RunConfig
+    encoding: Encoding
+
+    def init(self) -> AlgorithmState: ...
+
+    def load_state(self, data: dict[str, Any]) -> AlgorithmState:
+        """A state saved with ``model_dump(mode="json")``, read back."""
+        ...
+
+    def ask(self, state: AlgorithmState) -> EvaluationTask: ...
+
+    def tell(self, state: AlgorithmState, task: EvaluationTask, result: EvaluationResult
+             ) -> tuple[AlgorithmState, GenerationReport | TestReport | None]: ...
+
+    def validation_seeds(self, generation: int) -> list[int]: ...
+
+    def test_seeds(self) -> list[int]: ...
