@@ -52,9 +52,12 @@ _OVERLAY = """(refs) => {
   const points = refs.filter((r) => r.frames !== null);
   const shapes = levels.map((r) => ({type: 'line', xref: 'paper', x0: 0, x1: 1, y0: r.score,
     y1: r.score, line: {dash: 'dot', width: 1, color: '#555'}}));
+  // A level close below another (human 4,335 under the Deep GA's 4,650) labels under its line,
+  // so that the two labels do not print over each other.
+  const crowded = (r) => levels.some((o) => o.score > r.score && o.score < 1.5 * r.score);
   const annotations = levels.map((r) => ({xref: 'paper', x: 0.99, xanchor: 'right', y:
-    Math.log10(r.score), yanchor: 'bottom', text: r.label, showarrow: false,
-    font: {size: 11, color: '#333'}}));
+    Math.log10(r.score), yanchor: crowded(r) ? 'top' : 'bottom', text: r.label,
+    showarrow: false, font: {size: 11, color: '#333'}}));
   Plotly.addTraces(el, [{type: 'scatter', mode: 'markers+text', name: 'Atari 100k (400k frames)',
     x: points.map((r) => r.frames), y: points.map((r) => r.score),
     text: points.map((r) => r.label), textposition: 'middle right',

@@ -361,7 +361,8 @@ def test_every_page_fits_a_390_px_phone_without_scrolling_sideways(browser, fini
     page = browser.page
     page.set_viewport_size(PHONE)
     for route, ready in ((f"#/runs/{finished_runs[0]}", "#curve .main-svg"),
-                         ("#/runs", "table.runs tbody tr"), ("#/new", "#submit-run"),
+                         ("#/runs", "table.runs tbody tr"),
+                         ("#/new", "select[data-field='config.algorithm']"),  # the schema's form
                          ("#/compare?groups=dne,hne", "#compare-chart .main-svg"),
                          ("#/workers", "table.workers")):
         browser.open(route)
