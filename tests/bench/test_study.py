@@ -1,0 +1,87 @@
+"""The study script's own parts that a long study depends on: its definitions are configs the
+API accepts, its waves cover every run once, its clock counts only the time it was up, and its
+saved state restores the database it saved. (Running a study is the study itself:
+docs/RESULTS.md.)"""
+
+from __future__ import annotations
+
+import json
+import sqlite3
+from datetime import UTC, datetime, timedelta
+
+import pytest
+from study import STUDIES, Clock, frames_to, restore_state, save_state
+
+from worker.evolution.config import RunConfig
+
+ALL = [s for part in STUDIES.values() for s in part]
+
+
+@pytest.mark.parametrize("definition", ALL, ids=lambda s: s.slug)
+def test_every_method_of_every_study_is_a_config_the_engine_accepts(definition):
+    for method, overrides in definition.methods.items():
+        if overrides["algorithm"] == "es":
+            overrides = {**overrides, "es": definition.es or {}}
+        config = RunConfig.model_validate({**definition.config, **overrides, "seed": 0})
+        assert (config.max_frames, config.algorithm) == (definition.budget,
+                                                         overrides["algorithm"]), method
+
+
+@pytest.mark.parametrize("definition", ALL, ids=lambda s: s.slug)
+def test_a_studys_waves_submit_every_method_and_seed_exactly_once(definition):
+    submitted = [(m, seed) for methods, seeds in definition.method_waves
+                 for m in methods for seed in seeds]
+    expected = {(m, seed) for m in definition.methods for seed in range(definition.seeds)}
+    assert sorted(submitted) == sorted(expected)
+
+
+def test_the_frostbite_2m_study_runs_the_papers_methods_first_one_seed_at_a_time():
+    (fb,) = STUDIES["frostbite-2m"]
+    assert fb.budget >= 2_000_000 and fb.seeds == 3 and fb.robustness
+    waves = fb.method_waves
+    assert waves[:3] == [(["GA-DNE", "GA-HNE", "RS"], [seed]) for seed in range(3)]
+    assert all(m.startswith("ES-") for methods, _ in waves[3:] for m in methods)
+
+
+def _spans(path, *spans):
+    path.write_text(json.dumps([{"start": a.isoformat(), "end": b.isoformat()}
+                                for a, b in spans]))
+
+
+def test_the_clock_counts_only_the_time_some_invocation_was_up(tmp_path):
+    t0 = datetime(2026, 1, 1, tzinfo=UTC)
+    minute = timedelta(minutes=1)
+    path = tmp_path / "spans.json"
+    _spans(path, (t0, t0 + 10 * minute), (t0 + 60 * minute, t0 + 70 * minute))
+    clock = Clock(path)  # a third invocation, starting now
+    # Runs that spanned both past invocations and the 50 minutes down between them.
+    assert clock.up_seconds(t0 + 5 * minute, t0 + 65 * minute) == 10 * 60
+    assert clock.invocations(t0 + 5 * minute, t0 + 65 * minute) == 2
+    assert clock.invocations(t0 + 20 * minute, t0 + 30 * minute) == 0
+    assert clock.up_seconds(t0 + 20 * minute, t0 + 30 * minute) == 0
+    clock.save()
+    assert len(json.loads(path.read_text())) == 3  # the spans travel on, the new one kept
+
+
+def test_a_saved_state_restores_the_database_into_an_empty_directory_only(tmp_path):
+    source = tmp_path / "a"
+    (source / "data").mkdir(parents=True)
+    with sqlite3.connect(source / "data" / "hne.db") as db:
+        db.execute("create table runs (id integer primary key, frames integer)")
+        db.executemany("insert into runs (frames) values (?)", [(1_823_644,), (357_176,)])
+    state = tmp_path / "state.db.xz"
+    save_state(source, state)
+    target = tmp_path / "b"
+    assert restore_state(target, state)
+    with sqlite3.connect(target / "data" / "hne.db") as db:
+        assert db.execute("select frames from runs order by id").fetchall() == [
+            (1_823_644,), (357_176,)]
+    # A directory that has a database keeps it: a rerun goes on with its own runs.
+    assert not restore_state(target, state)
+    assert not restore_state(tmp_path / "c", tmp_path / "absent.db.xz")
+
+
+def test_frames_to_a_threshold_is_the_first_generation_at_or_above_it():
+    curve = [{"elite_validation_mean": m, "frames_total": f}
+             for m, f in ((100.0, 10), (300.0, 20), (250.0, 30), (400.0, 40))]
+    assert (frames_to(curve, 300), frames_to(curve, 350), frames_to(curve, 500)) == (20, 40, None)
