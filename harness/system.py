@@ -73,6 +73,12 @@ class Browser:
         self.page.goto(f"{self.base}/{route}")
         return self.page
 
+    def submit_run(self) -> int:
+        """Submit the new-run form; the id of the run whose page it opens."""
+        self.page.click("#submit-run")
+        self.page.wait_for_url("**/#/runs/*")
+        return int(self.page.url.rsplit("/", 1)[1])
+
     def screenshot(self, name: str) -> None:
         SCREENSHOTS.mkdir(parents=True, exist_ok=True)
         self.page.screenshot(path=str(SCREENSHOTS / f"{name}.png"), full_page=True)

@@ -58,9 +58,7 @@ def test_a_run_submitted_through_the_form_gains_points_live(browser, system):
     page.fill("#run-tags", "quick, form")
     page.fill("#run-notes", "submitted by the browser test")
     browser.screenshot("new-run")
-    page.click("#submit-run")
-    page.wait_for_url("**/#/runs/*")
-    run_id = int(page.url.rsplit("/", 1)[1])
+    run_id = browser.submit_run()
     page.wait_for_function("() => document.getElementById('curve')?.data?.[5]?.x.length >= 1",
                            timeout=120_000)
     first = _points(page)
@@ -263,6 +261,32 @@ def test_an_elite_downloads_as_valid_genome_json(browser, finished_runs):
     document = load_elite(text)
     assert document.config.seed == 0 and document.genome["init_seed"] >= 0
     assert json.loads(text)["format"] == document.format == "hne-elite"
+    browser.assert_no_console_errors()
+
+
+def test_the_elites_table_shows_the_newest_25_and_on_request_every_generations(
+        browser, system):
+    run_id = system.create_run(preset="cartpole-quick", config={
+        **QUICK, "population_size": 8, "truncation": 2, "elite_candidates": 2,
+        "validation_episodes": 2, "max_generations": 28})["id"]
+    assert system.wait_finished(run_id)["status"] == "completed"
+    stored = [e["generation"] for e in system.api.get(f"/runs/{run_id}/elites").json()]
+    assert len(stored) == 28
+    page = browser.open(f"#/runs/{run_id}")
+    rows = "table.elites tbody tr"
+    page.wait_for_selector(f"{rows}[data-generation='{stored[-1]}']")
+
+    def shown() -> list[int]:
+        return [int(g) for g in page.locator(rows).evaluate_all(
+            "rs => rs.map(r => r.dataset.generation)")]
+
+    assert shown() == stored[::-1][:25]  # the newest first
+    more = page.locator("#elites-more")
+    assert more.inner_text() == "Show all 28 elites (the newest 25 are shown)"
+    more.click()
+    assert shown() == stored[::-1]
+    more.click()
+    assert shown() == stored[::-1][:25]
     browser.assert_no_console_errors()
 
 

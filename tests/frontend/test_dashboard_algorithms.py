@@ -49,9 +49,7 @@ def test_the_form_offers_es_with_its_own_section_and_an_es_run_draws_its_update_
     page.fill("[data-field='config.max_generations'] input", "4")
     page.fill("#run-name", "es from the form")
     browser.screenshot("new-run-es")
-    page.click("#submit-run")
-    page.wait_for_url("**/#/runs/*")
-    run_id = int(page.url.rsplit("/", 1)[1])
+    run_id = browser.submit_run()
     run = system.wait_finished(run_id)
     assert (run["status"], run["algorithm"], run["config"]["es"]["sigma"]) == (
         "completed", "es", 0.1)

@@ -3,7 +3,7 @@
 import { api, urls } from "../../api.js";
 import { clear, errorBox, fmtCompression, fmtNumber, h } from "../../dom.js";
 
-const ELITES_SHOWN = 25;
+const ELITES_SHOWN = 25;  // the newest; "show all" lists every generation's (a long run has thousands)
 
 export function elitesSection(state) {
   const { run, runId } = state;
@@ -11,13 +11,18 @@ export function elitesSection(state) {
   const replayBox = h("div", { id: "replay" });
   const episodes = h("input", { type: "number", id: "replay-episodes", min: 1, value: 5, size: 4 });
   const replayButton = h("button", { type: "button", id: "replay-button", onclick: () => replay() }, "Replay latest elite");
+  let elites = [];
+  let showAll = false;
+  const more = h("button", { type: "button", class: "link", id: "elites-more", hidden: true,
+    onclick: () => { showAll = !showAll; render(); } });
   const element = h("section", { id: "elites" }, h("h2", {}, "Elites"),
     h("p", { class: "muted", id: "elite-sizes" }, "A genome JSON is the elite's seed list with its config: it decodes to "
       + `${run.genome_size.toLocaleString()} genome parameters, which generate the ${run.policy_params.toLocaleString()}`
       + ` weights of the policy (${fmtCompression(run)}); "weights" downloads those as safetensors.`),
     h("div", { class: "chart-controls" }, replayButton, " ", h("label", {}, "episodes ", episodes)), replayBox,
     h("table", { class: "elites" }, h("thead", {}, h("tr", {},
-      ["generation", "validation mean", "± std", "genome (mutations)", "download"].map((t) => h("th", {}, t)))), body));
+      ["generation", "validation mean", "± std", "genome (mutations)", "download"].map((t) => h("th", {}, t)))), body),
+    more);
 
   const row = (e) => h("tr", { dataset: { generation: e.generation } },
     h("td", {}, e.generation), h("td", { class: "num" }, fmtNumber(e.validation_mean, 2)),
@@ -26,12 +31,18 @@ export function elitesSection(state) {
       class: "download-json" }, "genome JSON"), " · ",
     h("a", { href: urls.weights(runId, e.generation), download: `run-${runId}-gen-${e.generation}.safetensors` }, "weights"),
     " · ", h("button", { type: "button", class: "link", onclick: () => replay(e.generation) }, "replay")));
+  function render() {
+    clear(body).append(...(showAll ? elites : elites.slice(-ELITES_SHOWN)).slice().reverse().map(row));
+    if (!elites.length) body.append(h("tr", {}, h("td", { colspan: 5, class: "muted" }, "No elite yet.")));
+    more.hidden = elites.length <= ELITES_SHOWN;
+    more.textContent = showAll ? `Show the newest ${ELITES_SHOWN} only`
+      : `Show all ${elites.length.toLocaleString()} elites (the newest ${ELITES_SHOWN} are shown)`;
+  }
   async function load() {
     try {
-      const elites = await api.elites(runId);
-      clear(body).append(...elites.slice(-ELITES_SHOWN).reverse().map(row));
+      elites = await api.elites(runId);
       replayButton.disabled = !elites.length;
-      if (!elites.length) body.append(h("tr", {}, h("td", { colspan: 5, class: "muted" }, "No elite yet.")));
+      render();
     } catch (error) { replayBox.replaceChildren(errorBox(error)); }
   }
   async function replay(generation) {
