@@ -431,9 +431,9 @@ def progress(study: Study, curves: dict[int, tuple[dict, list[dict]]],
             + table(["method", "run", "seed", "status", "frames", "generations",
                      "last elite score"], rows)
             + ("\n\nNot yet submitted: " + ", ".join(waiting) + "." if waiting else "")
-            + "\n\nRunning the same command again (the same `--dir`, or on another machine "
-              "the same `--state`, which is committed beside this file) continues these runs "
-              "from their stored state and rewrites this section.")
+            + "\n\nRunning the same command again with the same `--dir` continues these runs "
+              "from their stored state and rewrites this section (`--state FILE` carries the "
+              "database to another machine).")
 
 
 def report(system, browser, study: Study, runs: dict[str, list[int]], workers: int,
@@ -681,6 +681,9 @@ def main() -> None:
                         help="an xz file of the study's database: restored into a --dir that "
                              "has none, written back when the study stops (to go on with a "
                              "study on another machine)")
+    parser.add_argument("--spans", type=Path,
+                        help="the clock's file, when each invocation was up (default: beside "
+                             "--state, else in --dir)")
     args = parser.parse_args()
     studies = [s for part in STUDIES.values() for s in part] if args.part == "all" \
         else PARTS[args.part]
@@ -702,8 +705,8 @@ def main() -> None:
 def run_studies(studies: list[Study], args: argparse.Namespace, deadline: float) -> None:
     start = time.monotonic()
     # The clock travels with a saved state (the time spent before counts in the cost).
-    spans = args.state.with_name(args.state.name.split(".")[0] + "-spans.json") \
-        if args.state is not None else args.dir / "study-spans.json"
+    spans = args.spans or (args.state.with_name(args.state.name.split(".")[0] + "-spans.json")
+                           if args.state is not None else args.dir / "study-spans.json")
     with Clock(spans) as clock, running_system(args.dir, workers=args.workers) as system:
         # Every study's first wave at once (a part's studies interleave on the queue).
         submitted = [(study, {}) for study in studies]
