@@ -238,6 +238,15 @@ def group_name(study: Study, method: str) -> str:
     return f"{study.name} {method}"
 
 
+def method_config(study: Study, method: str, seed: int) -> dict:
+    """The config a run of ``method`` is submitted with: the study's, the method's, the seed
+    (and the study's ES settings for an ES method)."""
+    overrides = study.methods[method]
+    if overrides["algorithm"] == "es":
+        overrides = {**overrides, "es": study.es or {}}
+    return {**study.config, **overrides, "seed": seed}
+
+
 def submit(system, study: Study, wave: tuple[list[str], list[int]],
            runs: dict[str, list[int]]) -> list[int]:
     """The runs of a wave, submitting those the data directory does not hold; ``runs`` (each
@@ -245,9 +254,6 @@ def submit(system, study: Study, wave: tuple[list[str], list[int]],
     methods, seeds = wave
     ids = []
     for method in methods:
-        overrides = study.methods[method]
-        if overrides["algorithm"] == "es":
-            overrides = {**overrides, "es": study.es or {}}
         group = group_name(study, method)
         existing = system.api.get("/runs", params={"group": group, "limit": 500}).json()["items"]
         usable: dict[int, int] = {}
@@ -257,7 +263,7 @@ def submit(system, study: Study, wave: tuple[list[str], list[int]],
         for seed in seeds:
             if seed not in usable:
                 usable[seed] = system.create_run(
-                    name=group, group=group, config={**study.config, **overrides, "seed": seed},
+                    name=group, group=group, config=method_config(study, method, seed),
                     tags=["study"])["id"]
             ids.append(usable[seed])
         known = runs.setdefault(method, [])

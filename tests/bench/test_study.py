@@ -10,7 +10,7 @@ import sqlite3
 from datetime import UTC, datetime, timedelta
 
 import pytest
-from study import STUDIES, Clock, frames_to, restore_state, save_state
+from study import STUDIES, Clock, frames_to, method_config, restore_state, save_state
 
 from worker.evolution.config import RunConfig
 
@@ -20,11 +20,11 @@ ALL = [s for part in STUDIES.values() for s in part]
 @pytest.mark.parametrize("definition", ALL, ids=lambda s: s.slug)
 def test_every_method_of_every_study_is_a_config_the_engine_accepts(definition):
     for method, overrides in definition.methods.items():
-        if overrides["algorithm"] == "es":
-            overrides = {**overrides, "es": definition.es or {}}
-        config = RunConfig.model_validate({**definition.config, **overrides, "seed": 0})
+        config = RunConfig.model_validate(method_config(definition, method, 0))
         assert (config.max_frames, config.algorithm) == (definition.budget,
                                                          overrides["algorithm"]), method
+        if config.algorithm == "es" and definition.es:
+            assert config.es.model_dump().items() >= definition.es.items(), method
 
 
 @pytest.mark.parametrize("definition", ALL, ids=lambda s: s.slug)
