@@ -52,6 +52,11 @@ CONFIG = {"env": {"id": "CartPole-v1", "max_episode_frames": 200}, "population_s
 RECOVERY_LIMIT_S = 60.0  # from the end of a fault's own cost to the next stored generation
 RESTART_DELAY_S = 1.0  # the harness's process manager (separate processes) restarts this late
 UP_STOP_LIMIT_S = 10.0
+# After the last fault the run plays on to its end at whatever speed the machine gives (a
+# loaded CI machine ran the tail three times slower than a quiet one): it fails only if no
+# generation is stored for this long (stuck, not slow), or after TAIL_LIMIT_S in all.
+STALL_LIMIT_S = RECOVERY_LIMIT_S + 60
+TAIL_LIMIT_S = 1800.0
 
 
 @dataclass
@@ -259,6 +264,28 @@ def _wait(predicate, timeout: float, what: str, every: float = 0.02, describe=No
                          f"{error!r}; {describe() if describe else ''})")
 
 
+def _wait_for_end(reader: RunReader, stall_s: float, most_s: float, describe) -> None:
+    """Until the run is no longer running; an error if it stalls for ``stall_s``."""
+    start = last_change = time.monotonic()
+    seen = -1
+    while True:
+        try:
+            done, status = reader.progress()
+        except Exception:  # the database restarting under us: ask again
+            done, status = seen, "running"
+        if status != "running":
+            return
+        now = time.monotonic()
+        if done != seen:
+            seen, last_change = done, now
+        if now - last_change > stall_s or now - start > most_s:
+            what = (f"no generation stored for {now - last_change:.0f} s" if
+                    now - last_change > stall_s else f"not done after {now - start:.0f} s")
+            raise AssertionError(f"the run's end: {what} (at generation {seen}; "
+                                 f"{describe()})")
+        time.sleep(0.1)
+
+
 def _busy_chunk_worker(system: ChaosSystem) -> int | None:
     """The pid of a live worker of this system that is evaluating a chunk right now."""
     live = set(system.worker_pids())
@@ -331,8 +358,7 @@ def inject(system: ChaosSystem, name: str, reader: RunReader, outcome: Outcome) 
     system.after_kill()
 
 
-def run_schedule(system: ChaosSystem, seed: int, reference: dict[str, list],
-                 finish_timeout_s: float = 300) -> Outcome:
+def run_schedule(system: ChaosSystem, seed: int, reference: dict[str, list]) -> Outcome:
     """Submit the run, land every fault of the system in a seeded order, wait for the end."""
     import httpx
 
@@ -357,8 +383,8 @@ def run_schedule(system: ChaosSystem, seed: int, reference: dict[str, list],
                   every=0.05, describe=lambda: _jobs_snapshot(system, run_id))
             fault.recovered_at = time.monotonic()
             outcome.faults.append(fault)
-        _wait(lambda: reader.progress()[1] != "running", finish_timeout_s, "the run's end",
-              every=0.1)
+        _wait_for_end(reader, STALL_LIMIT_S, TAIL_LIMIT_S,
+                      describe=lambda: _jobs_snapshot(system, run_id))
         run = reader.run()
         outcome.status, outcome.error = run.status, run.error
         stored = reader.generations()
@@ -379,8 +405,19 @@ def run_schedule(system: ChaosSystem, seed: int, reference: dict[str, list],
 
 
 def reference_run() -> dict[str, list]:
-    """The in-process run of CONFIG: what every schedule must end with."""
-    reports = [r for r in loop.run(RunConfig.model_validate(CONFIG)) if r.kind == "generation"]
+    """The in-process run of CONFIG: what every schedule must end with.
+
+    On one torch thread, as a worker plays it: the result is the same, at half the CPU (a
+    CI machine took 524 s for what takes 130 s here; one thread cannot oversubscribe it)."""
+    import torch
+
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        reports = [r for r in loop.run(RunConfig.model_validate(CONFIG))
+                   if r.kind == "generation"]
+    finally:
+        torch.set_num_threads(threads)
     return {"fitness": [list(r.fitness) for r in reports],
             "validation": [r.elite_validation_mean for r in reports],
             "frames": [r.frames_total for r in reports],

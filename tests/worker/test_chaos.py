@@ -5,8 +5,9 @@ progress — a worker SIGKILLed, twice in a row, both at once; the API SIGKILLed
 and Redis SIGKILLed; through ``hne up`` also the supervisor stopped and started again — in an
 order and with pauses drawn from the schedule's seed. The run must end bit-identical to the
 in-process run, each fault must be recovered from (the next generation stored) within
-``RECOVERY_LIMIT_S`` of its own cost, a supervisor must stop within 10 s, and restarts must be
-a handful, not a crash loop.
+``RECOVERY_LIMIT_S`` of its own cost, the run must then play on to its end without a stall
+(``STALL_LIMIT_S`` without a stored generation fails it, with every job Redis holds named), a
+supervisor must stop within 10 s, and restarts must be a handful, not a crash loop.
 """
 
 from __future__ import annotations
