@@ -76,7 +76,8 @@ def through_queue(config: dict, workers: int) -> tuple[float, float]:
         database_url = f"sqlite:///{Path(tmp) / 'bench.db'}"
         with redis_server(Path(tmp)) as redis_url:
             app = create_app(Settings(database_url=database_url, redis_url=redis_url))
-            processes = [start_worker(redis_url, database_url, f"bench-{i}")
+            processes = [start_worker(redis_url, database_url, f"bench-{i}",
+                                      log=Path(tmp) / f"bench-{i}.log")
                          for i in range(workers)]
             try:
                 with TestClient(app) as client:

@@ -31,6 +31,7 @@ from sqlalchemy.orm import Session
 
 from backend.models import Elite, Generation, Run
 from harness.processes import (
+    LoggedProcess,
     RedisProcess,
     alive,
     children,
@@ -116,6 +117,19 @@ class ChaosSystem:
     def close(self) -> None:
         raise NotImplementedError
 
+    def logs(self) -> list[Path]:
+        """The files its processes write their output to."""
+        raise NotImplementedError
+
+    def recent_output(self, lines: int = 15) -> str:
+        """The last lines of every log: what a failure message shows of the processes."""
+        tails = []
+        for log in self.logs():
+            text = log.read_text(errors="replace").splitlines() if log.exists() else []
+            tails.append(f"--- {log.name} (last {min(lines, len(text))} of {len(text)} lines)\n"
+                         + "\n".join(text[-lines:]))
+        return "\n".join(tails)
+
 
 class UpSystem(ChaosSystem):
     """``hne up --workers 2`` in a directory of its own: SQLite, embedded Redis."""
@@ -162,6 +176,9 @@ class UpSystem(ChaosSystem):
     def restarts_logged(self) -> int:
         return (self.directory / "supervisor.log").read_text().count("starting it again")
 
+    def logs(self) -> list[Path]:
+        return [self.directory / "supervisor.log"]
+
     def close(self) -> None:
         stop(self.process, timeout=30)
         self.log.close()
@@ -175,7 +192,10 @@ class SeparateSystem(ChaosSystem):
     faults = ("kill_worker", "kill_worker_twice", "kill_both_workers", "kill_api", "flushall",
               "kill_redis")
 
+    SLOTS = ("pg-1", "pg-2")
+
     def __init__(self, directory: Path, database_url: str) -> None:
+        self.directory = directory
         self.database_url = database_url
         self.redis = RedisProcess(directory)
         self.redis_url = self.redis.start()
@@ -183,14 +203,20 @@ class SeparateSystem(ChaosSystem):
         self.base = f"http://127.0.0.1:{self.port}/api/v1"
         self.env = {**os.environ, "DATABASE_URL": database_url, "REDIS_URL": self.redis_url}
         self.api = self._serve()
-        self.workers = {slot: start_worker(self.redis_url, database_url, slot)
-                        for slot in ("pg-1", "pg-2")}
+        self.workers = {slot: self._work(slot) for slot in self.SLOTS}
 
     def _serve(self) -> subprocess.Popen:
-        process = subprocess.Popen([*HNE, "serve", "--port", str(self.port)], env=self.env,
-                                   stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        process = LoggedProcess([*HNE, "serve", "--port", str(self.port)],
+                                self.directory / "api.log", env=self.env)
         wait_healthy(self.base)
         return process
+
+    def _work(self, slot: str) -> subprocess.Popen:
+        return start_worker(self.redis_url, self.database_url, slot,
+                            log=self.directory / f"{slot}.log")
+
+    def logs(self) -> list[Path]:
+        return [self.directory / "api.log", *(self.directory / f"{s}.log" for s in self.SLOTS)]
 
     def worker_pids(self) -> list[int]:
         return [p.pid for p in self.workers.values() if p.poll() is None]
@@ -209,7 +235,7 @@ class SeparateSystem(ChaosSystem):
             self.api = self._serve()
         for slot, process in list(self.workers.items()):
             if process.poll() is not None:
-                self.workers[slot] = start_worker(self.redis_url, self.database_url, slot)
+                self.workers[slot] = self._work(slot)
 
     def close(self) -> None:
         for process in [*self.workers.values(), self.api]:
@@ -325,6 +351,10 @@ def _jobs_snapshot(system: ChaosSystem, run_id: int) -> str:
         return f"jobs unknown ({exc!r})"
 
 
+def _described(system: ChaosSystem, run_id: int) -> str:
+    return f"{_jobs_snapshot(system, run_id)}\n{system.recent_output()}"
+
+
 def _kill(pid: int) -> None:
     with contextlib.suppress(ProcessLookupError):
         os.kill(pid, signal.SIGKILL)
@@ -380,11 +410,11 @@ def run_schedule(system: ChaosSystem, seed: int, reference: dict[str, list]) -> 
             fault.ready_at = time.monotonic()
             _wait(lambda before=done_before: (p := reader.progress())[0] > before
                   or p[1] != "running", RECOVERY_LIMIT_S + 60, f"a generation after {name}",
-                  every=0.05, describe=lambda: _jobs_snapshot(system, run_id))
+                  every=0.05, describe=lambda: _described(system, run_id))
             fault.recovered_at = time.monotonic()
             outcome.faults.append(fault)
         _wait_for_end(reader, STALL_LIMIT_S, TAIL_LIMIT_S,
-                      describe=lambda: _jobs_snapshot(system, run_id))
+                      describe=lambda: _described(system, run_id))
         run = reader.run()
         outcome.status, outcome.error = run.status, run.error
         stored = reader.generations()

@@ -13,6 +13,8 @@ therefore never mistaken for its dead predecessor: RQ accepts its registration (
 key lives on for the job's whole timeout), and the dead one's heartbeat key, by which its jobs
 are judged, stays gone. On SIGTERM a worker abandons the chunk in progress (it is re-run later,
 exactly as after a kill) instead of finishing it, so that stopping takes seconds, not a chunk.
+A process stops only when asked to: when RQ's loop ends on an error (or Redis is lost under
+it), it starts again as a new incarnation.
 """
 
 from __future__ import annotations
@@ -36,6 +38,7 @@ HEARTBEAT_S = 2
 RECONCILE_S = 5  # with ALIVE_TTL_S: a killed worker's chunk runs again within ~11 s
 RECONCILE_LOCK = "hne:reconciler-lock"
 UNSUBSCRIBE_WAIT_S = 0.5
+LOOP_RESTART_S = 1.0  # after RQ's loop ended on an error: no tight loop if it recurs
 PARENT_ENV = "HNE_SUPERVISOR_PID"  # set by `hne up`: exit when that process is gone
 
 log = logging.getLogger("hne.worker")
@@ -170,7 +173,15 @@ def run_worker(settings: Settings, name: str | None = None, burst: bool = False)
         worker.start_background()
         try:
             worker.work(burst=burst, logging_level="WARNING")
-            return
+            if burst or ctx.stopping.is_set():
+                return
+            # RQ ends its loop on any error it does not handle (a Redis timeout, a failure
+            # in its registry clean-up, Redis back just before its teardown) and returns as
+            # if asked to stop, having logged "quitting". A worker that exits then is a lost
+            # worker wherever nothing restarts it: this process lives on instead.
+            log.warning("RQ's work loop ended on an error (logged above); starting again as "
+                        "a new incarnation in %s s", LOOP_RESTART_S)
+            time.sleep(LOOP_RESTART_S)
         except RedisConnectionError as exc:
             # Redis went away while RQ was finishing a job. The job's work is in the
             # database or will be re-run; this process lives on (its envs and caches stay

@@ -91,8 +91,8 @@ def test_a_generation_stored_by_a_worker_process_reaches_streams_of_other_api_pr
     redis_url = redis.start()
     database = f"sqlite:///{tmp_path / 'hne.db'}"
     ports = [free_port(), free_port()]
-    apis = [start_api(database, ports[0], redis_url),
-            start_api(database, ports[1], redis_url, workers=2)]
+    apis = [start_api(database, ports[0], redis_url, log=tmp_path / "api-1.log"),
+            start_api(database, ports[1], redis_url, workers=2, log=tmp_path / "api-2.log")]
     worker = None
     try:
         for port in ports:
@@ -102,7 +102,7 @@ def test_a_generation_stored_by_a_worker_process_reaches_streams_of_other_api_pr
         listeners = [Listener(f"http://127.0.0.1:{port}/api/v1/{path}").start()
                      for port in ports[1:] for path in (f"runs/{run['id']}/events",
                                                         "runs-events", "runs-events")]
-        worker = start_worker(redis_url, database, "streams")
+        worker = start_worker(redis_url, database, "streams", log=tmp_path / "worker.log")
         wait_for(lambda: listeners[0].of("end"), timeout=240)
         wait_for(lambda: all(any(r["status"] == "completed" for r in lst.of("run"))
                              for lst in listeners[1:]), timeout=30)
@@ -244,7 +244,8 @@ def _next_run(lines) -> dict:
 @pytest.mark.processes
 def test_streams_over_the_cap_get_503_and_a_closed_stream_frees_its_place_at_once(tmp_path):
     port = free_port()
-    api = start_api(f"sqlite:///{tmp_path / 'hne.db'}", port, HNE_MAX_STREAMS="2")
+    api = start_api(f"sqlite:///{tmp_path / 'hne.db'}", port, log=tmp_path / "api.log",
+                    HNE_MAX_STREAMS="2")
     base = f"http://127.0.0.1:{port}/api/v1"
     try:
         wait_healthy(base)

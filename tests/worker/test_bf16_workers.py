@@ -123,17 +123,20 @@ def test_bf16_runs_play_on_bf16_workers_only_and_equal_hne_evolve_under_bf16(tmp
     if not _AMX:
         assert evolved.returncode == 2 and "this CPU has no AMX" in evolved.stderr
         with redis_server(tmp_path) as redis_url:
-            worker = start_worker(redis_url, database_url, "bf16", "--numerics", "bf16")
+            worker = start_worker(redis_url, database_url, "bf16", "--numerics", "bf16",
+                                  log=tmp_path / "bf16.log")
             assert worker.wait(timeout=120) == 2
-            assert "this CPU has no AMX" in worker.stderr.read().decode()
+            assert "this CPU has no AMX" in worker.output()
         return
     assert evolved.returncode == 0, evolved.stderr
     reference = json.loads((tmp_path / "evolved" / "elite.json").read_text())
     assert reference["numerics"]["onednn_max_cpu_isa"] == "AVX512_CORE_AMX"
     with redis_server(tmp_path) as redis_url:
         settings = Settings(database_url=database_url, redis_url=redis_url)
-        workers = [start_worker(redis_url, database_url, "portable"),
-                   start_worker(redis_url, database_url, "fast", "--numerics", "bf16")]
+        workers = [start_worker(redis_url, database_url, "portable",
+                                log=tmp_path / "portable.log"),
+                   start_worker(redis_url, database_url, "fast", "--numerics", "bf16",
+                                log=tmp_path / "fast.log")]
         try:
             with TestClient(create_app(settings)) as client:
                 wait_for(lambda: client.post("/api/v1/runs-check", json={"config": BF16})

@@ -45,7 +45,8 @@ def system(tmp_path):
         app = create_app(Settings(database_url=database_url, redis_url=redis_url))
         with TestClient(app) as client:
             def add_worker(name: str):
-                workers.append(start_worker(redis_url, database_url, name))
+                workers.append(start_worker(redis_url, database_url, name,
+                                            log=tmp_path / f"{name}.log"))
                 return workers[-1]
 
             yield client, add_worker, redis_url
@@ -269,7 +270,7 @@ def test_killing_and_restarting_the_api_mid_run_costs_nothing(tmp_path):
             return process
 
         api = serve()
-        worker = start_worker(redis_url, database_url, "w-api")
+        worker = start_worker(redis_url, database_url, "w-api", log=tmp_path / "w-api.log")
         try:
             config = {**CONFIG, "max_generations": 6}
             run_id = httpx.post(f"{base}/runs", json={"config": config}).json()["id"]
@@ -309,7 +310,8 @@ def test_run_through_workers_on_postgres_equals_the_in_process_evolution(tmp_pat
 
     with postgres_database() as database_url, redis_server(tmp_path) as redis_url:
         app = create_app(Settings(database_url=database_url, redis_url=redis_url))
-        workers = [start_worker(redis_url, database_url, f"pg-{i}") for i in range(2)]
+        workers = [start_worker(redis_url, database_url, f"pg-{i}", log=tmp_path / f"pg-{i}.log")
+                   for i in range(2)]
         try:
             with TestClient(app) as client:
                 run_id = client.post("/api/v1/runs", json={"config": CONFIG}).json()["id"]

@@ -2,7 +2,8 @@
 
 A worker restarted under the name of one that was SIGKILLed is a new incarnation (no clash
 with the dead one's registration, which RQ keeps for the job's whole timeout), the dead one is
-registered dead by a reconciler, and a child that keeps dying is restarted with a back-off."""
+registered dead by a reconciler, a worker whose RQ loop ends on an error lives on, and a child
+that keeps dying is restarted with a back-off."""
 
 from __future__ import annotations
 
@@ -10,10 +11,15 @@ import itertools
 import signal
 import time
 
+from fastapi.testclient import TestClient
 from redis import Redis
-from rq import Worker
+from rq import Queue, Worker
 
+from backend.main import create_app
+from backend.queue import QUEUE_NAME
+from backend.settings import Settings
 from harness.processes import redis_server, start_worker, stop, wait_for
+from tests.backend.factories import tiny_config
 from worker.up import BACKOFF_FIRST_S, Supervisor
 
 
@@ -28,12 +34,12 @@ def test_a_worker_restarted_under_a_killed_ones_name_runs_and_the_dead_one_is_bu
     database_url = f"sqlite:///{tmp_path / 'hne.db'}"
     upgrade(database_url)
     with redis_server(tmp_path) as redis_url:
-        first = start_worker(redis_url, database_url, "slot-1")
+        first = start_worker(redis_url, database_url, "slot-1", log=tmp_path / "first.log")
         (dead,) = wait_for(lambda: _listed(redis_url), timeout=60)
         assert dead.startswith("slot-1-") and dead != "slot-1"
         first.send_signal(signal.SIGKILL)
         first.wait()
-        second = start_worker(redis_url, database_url, "slot-1")
+        second = start_worker(redis_url, database_url, "slot-1", log=tmp_path / "second.log")
         try:
             # The new incarnation registers beside its ghost; a reconciler then buries it.
             wait_for(lambda: len(_listed(redis_url)) == 2, timeout=60)
@@ -43,6 +49,32 @@ def test_a_worker_restarted_under_a_killed_ones_name_runs_and_the_dead_one_is_bu
             assert second.poll() is None
         finally:
             stop(second)
+
+
+def test_a_worker_whose_rq_loop_ends_on_an_error_lives_on_and_plays_the_next_run(tmp_path):
+    """RQ's loop quits on any error it does not handle and returns as if asked to stop. The
+    trigger here is deterministic: RQ's intermediate list, which its registry clean-up reads
+    at start, holds a string. (The same return follows a Redis timeout, or Redis coming back
+    between a failed job finish and RQ's teardown.) The process must live on, not exit."""
+    database_url = f"sqlite:///{tmp_path / 'hne.db'}"
+    with redis_server(tmp_path) as redis_url:
+        connection = Redis.from_url(redis_url)
+        intermediate = Queue(QUEUE_NAME, connection=connection).intermediate_queue_key
+        connection.set(intermediate, "not a list")
+        app = create_app(Settings(database_url=database_url, redis_url=redis_url))
+        with TestClient(app) as client:
+            worker = start_worker(redis_url, database_url, "slot-1", log=tmp_path / "w.log")
+            try:
+                wait_for(lambda: "starting again as a new incarnation" in worker.output(),
+                         timeout=60)
+                assert "found an unhandled exception, quitting" in worker.output()
+                connection.delete(intermediate)
+                run_id = client.post("/api/v1/runs", json={"config": tiny_config()}).json()["id"]
+                wait_for(lambda: client.get(f"/api/v1/runs/{run_id}").json()["status"]
+                         == "completed", timeout=120)
+                assert worker.poll() is None, worker.output()
+            finally:
+                stop(worker)
 
 
 def test_a_child_that_keeps_dying_is_restarted_with_a_doubling_back_off(tmp_path, capsys,
