@@ -18,7 +18,6 @@ import os
 import random
 import signal
 import subprocess
-import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -31,11 +30,12 @@ from sqlalchemy.orm import Session
 
 from backend.models import Elite, Generation, Run
 from harness.processes import (
-    LoggedProcess,
+    HNE,
     RedisProcess,
     alive,
     children,
     free_port,
+    start_api,
     start_worker,
     stop,
     wait_healthy,
@@ -43,7 +43,6 @@ from harness.processes import (
 from worker.evolution import loop
 from worker.evolution.config import RunConfig
 
-HNE = [sys.executable, "-m", "worker.cli"]
 # CartPole capped at 200 steps, one env at a time: ~0.7 s a generation in-process, chunks of a
 # few tenths of a second, 60 generations: long enough for every fault to land mid-generation.
 CONFIG = {"env": {"id": "CartPole-v1", "max_episode_frames": 200}, "population_size": 16,
@@ -53,8 +52,8 @@ CONFIG = {"env": {"id": "CartPole-v1", "max_episode_frames": 200}, "population_s
 RECOVERY_LIMIT_S = 60.0  # from the end of a fault's own cost to the next stored generation
 RESTART_DELAY_S = 1.0  # the harness's process manager (separate processes) restarts this late
 UP_STOP_LIMIT_S = 10.0
-# After the last fault the run plays on to its end at whatever speed the machine gives (a
-# loaded CI machine ran the tail three times slower than a quiet one): it fails only if no
+# After the last fault the run plays on to its end at whatever speed the machine gives (a CI
+# machine ran this suite two to four times slower than a quiet one): it fails only if no
 # generation is stored for this long (stuck, not slow), or after TAIL_LIMIT_S in all.
 STALL_LIMIT_S = RECOVERY_LIMIT_S + 60
 TAIL_LIMIT_S = 1800.0
@@ -201,13 +200,12 @@ class SeparateSystem(ChaosSystem):
         self.redis_url = self.redis.start()
         self.port = free_port()
         self.base = f"http://127.0.0.1:{self.port}/api/v1"
-        self.env = {**os.environ, "DATABASE_URL": database_url, "REDIS_URL": self.redis_url}
         self.api = self._serve()
         self.workers = {slot: self._work(slot) for slot in self.SLOTS}
 
     def _serve(self) -> subprocess.Popen:
-        process = LoggedProcess([*HNE, "serve", "--port", str(self.port)],
-                                self.directory / "api.log", env=self.env)
+        process = start_api(self.database_url, self.port, self.redis_url,
+                            log=self.directory / "api.log")
         wait_healthy(self.base)
         return process
 
@@ -290,7 +288,7 @@ def _wait(predicate, timeout: float, what: str, every: float = 0.02, describe=No
                          f"{error!r}; {describe() if describe else ''})")
 
 
-def _wait_for_end(reader: RunReader, stall_s: float, most_s: float, describe) -> None:
+def wait_for_end(reader: RunReader, stall_s: float, most_s: float, describe) -> None:
     """Until the run is no longer running; an error if it stalls for ``stall_s``."""
     start = last_change = time.monotonic()
     seen = -1
@@ -413,7 +411,7 @@ def run_schedule(system: ChaosSystem, seed: int, reference: dict[str, list]) -> 
                   every=0.05, describe=lambda: _described(system, run_id))
             fault.recovered_at = time.monotonic()
             outcome.faults.append(fault)
-        _wait_for_end(reader, STALL_LIMIT_S, TAIL_LIMIT_S,
+        wait_for_end(reader, STALL_LIMIT_S, TAIL_LIMIT_S,
                       describe=lambda: _described(system, run_id))
         run = reader.run()
         outcome.status, outcome.error = run.status, run.error
