@@ -23,15 +23,22 @@ $(STAMP): pyproject.toml
 up: venv
 	$(VENV)/bin/hne up --port $(PORT)
 
+# Two pytest-xdist processes, one a core: the tests that wait on processes of the system
+# overlap the ones that compute. `loadgroup` keeps the browser tests in one process, where
+# they share one `hne up` and one Chromium (tests/frontend/conftest.py). The slowest 25 and
+# the total are printed on every run, so a drift shows.
+XDIST  := -n 2 --dist loadgroup
+
 test: venv
 	$(VENV)/bin/ruff check .
-	$(PY) -m pytest --durations=15
+	$(PY) -m pytest $(XDIST) --durations=25
 
-# The developer's quick answer: everything but the browser, the system's processes and the
-# learning tests (tests/conftest.py). CI runs `make test`, all of it.
+# The developer's quick answer (under 2 minutes): everything but the browser, the system's
+# processes, Atari and the learning tests (tests/conftest.py). CI runs `make test`, all of it.
 test-fast: venv
 	$(VENV)/bin/ruff check .
-	$(PY) -m pytest -m "not browser and not processes and not slow" --durations=10
+	$(PY) -m pytest $(XDIST) -m "not browser and not processes and not atari and not slow" \
+		--durations=10
 
 lint: venv
 	$(VENV)/bin/ruff check .

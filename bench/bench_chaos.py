@@ -54,13 +54,13 @@ def main() -> None:
         with tempfile.TemporaryDirectory() as tmp:
             system = UpSystem(Path(tmp))
             try:
-                outcomes.append(run_schedule(system, first_seed + k, reference))
+                outcomes.append(run_schedule(system, first_seed + k, lambda: reference))
             finally:
                 system.close()
         with tempfile.TemporaryDirectory() as tmp, postgres_database() as url:
             system = SeparateSystem(Path(tmp), url)
             try:
-                outcomes.append(run_schedule(system, first_seed + 100 + k, reference))
+                outcomes.append(run_schedule(system, first_seed + 100 + k, lambda: reference))
             finally:
                 system.close()
         print(table(["system", "seed", "faults"], [o_[:3] for o_ in map(_row, outcomes)]))

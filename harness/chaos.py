@@ -19,6 +19,7 @@ import random
 import signal
 import subprocess
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -40,14 +41,22 @@ from harness.processes import (
     stop,
     wait_healthy,
 )
+from harness.reference import cached
 from worker.evolution import loop
 from worker.evolution.config import RunConfig
 
-# CartPole capped at 200 steps, one env at a time: ~0.7 s a generation in-process, chunks of a
-# few tenths of a second, 60 generations: long enough for every fault to land mid-generation.
-CONFIG = {"env": {"id": "CartPole-v1", "max_episode_frames": 200}, "population_size": 16,
-          "truncation": 4, "elite_candidates": 3, "validation_episodes": 10,
-          "episodes_per_individual": 3, "max_generations": 60, "chunk_size": 4,
+# CartPole capped at 100 steps, one env at a time: ~1-2 s a generation in-process, chunks of a
+# few tenths of a second. 24 generations: every fault lands mid-generation with room to spare.
+# A fault is recovered from at the first generation stored after it, and at most one more is
+# stored in the pause (<= 0.6 s) before the next; while a killed API restarts (1 s delay, then
+# its start) the workers play on, a few generations on a fast machine. Measured here: every
+# fault of a schedule cost one generation, the last recovered at generation 8 (the faults'
+# `generation` in an outcome); a machine twice as fast might need ~16. A run that ends before
+# its last fault fails, saying so ("make it longer"); after the last fault the run plays on
+# to its end, which is all the tail costs.
+CONFIG = {"env": {"id": "CartPole-v1", "max_episode_frames": 100}, "population_size": 16,
+          "truncation": 4, "elite_candidates": 3, "validation_episodes": 5,
+          "episodes_per_individual": 3, "max_generations": 24, "chunk_size": 4,
           "validation_chunk_size": 8, "eval_slots": 1, "seed": 11}
 RECOVERY_LIMIT_S = 60.0  # from the end of a fault's own cost to the next stored generation
 RESTART_DELAY_S = 1.0  # the harness's process manager (separate processes) restarts this late
@@ -65,6 +74,7 @@ class Fault:
     injected_at: float = 0.0
     ready_at: float = 0.0  # when the fault's own cost was paid (e.g. the supervisor is up)
     recovered_at: float = 0.0
+    generation: int = 0  # generations stored when it was recovered from
 
     @property
     def recovery_s(self) -> float:
@@ -386,8 +396,11 @@ def inject(system: ChaosSystem, name: str, reader: RunReader, outcome: Outcome) 
     system.after_kill()
 
 
-def run_schedule(system: ChaosSystem, seed: int, reference: dict[str, list]) -> Outcome:
-    """Submit the run, land every fault of the system in a seeded order, wait for the end."""
+def run_schedule(system: ChaosSystem, seed: int, reference: Callable[[], dict[str, list]]
+                 ) -> Outcome:
+    """Submit the run, land every fault of the system in a seeded order, wait for the end, and
+    compare it with ``reference()``: asked for only then, so that a test process computes the
+    (cached) reference while no system of its own is running, or finds it computed."""
     import httpx
 
     rng = random.Random(seed)
@@ -410,12 +423,14 @@ def run_schedule(system: ChaosSystem, seed: int, reference: dict[str, list]) -> 
                   or p[1] != "running", RECOVERY_LIMIT_S + 60, f"a generation after {name}",
                   every=0.05, describe=lambda: _described(system, run_id))
             fault.recovered_at = time.monotonic()
+            fault.generation = reader.progress()[0]
             outcome.faults.append(fault)
         wait_for_end(reader, STALL_LIMIT_S, TAIL_LIMIT_S,
                       describe=lambda: _described(system, run_id))
         run = reader.run()
         outcome.status, outcome.error = run.status, run.error
         stored = reader.generations()
+        reference = reference()
         outcome.identical = (
             [g[0] for g in stored] == reference["fitness"]
             and [g[1] for g in stored] == reference["validation"]
@@ -433,10 +448,16 @@ def run_schedule(system: ChaosSystem, seed: int, reference: dict[str, list]) -> 
 
 
 def reference_run() -> dict[str, list]:
-    """The in-process run of CONFIG: what every schedule must end with.
+    """The in-process run of CONFIG: what every schedule must end with. Computed once for
+    this code and config and reused (harness/reference.py): every schedule of the suite and
+    of bench/bench_chaos.py reads the same result.
 
     On one torch thread, as a worker plays it: the result is the same, at half the CPU (a
     CI machine took 524 s for what takes 130 s here; one thread cannot oversubscribe it)."""
+    return cached(CONFIG, "chaos-reference", _play_reference)
+
+
+def _play_reference() -> dict[str, list]:
     import torch
 
     threads = torch.get_num_threads()

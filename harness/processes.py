@@ -7,6 +7,7 @@ stuck run that looks like a slow one)."""
 
 from __future__ import annotations
 
+import inspect
 import os
 import signal
 import socket
@@ -113,14 +114,31 @@ def stop(process: subprocess.Popen, timeout: float = 20) -> None:
             process.wait()
 
 
-def wait_for(predicate, timeout: float = 180.0, every: float = 0.1):
+def wait_for(predicate, timeout: float = 180.0, every: float = 0.1, *, what: str = "",
+             describe=None):
+    """``predicate()``'s first truthy value, asked every ``every`` s. Past ``timeout`` an
+    error that names what it waited for (``what``, else the predicate's own source line) and
+    the state it found (``describe()``, and the predicate's last value)."""
     deadline = time.monotonic() + timeout
+    value = None
     while time.monotonic() < deadline:
         value = predicate()
         if value:
             return value
         time.sleep(every)
-    raise AssertionError("timed out waiting")
+    found = f"; found: {describe()}" if describe else ""
+    raise AssertionError(f"timed out after {timeout:g} s waiting for "
+                         f"{what or _source(predicate)} (last value {value!r}{found})")
+
+
+def _source(function) -> str:
+    """Where a predicate is written and how, for a message: ``lambda: ...`` (file:line)."""
+    try:
+        line = inspect.getsource(function).strip()
+        where = f"{Path(inspect.getsourcefile(function)).name}:{function.__code__.co_firstlineno}"
+    except (OSError, TypeError, AttributeError):
+        return repr(function)
+    return f"`{line}` ({where})"
 
 
 def free_port() -> int:

@@ -88,7 +88,9 @@ class Browser:
 
 
 @contextmanager
-def chromium(base: str) -> Iterator[Browser]:
+def chromium_process() -> Iterator[object]:
+    """Debian's Chromium, launched once (Playwright's ``Browser``): a suite's browser tests
+    share it and give each test a context of its own (``page_in``)."""
     from playwright.sync_api import sync_playwright
 
     if not (shutil.which(CHROMIUM) or Path(CHROMIUM).exists()):
@@ -97,12 +99,29 @@ def chromium(base: str) -> Iterator[Browser]:
     with sync_playwright() as playwright:
         browser = playwright.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS)
         try:
-            context = browser.new_context(viewport=VIEWPORT, accept_downloads=True)
-            page = context.new_page()
-            session = Browser(page, base)
-            page.on("console", lambda m: session.errors.append(f"console: {m.text}")
-                    if m.type == "error" else None)
-            page.on("pageerror", lambda e: session.errors.append(f"page error: {e}"))
-            yield session
+            yield browser
         finally:
             browser.close()
+
+
+@contextmanager
+def page_in(browser, base: str) -> Iterator[Browser]:
+    """A page on the dashboard at ``base`` in a fresh browser context: no cookie, storage,
+    cache or open stream of another test's, as if the browser had been started for it."""
+    context = browser.new_context(viewport=VIEWPORT, accept_downloads=True)
+    try:
+        page = context.new_page()
+        session = Browser(page, base)
+        page.on("console", lambda m: session.errors.append(f"console: {m.text}")
+                if m.type == "error" else None)
+        page.on("pageerror", lambda e: session.errors.append(f"page error: {e}"))
+        yield session
+    finally:
+        context.close()
+
+
+@contextmanager
+def chromium(base: str) -> Iterator[Browser]:
+    """One page in a Chromium of its own (the benchmarks and the study's screenshots)."""
+    with chromium_process() as browser, page_in(browser, base) as session:
+        yield session

@@ -1,6 +1,7 @@
 """Loaded by pytest before any test module: ``import worker`` pins torch's CPU kernels before
 torch loads (see worker/numerics.py), so the suite runs with the profile workers use."""
 
+import os
 from pathlib import Path
 
 import pytest
@@ -10,18 +11,47 @@ import worker  # noqa: F401
 HERE = Path(__file__).parent
 # Tiers by what a test starts: `make test` runs them all (as CI does); `make test-fast` leaves
 # out these marks, the tests that drive a real Chromium, start the system's processes
-# (`hne up`, separate workers, a served API) or evolve until a task is learnt.
+# (`hne up`, separate workers, served APIs), play Atari episodes through the ALE (seconds
+# each) or evolve until a task is learnt (`slow`, marked in their modules). An entry is a
+# file, or a file and the start of a test's name.
 TIERS = {
     "browser": ("frontend/",),
     "processes": ("worker/test_chaos.py", "worker/test_up.py", "worker/test_queue.py",
                   "worker/test_supervision.py", "worker/test_cli.py",
-                  "backend/test_schemathesis_http.py", "backend/test_client_cli.py"),
+                  "backend/test_schemathesis_http.py", "backend/test_client_cli.py",
+                  "worker/test_bf16_workers.py::test_bf16_runs_play_on_bf16_workers_only",
+                  "backend/test_streams.py::test_a_generation_stored_by_a_worker_process",
+                  "backend/test_streams.py::test_streams_over_the_cap"),
+    "atari": ("evolution/test_atari.py", "evolution/test_ale_vector.py"),
 }
+# The longest tests first: pytest-xdist hands tests to its processes in this order (the
+# browser group, which shares one `hne up` and one Chromium, as one unit ahead of all), so
+# the last minutes are not one process playing a long test while the other idles. Files not
+# named keep their place after these; a file's own tests keep their order.
+FIRST = ("worker/test_chaos.py", "evolution/test_learning.py", "worker/test_queue.py",
+         "worker/test_bf16_workers.py", "worker/test_up.py", "worker/test_supervision.py")
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    """In each pytest-xdist process (`make test` runs two on two cores): one torch thread, as
+    a worker plays a chunk (worker/runner.py). Two processes of two threads each would
+    oversubscribe the cores; results are the same on one thread (a worker's are)."""
+    if os.environ.get("PYTEST_XDIST_WORKER"):
+        import torch
+
+        torch.set_num_threads(1)
+
+
+def _where(item: pytest.Item) -> str:
+    return Path(item.fspath).resolve().relative_to(HERE).as_posix()
 
 
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
     for item in items:
-        where = Path(item.fspath).resolve().relative_to(HERE).as_posix()
+        where = _where(item)
         for mark, prefixes in TIERS.items():
-            if where.startswith(prefixes):
+            if f"{where}::{item.name}".startswith(prefixes):
                 item.add_marker(mark)
+        if where.startswith(TIERS["browser"]):
+            item.add_marker(pytest.mark.xdist_group("browser"))
+    items.sort(key=lambda item: FIRST.index(w) if (w := _where(item)) in FIRST else len(FIRST))

@@ -10,18 +10,12 @@ from pathlib import Path
 
 import pytest
 
-from harness.system import SCREENSHOTS, chromium, running_system
+from harness.system import SCREENSHOTS
 from worker.evolution.elite_file import load_elite
 
 HERE = Path(__file__).parent
 QUICK = {"population_size": 16, "truncation": 4, "elite_candidates": 3,
          "validation_episodes": 5, "max_generations": 3}
-
-
-@pytest.fixture(scope="module")
-def system(tmp_path_factory):
-    with running_system(tmp_path_factory.mktemp("dashboard")) as running:
-        yield running
 
 
 @pytest.fixture(scope="module")
@@ -33,12 +27,6 @@ def finished_runs(system):
     for run_id in ids:
         assert system.wait_finished(run_id)["status"] == "completed"
     return ids
-
-
-@pytest.fixture
-def browser(system):
-    with chromium(system.base) as session:
-        yield session
 
 
 def _field_error(page, field: str):

@@ -5,23 +5,7 @@ against `hne up`, like test_dashboard.py."""
 
 from __future__ import annotations
 
-import pytest
-
-from harness.system import chromium, running_system
-
 ES_QUICK = {"population_size": 12, "validation_episodes": 3, "max_generations": 4}
-
-
-@pytest.fixture(scope="module")
-def system(tmp_path_factory):
-    with running_system(tmp_path_factory.mktemp("algorithms")) as running:
-        yield running
-
-
-@pytest.fixture
-def browser(system):
-    with chromium(system.base) as session:
-        yield session
 
 
 def _visible(page, selector: str) -> bool:

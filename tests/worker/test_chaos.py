@@ -25,11 +25,6 @@ from harness.chaos import (
 )
 
 
-@pytest.fixture(scope="module")
-def reference():
-    return reference_run()
-
-
 def _assert_recovered(outcome: Outcome) -> None:
     assert outcome.status == "completed", outcome.error
     assert outcome.identical, "the run under faults differs from the in-process run"
@@ -39,10 +34,10 @@ def _assert_recovered(outcome: Outcome) -> None:
 
 
 @pytest.mark.parametrize("seed", [1, 2, 3])
-def test_hne_up_survives_a_seeded_schedule_of_faults_bit_identically(tmp_path, reference, seed):
+def test_hne_up_survives_a_seeded_schedule_of_faults_bit_identically(tmp_path, seed):
     system = UpSystem(tmp_path)
     try:
-        outcome = run_schedule(system, seed, reference)
+        outcome = run_schedule(system, seed, reference_run)
     finally:
         system.close()
     _assert_recovered(outcome)
@@ -53,14 +48,13 @@ def test_hne_up_survives_a_seeded_schedule_of_faults_bit_identically(tmp_path, r
 
 
 @pytest.mark.parametrize("seed", [4, 5])
-def test_separate_workers_on_postgres_survive_a_seeded_schedule_of_faults(tmp_path, reference,
-                                                                          seed):
+def test_separate_workers_on_postgres_survive_a_seeded_schedule_of_faults(tmp_path, seed):
     from harness.databases import postgres_database
 
     with postgres_database() as database_url:
         system = SeparateSystem(tmp_path, database_url)
         try:
-            outcome = run_schedule(system, seed, reference)
+            outcome = run_schedule(system, seed, reference_run)
         finally:
             system.close()
     _assert_recovered(outcome)

@@ -118,7 +118,9 @@ def _assert_identical_to_reference(client, run_id: int) -> None:
     assert elites == [r.elite for r in reference]
 
 
-@pytest.mark.parametrize("config", [SLOW, ES_SLOW], ids=["ga", "es"])
+# The kill lands in generation 0; one generation after the recovery shows the run going on
+# (the GA's SLOW has 4, whose last two cost ~100 s of uncapped CartPole and pinned nothing more).
+@pytest.mark.parametrize("config", [{**SLOW, "max_generations": 2}, ES_SLOW], ids=["ga", "es"])
 def test_a_worker_killed_mid_chunk_costs_time_not_results(system, config):
     client, add_worker, redis_url = system
     victim = add_worker("victim")

@@ -1,0 +1,73 @@
+"""In-process reference runs, computed once per config and code and reused: a content-addressed
+cache shared by every test process of a suite (pytest-xdist's workers too) and by later suites.
+
+A fault test compares what the real processes stored with what ``loop.run`` gives for the
+same config. That reference is the suite's single most expensive computation, and every
+schedule of a config needs the same one. Its address is a hash of everything the result can
+depend on: the config, every file of the engine's package (``worker/``: the code and its
+data), the versions of the numeric libraries and the numerics profile (its kernels and the
+CPU vendor: MKL rounds by vendor). A change to any of them is a new address, so a cached
+result can never stand in for one the current code would not give; an unchanged tree reuses
+it. Concurrent processes asking for one address wait on a file lock; the first computes.
+"""
+
+from __future__ import annotations
+
+import fcntl
+import hashlib
+import json
+import os
+import platform
+from collections.abc import Callable
+from importlib import metadata
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+# Where the results live: outside git (.gitignore), kept between suites on one checkout.
+CACHE = Path(os.environ.get("HNE_REFERENCE_CACHE", ROOT / ".cache" / "references"))
+LIBRARIES = ("torch", "numpy", "gymnasium", "ale-py", "box2d", "pydantic")
+
+
+def _engine_digest() -> str:
+    """Every file of the worker package, by path and content (bytecode caches left out)."""
+    digest = hashlib.sha256()
+    package = ROOT / "worker"
+    for path in sorted(package.rglob("*")):
+        if path.is_file() and "__pycache__" not in path.parts:
+            digest.update(path.relative_to(ROOT).as_posix().encode() + b"\0")
+            digest.update(path.read_bytes() + b"\0")
+    return digest.hexdigest()
+
+
+def _version(name: str) -> str:
+    try:
+        return metadata.version(name)
+    except metadata.PackageNotFoundError:
+        return "-"
+
+
+def address(config: dict, kind: str) -> str:
+    """The content address of ``kind`` (what is computed) for ``config`` on this code."""
+    from worker.numerics import numerics_profile
+
+    key = {"kind": kind, "config": config, "engine": _engine_digest(),
+           "libraries": {name: _version(name) for name in LIBRARIES},
+           "python": platform.python_version(), "numerics": numerics_profile()}
+    return hashlib.sha256(json.dumps(key, sort_keys=True).encode()).hexdigest()[:24]
+
+
+def cached(config: dict, kind: str, compute: Callable[[], dict]) -> dict:
+    """``compute()``'s JSON result for this address: read from the cache, or computed (once,
+    under a lock that other processes wait on) and written there."""
+    CACHE.mkdir(parents=True, exist_ok=True)
+    key = address(config, kind)
+    path = CACHE / f"{kind}-{key}.json"
+    with (CACHE / f"{kind}-{key}.lock").open("w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        if path.exists():
+            return json.loads(path.read_text())
+        text = json.dumps(compute())
+        partial = path.with_suffix(".partial")
+        partial.write_text(text)
+        partial.replace(path)  # whole or absent: a killed suite leaves no half a result
+        return json.loads(text)  # as a later read gives it, whichever process computed it
