@@ -28,13 +28,12 @@ CACHE = Path(os.environ.get("HNE_REFERENCE_CACHE", ROOT / ".cache" / "references
 LIBRARIES = ("torch", "numpy", "gymnasium", "ale-py", "box2d", "pydantic")
 
 
-def _engine_digest() -> str:
-    """Every file of the worker package, by path and content (bytecode caches left out)."""
+def engine_digest(package: Path = ROOT / "worker") -> str:
+    """Every file of the engine's package, by path and content (bytecode caches left out)."""
     digest = hashlib.sha256()
-    package = ROOT / "worker"
     for path in sorted(package.rglob("*")):
         if path.is_file() and "__pycache__" not in path.parts:
-            digest.update(path.relative_to(ROOT).as_posix().encode() + b"\0")
+            digest.update(path.relative_to(package).as_posix().encode() + b"\0")
             digest.update(path.read_bytes() + b"\0")
     return digest.hexdigest()
 
@@ -46,23 +45,25 @@ def _version(name: str) -> str:
         return "-"
 
 
-def address(config: dict, kind: str) -> str:
-    """The content address of ``kind`` (what is computed) for ``config`` on this code."""
+def address(config: dict, kind: str, engine: str | None = None) -> str:
+    """The content address of ``kind`` (what is computed) for ``config`` on this code
+    (``engine``: its ``engine_digest``)."""
     from worker.numerics import numerics_profile
 
-    key = {"kind": kind, "config": config, "engine": _engine_digest(),
+    key = {"kind": kind, "config": config, "engine": engine or engine_digest(),
            "libraries": {name: _version(name) for name in LIBRARIES},
            "python": platform.python_version(), "numerics": numerics_profile()}
     return hashlib.sha256(json.dumps(key, sort_keys=True).encode()).hexdigest()[:24]
 
 
-def cached(config: dict, kind: str, compute: Callable[[], dict]) -> dict:
-    """``compute()``'s JSON result for this address: read from the cache, or computed (once,
-    under a lock that other processes wait on) and written there."""
-    CACHE.mkdir(parents=True, exist_ok=True)
+def cached(config: dict, kind: str, compute: Callable[[], dict], directory: Path = CACHE
+           ) -> dict:
+    """``compute()``'s JSON result for this address: read from ``directory``, or computed
+    (once, under a lock that other processes wait on) and written there."""
+    directory.mkdir(parents=True, exist_ok=True)
     key = address(config, kind)
-    path = CACHE / f"{kind}-{key}.json"
-    with (CACHE / f"{kind}-{key}.lock").open("w") as lock:
+    path = directory / f"{kind}-{key}.json"
+    with (directory / f"{kind}-{key}.lock").open("w") as lock:
         fcntl.flock(lock, fcntl.LOCK_EX)
         if path.exists():
             return json.loads(path.read_text())

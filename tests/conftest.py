@@ -2,6 +2,7 @@
 torch loads (see worker/numerics.py), so the suite runs with the profile workers use."""
 
 import os
+from collections import Counter
 from pathlib import Path
 
 import pytest
@@ -21,7 +22,8 @@ TIERS = {
                   "backend/test_schemathesis_http.py", "backend/test_client_cli.py",
                   "worker/test_bf16_workers.py::test_bf16_runs_play_on_bf16_workers_only",
                   "backend/test_streams.py::test_a_generation_stored_by_a_worker_process",
-                  "backend/test_streams.py::test_streams_over_the_cap"),
+                  "backend/test_streams.py::test_streams_over_the_cap",
+                  "test_collection.py"),
     "atari": ("evolution/test_atari.py", "evolution/test_ale_vector.py"),
 }
 # The longest tests first: pytest-xdist hands tests to its processes in this order (the
@@ -46,7 +48,25 @@ def _where(item: pytest.Item) -> str:
     return Path(item.fspath).resolve().relative_to(HERE).as_posix()
 
 
+def _unique_node_ids(items: list[pytest.Item]) -> None:
+    """pytest-xdist schedules tests by node id and runs one test of each id: schemathesis
+    gives all its per-operation tests one id (the function's), so under xdist 27 of its 28
+    tests were silently never run. Each such test takes the parameters its name carries;
+    an id still shared after that stops the session, naming it."""
+    counts = Counter(item.nodeid for item in items)
+    for item in items:
+        if counts[item.nodeid] > 1 and "[" in item.name and not item.nodeid.endswith("]"):
+            if hasattr(item, "_id"):  # pytest 9: a NodeId, as pytest gives a plain test
+                item._id = item.parent.id.child(item.name)
+            else:  # pytest 8
+                item._nodeid = f"{item.parent.nodeid}::{item.name}"
+    shared = [node for node, n in Counter(item.nodeid for item in items).items() if n > 1]
+    if shared:
+        raise pytest.UsageError(f"tests share a node id (xdist would run one of each): {shared}")
+
+
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    _unique_node_ids(items)
     for item in items:
         where = _where(item)
         for mark, prefixes in TIERS.items():
