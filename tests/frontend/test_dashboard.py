@@ -455,7 +455,8 @@ def test_log_y_draws_both_charts_of_a_run_whose_returns_are_negative(browser, sy
 
 
 def test_a_run_whose_only_worker_hangs_is_shown_stalled_with_the_reason(browser, system):
-    """Last in the module: it freezes the system's worker (SIGSTOP) for a while."""
+    """Last in the module: it freezes the system's worker (SIGSTOP) for a while, and thaws
+    it and waits for its run's end before the next test (the system is shared)."""
     import os
     import signal
     from datetime import UTC, datetime, timedelta
