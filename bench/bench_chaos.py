@@ -26,7 +26,7 @@ from harness.chaos import (
     Outcome,
     SeparateSystem,
     UpSystem,
-    reference_run,
+    play_reference,
     run_schedule,
 )
 from harness.databases import postgres_database
@@ -47,7 +47,7 @@ def main() -> None:
     schedules = int(sys.argv[1]) if len(sys.argv) > 1 else 2
     first_seed = int(sys.argv[2]) if len(sys.argv) > 2 else 101
     start = time.monotonic()
-    reference = reference_run()
+    reference = play_reference()  # not the suite's cached copy: its time is reported
     reference_s = time.monotonic() - start
     outcomes = []
     for k in range(schedules):

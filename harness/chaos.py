@@ -430,12 +430,12 @@ def run_schedule(system: ChaosSystem, seed: int, reference: Callable[[], dict[st
         run = reader.run()
         outcome.status, outcome.error = run.status, run.error
         stored = reader.generations()
-        reference = reference()
+        expected = reference()
         outcome.identical = (
-            [g[0] for g in stored] == reference["fitness"]
-            and [g[1] for g in stored] == reference["validation"]
-            and [g[2] for g in stored] == reference["frames"]
-            and [g[3] for g in stored] == reference["elites"])
+            [g[0] for g in stored] == expected["fitness"]
+            and [g[1] for g in stored] == expected["validation"]
+            and [g[2] for g in stored] == expected["frames"]
+            and [g[3] for g in stored] == expected["elites"])
         stamps = [g[4] for g in stored]
         outcome.longest_gap_s = max((b - a for a, b in itertools.pairwise(stamps)),
                                     default=0.0)
@@ -454,10 +454,11 @@ def reference_run() -> dict[str, list]:
 
     On one torch thread, as a worker plays it: the result is the same, at half the CPU (a
     CI machine took 524 s for what takes 130 s here; one thread cannot oversubscribe it)."""
-    return cached(CONFIG, "chaos-reference", _play_reference)
+    return cached(CONFIG, "chaos-reference", play_reference)
 
 
-def _play_reference() -> dict[str, list]:
+def play_reference() -> dict[str, list]:
+    """The in-process run of CONFIG, computed now (bench/bench_chaos.py times it)."""
     import torch
 
     threads = torch.get_num_threads()
