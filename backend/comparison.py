@@ -1,18 +1,22 @@
-"""Comparing groups of evolution runs: learning curves with bootstrap bands, and final scores
-with a significance test and an effect size. The REST endpoint ``compare`` serves these.
+"""Comparing groups of evolution runs: curves with t-interval bands, and final scores scored at
+equal frames, with intervals valid at 2–10 seeds, Holm-corrected tests, equivalence and power.
 
-Pure numpy + scipy, no web or database imports, so the statistics are tested on their own and
-the endpoint only fetches runs and shapes the request. Every dict returned here is ready for
-``json.dumps(..., allow_nan=False)``: plain ``int``/``float``/``list``/``None``, never a numpy
-scalar, NaN or infinity; a value that is mathematically undefined is ``None``.
+Why these statistics (DESIGN.md §4): at the lab's 3–10 seeds a percentile bootstrap of the mean
+covers 74–92% instead of 95% (simulated in tests/backend/test_comparison.py); Student's t-interval
+keeps its level at every n for normal scores, and Welch's interval and test do the same for a
+difference of means with unequal variances. Every pair on a page is one family: its p-values are
+Holm-adjusted (statsmodels ``multipletests``), and "significant" reads the adjusted value. "No
+difference found" is not parity: parity is claimed only by an equivalence test (two one-sided
+Welch tests, TOST, statsmodels ``ttost_ind``) against a margin the user states, and each pair
+says the smallest effect its sample sizes could detect (statsmodels ``TTestIndPower``). Lakens
+(2017), "Equivalence tests", Soc. Psychol. Personal. Sci., is the reading for TOST and margins.
+
+Pure numpy + scipy + statsmodels (imported when a statistic runs, not when the request schemas
+load this module), no web or database imports. Every dict returned is ready for
+``json.dumps(..., allow_nan=False)``; a value that is mathematically undefined is ``None``.
 
 A run's learning curve is its elite's validation mean per generation, indexed by the training
-frames used so far (frames strictly increasing). Runs are compared at equal frames, not equal
-generations, because frames are the budget: generations of different population sizes or
-episode lengths cost different amounts of simulation.
-
-Longer than most modules: each statistic carries its derivation and references in its
-docstring, and splitting curves from tests would split one comparison a reader checks whole.
+frames used so far. Runs are compared at equal frames, not generations: frames are the budget.
 """
 
 from __future__ import annotations
@@ -28,23 +32,24 @@ Curve = tuple[np.ndarray, np.ndarray]
 """One run's learning curve: (frames, scores), equal lengths, frames strictly increasing."""
 
 Test = Literal["welch", "mannwhitney"]
+TESTS: tuple[Test, ...] = ("welch", "mannwhitney")
+DEFAULT_TEST: Test = "welch"
 
 DEFAULT_GRID_POINTS = 200
 """Grid points for curves: smooth enough to plot, small enough to send for many groups."""
 
 DEFAULT_CI_LEVEL = 0.95
-DEFAULT_RESAMPLES = 2000
-"""Bootstrap resamples: the usual count for percentile CIs, whose tails need more draws than
-a standard error does; cheap here since resampling is one matrix product."""
-
-DEFAULT_SEED = 0
-"""Bootstrap seed: fixed so the same runs always give the same bands (cacheable, testable)."""
-
-DEFAULT_TEST: Test = "welch"
+ALPHA = 0.05
+"""The family-wise error rate of a page's pairwise tests (Holm) and of its equivalence tests."""
+POWER = 0.8
+"""The power at which each pair's detectable effect and the seed planner are computed."""
 MIN_RUNS_FOR_TEST = 2
-"""A test or a standard deviation needs at least two runs per group."""
+"""A test, a standard deviation or a t-interval needs at least two runs per group."""
 
-TESTS: tuple[Test, ...] = ("welch", "mannwhitney")
+CI_METHOD = "t"
+"""How every interval of a mean here is drawn: Student's t (a difference: Welch's)."""
+CI_METHOD_TEXT = "Student's t-interval of the mean (n − 1 degrees of freedom)"
+ADJUSTMENT = "holm"
 
 
 class ComparisonError(ValueError):
@@ -74,20 +79,12 @@ def _checked_curve(frames: np.ndarray, scores: np.ndarray) -> Curve:
 
 
 def frames_grid(curves: list[Curve], points: int = DEFAULT_GRID_POINTS) -> np.ndarray:
-    """A common grid of frame counts, linearly spaced over the range every run covers.
-
-    The range runs from the largest first frame to the smallest last frame: outside it some run
-    has no elite yet (before its first generation) or has stopped (after its last), and a mean
-    over the runs that remain would silently change which runs it averages.
-
-    Values are rounded to whole frames (int64). When the range holds fewer than ``points``
-    whole frame counts, the duplicates that rounding makes are dropped, so the grid is always
-    strictly increasing and may be shorter than ``points`` (a single value when all runs meet
-    at one frame count).
-
-    Raises ComparisonError when there are no curves, ``points`` < 1, or the runs share no
-    common range.
-    """
+    """A common grid of whole frame counts (int64), linearly spaced over the range every run
+    covers: from the largest first frame to the smallest last frame, since outside it some run
+    has no elite yet or has stopped, and a mean over the rest would silently change which runs
+    it averages. Rounding duplicates are dropped, so the grid strictly increases and may be
+    shorter than ``points``. Raises ComparisonError for no curves, ``points`` < 1, or no
+    common range."""
     if points < 1:
         raise ComparisonError(f"points must be at least 1, not {points}")
     if not curves:
@@ -100,20 +97,16 @@ def frames_grid(curves: list[Curve], points: int = DEFAULT_GRID_POINTS) -> np.nd
             f"the runs share no common frame range: one starts at {start:.0f} frames, "
             f"after another ends at {stop:.0f}"
         )
-    grid = np.rint(np.linspace(start, stop, points)).astype(np.int64)
-    return np.unique(grid)
+    return np.unique(np.rint(np.linspace(start, stop, points)).astype(np.int64))
 
 
 def resample(frames: np.ndarray, scores: np.ndarray, grid: np.ndarray) -> np.ndarray:
     """The curve's score at each grid value: that of its last point at or before it.
 
-    A step function, because that is what an evolution run's curve against frames means: at
-    that many frames the known elite is the one from the last finished generation, and its
-    score stands until the next generation replaces it. Interpolating would invent elites
-    between generations; a running maximum would hide that a later elite can validate worse.
-
-    Grid values past the last point keep the last score. Raises ComparisonError for a grid
-    value before the first point (no elite is known there).
+    A step function, because at that many frames the known elite is the one from the last
+    finished generation; interpolating would invent elites between generations, a running
+    maximum would hide that a later elite can validate worse. Grid values past the last point
+    keep the last score; one before the first point raises ComparisonError.
     """
     frames, scores = _checked_curve(frames, scores)
     grid = np.asarray(grid)
@@ -122,70 +115,42 @@ def resample(frames: np.ndarray, scores: np.ndarray, grid: np.ndarray) -> np.nda
             f"grid starts at {np.min(grid)} frames, before the curve's first point "
             f"at {frames[0]:.0f}"
         )
-    index = np.searchsorted(frames, grid, side="right") - 1
-    return scores[index]
+    return scores[np.searchsorted(frames, grid, side="right") - 1]
 
 
-def bootstrap_ci(
-    samples: np.ndarray,
-    axis: int = 0,
-    level: float = DEFAULT_CI_LEVEL,
-    resamples: int = DEFAULT_RESAMPLES,
-    seed: int = DEFAULT_SEED,
-) -> tuple[np.ndarray, np.ndarray]:
-    """Percentile bootstrap confidence interval of the mean along ``axis``: (low, high).
+def t_interval(samples: np.ndarray, axis: int = 0, level: float = DEFAULT_CI_LEVEL
+               ) -> tuple[np.ndarray, np.ndarray]:
+    """Student's t confidence interval of the mean along ``axis``: mean ± t(n−1) · s/√n.
 
-    The bootstrap rather than a t-interval because run scores are often skewed or bimodal (a
-    few runs escape a local optimum) and groups are small. All resample indices are drawn at
-    once from ``np.random.default_rng(seed)``, so the result is deterministic for a seed, and
-    every other position (e.g. each grid point of a curve) uses the same resampled runs, which
-    keeps a band's shape coherent. The indices are turned into per-run counts, so memory grows
-    with resamples × (runs + positions), not their product.
-
-    The ends are clipped to the data's range, where the bootstrap mean always lies, which only
-    removes rounding: a single sample, or constant samples, give low == high == that value.
+    Exact for normal samples at every n ≥ 2, and the honest width at 2–5 seeds (at n = 2 the
+    multiplier is 12.7, not the bootstrap's implicit ~1). Constant samples give low == high ==
+    the constant exactly. Raises ComparisonError for fewer than two samples or a bad level.
     """
+    from scipy import stats
+
     data = np.moveaxis(np.asarray(samples, dtype=np.float64), axis, 0)
     n = data.shape[0]
-    if n == 0:
-        raise ComparisonError("bootstrap needs at least one sample")
+    if n < MIN_RUNS_FOR_TEST:
+        raise ComparisonError(f"a t-interval needs at least {MIN_RUNS_FOR_TEST} samples")
     if not 0.0 < level < 1.0:
         raise ComparisonError(f"level must lie strictly between 0 and 1, not {level}")
-    if resamples < 1:
-        raise ComparisonError(f"resamples must be at least 1, not {resamples}")
     if not np.all(np.isfinite(data)):
-        raise ComparisonError("bootstrap samples must be finite")
-    rest = data.shape[1:]
-    flat = data.reshape(n, -1)
-
-    rng = np.random.default_rng(seed)
-    indices = rng.integers(0, n, size=(resamples, n))
-    rows = np.arange(resamples)[:, None] * n
-    counts = np.bincount((rows + indices).ravel(), minlength=resamples * n)
-    means = counts.reshape(resamples, n).astype(np.float64) @ flat / n
-
-    tail = (1.0 - level) / 2.0
-    low, high = np.quantile(means, [tail, 1.0 - tail], axis=0)
-    data_min, data_max = flat.min(axis=0), flat.max(axis=0)
-    low = np.clip(low, data_min, data_max).reshape(rest)
-    high = np.clip(high, data_min, data_max).reshape(rest)
-    return low, high
+        raise ComparisonError("samples must be finite")
+    constant = data.min(axis=0) == data.max(axis=0)
+    mean = np.where(constant, data[0], data.mean(axis=0))
+    half = stats.t.ppf(0.5 + level / 2.0, n - 1) * data.std(axis=0, ddof=1) / math.sqrt(n)
+    half = np.where(constant, 0.0, half)
+    return mean - half, mean + half
 
 
-def group_curves(
-    runs_by_group: dict[str, list[Curve]],
-    points: int = DEFAULT_GRID_POINTS,
-    seed: int = DEFAULT_SEED,
-) -> dict[str, Any]:
-    """Mean learning curve and bootstrap band per group, all on one frame grid.
+def group_curves(runs_by_group: dict[str, list[Curve]], points: int = DEFAULT_GRID_POINTS
+                 ) -> dict[str, Any]:
+    """Mean learning curve and its t-interval band per group, all on one frame grid.
 
-    One grid for all groups (the range every run of every group covers), so the curves can be
-    drawn and read against each other. Each group's band uses the same seed, so a group's band
-    does not change when another group is added to or removed from the comparison.
-
-    Returns ``{"frames": [int], "ci_level": float, "groups": {name: {"runs": int,
-    "mean": [float], "ci_low": [float], "ci_high": [float]}}}``, groups in sorted name order.
-    Raises ComparisonError for an empty group (naming it) or when the runs share no range.
+    Returns ``{"frames": [int], "ci_level", "ci_method", "ci_method_text", "groups": {name:
+    {"runs", "mean", "ci_low", "ci_high"}}}``, groups in sorted order; a one-run group has its
+    curve as the mean and null bands (an interval needs two runs). Raises ComparisonError for
+    an empty group (naming it) or when the runs share no range.
     """
     for name, runs in runs_by_group.items():
         if not runs:
@@ -193,16 +158,14 @@ def group_curves(
     grid = frames_grid([run for runs in runs_by_group.values() for run in runs], points)
     groups: dict[str, dict[str, Any]] = {}
     for name in sorted(runs_by_group):
-        runs = runs_by_group[name]
-        table = np.stack([resample(frames, scores, grid) for frames, scores in runs])
-        low, high = bootstrap_ci(table, axis=0, seed=seed)
-        groups[name] = {
-            "runs": len(runs),
-            "mean": table.mean(axis=0).tolist(),
-            "ci_low": low.tolist(),
-            "ci_high": high.tolist(),
-        }
-    return {"frames": grid.tolist(), "ci_level": DEFAULT_CI_LEVEL, "groups": groups}
+        table = np.stack([resample(f, s, grid) for f, s in runs_by_group[name]])
+        single = table.shape[0] < MIN_RUNS_FOR_TEST
+        low, high = (None, None) if single else t_interval(table)
+        groups[name] = {"runs": table.shape[0], "mean": table.mean(axis=0).tolist(),
+                        "ci_low": None if single else low.tolist(),
+                        "ci_high": None if single else high.tolist()}
+    return {"frames": grid.tolist(), "ci_level": DEFAULT_CI_LEVEL, "ci_method": CI_METHOD,
+            "ci_method_text": CI_METHOD_TEXT, "groups": groups}
 
 
 # --- final scores --------------------------------------------------------------------------
@@ -224,9 +187,8 @@ def _checked_scores(scores: list[float], name: str, least: int = MIN_RUNS_FOR_TE
 
 
 def _is_constant(values: np.ndarray) -> bool:
-    """Exactly constant. Tested on the values, not on the variance, because the variance of
-    equal floats such as [0.1, 0.1, 0.1] rounds to ~1e-34, not 0, and scipy then reports a
-    meaningless finite t statistic."""
+    """Exactly constant, tested on the values: the variance of [0.1, 0.1, 0.1] rounds to
+    ~1e-34, not 0, and scipy would then report a meaningless finite statistic."""
     return bool(values.min() == values.max())
 
 
@@ -240,150 +202,181 @@ def _std(values: np.ndarray) -> float:
     return 0.0 if _is_constant(values) else float(values.std(ddof=1))
 
 
-def _finite_or_none(value: float) -> float | None:
-    """A plain float, or None where the value is undefined (NaN) or infinite: JSON has
-    neither, and a client should see "undefined", not a number it might plot."""
-    value = float(value)
-    return value if math.isfinite(value) else None
+def _finite_or_none(value: float | None) -> float | None:
+    """A plain float, or None where the value is undefined or infinite (JSON has neither)."""
+    return None if value is None or not math.isfinite(float(value)) else float(value)
 
 
-def compare_final_scores(
-    a: list[float],
-    b: list[float],
-    test: Test = DEFAULT_TEST,
-    *,
-    names: tuple[str, str] = ("a", "b"),
-) -> dict[str, Any]:
-    """Two-sided test of whether groups ``a`` and ``b`` differ in final score, with effect size.
+def detectable_d(n_a: int, n_b: int, alpha: float = ALPHA, power: float = POWER) -> float:
+    """The smallest standardised difference (Cohen's d) that a two-sided two-sample t-test at
+    ``alpha`` detects with ``power`` at these group sizes (statsmodels TTestIndPower: pooled
+    degrees of freedom, a close approximation to Welch's for the lab's similar group sizes)."""
+    from statsmodels.stats.power import TTestIndPower
 
-    ``welch``: Welch's t-test (scipy.stats.ttest_ind, equal_var=False), which does not assume
-    the groups' variances are equal (different encodings vary very differently); effect size
-    Cohen's d = (mean a − mean b) / pooled SD (ddof=1). ``mannwhitney``: Mann-Whitney U
-    (scipy.stats.mannwhitneyu, two-sided), for skewed scores; effect size the rank-biserial
-    correlation 2·U_a/(n_a·n_b) − 1, in [−1, 1]. Both effect sizes are positive when a > b.
+    return float(TTestIndPower().solve_power(effect_size=None, nobs1=n_a, ratio=n_b / n_a,
+                                             alpha=alpha, power=power))
 
-    Degenerate data, where scipy would give NaN or ±inf:
 
-    * both groups the same constant: no difference at all, so p_value 1.0 and effect_size 0.0;
-      the statistic is Welch's t = 0, and Mann-Whitney's U = n_a·n_b/2 (every pair a tie, the
-      U of no difference; 0 would say "a is always below b");
-    * Welch, both groups constant but different: there is no within-group spread to measure
-      the difference against, so t, its degrees of freedom and d are undefined (scipy says
-      t = ±inf, p = 0). statistic, p_value and effect_size are then ``None`` and ``note`` says
-      why; the means still show the difference. Mann-Whitney is defined there (ranks only).
+def seeds_needed(effect: float, sd: float, alpha: float = ALPHA, power: float = POWER
+                 ) -> int | None:
+    """Seeds per group for a two-sided t-test at ``alpha`` to detect a difference of
+    ``effect`` score points with ``power``, when runs vary by ``sd``; None when undefined
+    (no spread measured yet, or a zero effect)."""
+    if sd <= 0 or effect == 0 or not math.isfinite(effect / sd):
+        return None
+    from statsmodels.stats.power import TTestIndPower
 
-    Returns ``{"test", "statistic", "p_value", "effect_size", "effect_size_name", "mean_a",
-    "mean_b", "n_a", "n_b", "note"}``; ``note`` is None unless a degenerate case applied.
-    Raises ComparisonError naming the group (``names``) that has fewer than 2 runs, or for an
-    unknown test.
+    n = TTestIndPower().solve_power(effect_size=abs(effect) / sd, nobs1=None, ratio=1.0,
+                                    alpha=alpha, power=power)
+    return max(MIN_RUNS_FOR_TEST, math.ceil(n))
+
+
+def compare_final_scores(a: list[float], b: list[float], test: Test = DEFAULT_TEST, *,
+                         names: tuple[str, str] = ("a", "b"), margin: float | None = None,
+                         plan_effect: float | None = None) -> dict[str, Any]:
+    """Two-sided test of whether groups ``a`` and ``b`` differ in final score, with the
+    effect size, Welch's interval of the difference, the detectable effect and, given a
+    ``margin`` (score points, > 0), the equivalence test within ±margin.
+
+    ``welch``: Welch's t-test (scipy ttest_ind, equal_var=False), effect size Cohen's d with
+    the pooled SD. ``mannwhitney``: Mann-Whitney U, effect size the rank-biserial correlation
+    2·U_a/(n_a·n_b) − 1. Both are positive when a > b. The difference's interval and TOST are
+    Welch's whichever test is chosen (a rank test has no interval in score points).
+
+    Degenerate data: two identical constant groups differ by nothing (p 1, effect 0, interval
+    [0, 0]); two different constant groups have no spread to measure the difference against,
+    so Welch's statistic, p, d, interval and TOST are None and ``note`` says why (Mann-Whitney
+    stays defined: ranks only). Raises ComparisonError for a group of fewer than 2 runs (named
+    by ``names``) or an unknown test.
     """
     if test not in TESTS:
         raise ComparisonError(f"unknown test {test!r}; expected one of {', '.join(TESTS)}")
-    x = _checked_scores(a, names[0])
-    y = _checked_scores(b, names[1])
+    x, y = _checked_scores(a, names[0]), _checked_scores(b, names[1])
     mean_x, mean_y = _mean(x), _mean(y)
-    effect_name = "cohens_d" if test == "welch" else "rank_biserial"
+    pooled_sd = math.sqrt(((x.size - 1) * _std(x) ** 2 + (y.size - 1) * _std(y) ** 2)
+                          / (x.size + y.size - 2))
+    d_min = detectable_d(int(x.size), int(y.size))
     result: dict[str, Any] = {
-        "test": test,
-        "statistic": None,
-        "p_value": None,
-        "effect_size": None,
-        "effect_size_name": effect_name,
-        "mean_a": mean_x,
-        "mean_b": mean_y,
-        "n_a": int(x.size),
-        "n_b": int(y.size),
-        "note": None,
+        "test": test, "statistic": None, "p_value": None, "effect_size": None,
+        "effect_size_name": "cohens_d" if test == "welch" else "rank_biserial",
+        "mean_a": mean_x, "mean_b": mean_y, "n_a": int(x.size), "n_b": int(y.size),
+        "difference": mean_x - mean_y, "diff_ci_low": None, "diff_ci_high": None,
+        "pooled_sd": pooled_sd, "detectable_d": d_min,
+        "detectable_effect": d_min * pooled_sd if pooled_sd > 0 else None,
+        "seeds_to_detect": None if plan_effect is None else seeds_needed(plan_effect,
+                                                                         pooled_sd),
+        "equivalence": None, "note": None,
     }
     both_constant = _is_constant(x) and _is_constant(y)
     if both_constant and mean_x == mean_y:
-        statistic = 0.0 if test == "welch" else x.size * y.size / 2.0
-        result.update(statistic=statistic, p_value=1.0, effect_size=0.0)
-        result["note"] = "both groups are the same constant: no difference"
+        result.update(statistic=0.0 if test == "welch" else x.size * y.size / 2.0,
+                      p_value=1.0, effect_size=0.0, diff_ci_low=0.0, diff_ci_high=0.0,
+                      note="both groups are the same constant: no difference")
+        if margin is not None:  # no spread: TOST, like Welch, has nothing to measure against
+            result["equivalence"] = {"margin": margin, "p_value": None}
         return result
-
-    # scipy when a test runs, not on import: the request schemas name these tests, and every
-    # process that loads them (each queue worker) would otherwise pay half a second for scipy.
     from scipy import stats
 
-    if test == "welch":
-        if both_constant:
-            result["note"] = (
-                "both groups are constant with different means: the t statistic, p-value "
-                "and Cohen's d are undefined (zero variance)"
-            )
-            return result
-        with warnings.catch_warnings():
-            # A constant group's variance rounds to ~1e-34 and scipy warns; the other group's
-            # variance dominates the Welch denominator, so the result is sound.
-            warnings.filterwarnings("ignore", "Precision loss", RuntimeWarning)
-            outcome = stats.ttest_ind(x, y, equal_var=False)
-        n_x, n_y = x.size, y.size
-        pooled_var = ((n_x - 1) * _std(x) ** 2 + (n_y - 1) * _std(y) ** 2) / (n_x + n_y - 2)
-        effect = (mean_x - mean_y) / math.sqrt(pooled_var)
+    if both_constant:
+        result["note"] = ("both groups are constant with different means: Welch's statistic, "
+                          "p-value, interval and equivalence test are undefined (no spread)")
     else:
-        outcome = stats.mannwhitneyu(x, y, alternative="two-sided")
-        effect = 2.0 * float(outcome.statistic) / (x.size * y.size) - 1.0
+        with warnings.catch_warnings():
+            # A constant group's variance rounds to ~1e-34; the other group's variance
+            # dominates Welch's denominator, so the result is sound.
+            warnings.filterwarnings("ignore", "Precision loss", RuntimeWarning)
+            welch = stats.ttest_ind(x, y, equal_var=False)
+            interval = welch.confidence_interval(DEFAULT_CI_LEVEL)
+        result.update(diff_ci_low=_finite_or_none(interval.low),
+                      diff_ci_high=_finite_or_none(interval.high))
+        if margin is not None:
+            from statsmodels.stats.weightstats import ttost_ind
 
-    result.update(
-        statistic=_finite_or_none(outcome.statistic),
-        p_value=_finite_or_none(outcome.pvalue),
-        effect_size=_finite_or_none(effect),
-    )
+            p_tost = ttost_ind(x, y, -margin, margin, usevar="unequal")[0]
+            result["equivalence"] = {"margin": margin, "p_value": _finite_or_none(p_tost)}
+        if test == "welch":
+            result.update(statistic=_finite_or_none(welch.statistic),
+                          p_value=_finite_or_none(welch.pvalue),
+                          effect_size=_finite_or_none((mean_x - mean_y) / pooled_sd))
+    if test == "mannwhitney":
+        outcome = stats.mannwhitneyu(x, y, alternative="two-sided")
+        result.update(statistic=_finite_or_none(outcome.statistic),
+                      p_value=_finite_or_none(outcome.pvalue),
+                      effect_size=2.0 * float(outcome.statistic) / (x.size * y.size) - 1.0)
     return result
 
 
-def final_score_table(
-    finals_by_group: dict[str, list[float]],
-    test: Test = DEFAULT_TEST,
-    seed: int = DEFAULT_SEED,
-) -> dict[str, Any]:
-    """Per-group summary of final scores and a test for every pair of groups.
+def holm(p_values: list[float | None]) -> list[float | None]:
+    """Holm's step-down adjustment over the defined p-values (statsmodels multipletests); an
+    undefined p (None) stays None and is not counted in the family."""
+    defined = [p for p in p_values if p is not None]
+    if not defined:
+        return list(p_values)
+    from statsmodels.stats.multitest import multipletests
 
-    Per group: n, mean, sample std (ddof=1) and a 95% percentile bootstrap CI of the mean;
-    a group of one run has its score as the mean, and no std or CI (None). Pairs: every pair
-    of groups with at least two runs each, in sorted name order (``a`` before ``b``), each with
-    the ``compare_final_scores`` result; a pair with a one-run group is not tested, and
-    ``note`` says so. The p-values are not corrected for multiple comparisons: with many
-    groups, read them with that in mind (or apply Holm/Bonferroni client-side).
+    adjusted = iter(multipletests(defined, alpha=ALPHA, method="holm")[1].tolist())
+    return [None if p is None else float(next(adjusted)) for p in p_values]
 
-    Returns ``{"test": str, "ci_level": float, "groups": {name: {"n", "mean", "std",
-    "ci_low", "ci_high"}}, "pairs": [{"a": name, "b": name, **compare_final_scores(...)}],
-    "note": str | None}``. Raises ComparisonError when there are no groups, a group is empty,
-    or a score is not finite.
+
+def verdict(pair: dict[str, Any]) -> str:
+    """What a pair's adjusted tests allow one to say: ``"a>b"``/``"a<b"`` (a difference
+    significant after Holm), ``"equivalent"`` (TOST rejects a difference beyond the margin,
+    after Holm), ``"both"`` (a real difference smaller than the margin), or ``"inconclusive"``
+    (neither: no difference found, and none excluded either)."""
+    different = pair["p_adjusted"] is not None and pair["p_adjusted"] < ALPHA
+    equivalence = pair["equivalence"]
+    equivalent = bool(equivalence and equivalence["p_adjusted"] is not None
+                      and equivalence["p_adjusted"] < ALPHA)
+    if different and equivalent:
+        return "both"
+    if different:
+        return "a>b" if pair["mean_a"] > pair["mean_b"] else "a<b"
+    return "equivalent" if equivalent else "inconclusive"
+
+
+def final_score_table(finals_by_group: dict[str, list[float]], test: Test = DEFAULT_TEST, *,
+                      margin: float | None = None, plan_effect: float | None = None
+                      ) -> dict[str, Any]:
+    """Per-group summary of final scores and the tests of every pair of groups, as one family.
+
+    Per group: n, mean, sample std and the t-interval of the mean (None for one run). Pairs:
+    every pair of groups with two runs or more each, in sorted order, with
+    ``compare_final_scores``' result, its Holm-adjusted p-value (``p_adjusted``) and, given a
+    margin, the Holm-adjusted TOST p-value, both over the pairs shown, and ``verdict``. A
+    group of one run is named in ``note`` and tested against nothing.
     """
     if not finals_by_group:
         raise ComparisonError("no groups to compare")
     if test not in TESTS:
         raise ComparisonError(f"unknown test {test!r}; expected one of {', '.join(TESTS)}")
+    if margin is not None and not (math.isfinite(margin) and margin > 0):
+        raise ComparisonError(f"margin must be a positive number of score points, not {margin}")
     names = sorted(finals_by_group)
     values = {name: _checked_scores(finals_by_group[name], name, least=1) for name in names}
     groups: dict[str, dict[str, Any]] = {}
-    for name in names:
-        single = values[name].size < MIN_RUNS_FOR_TEST
-        low, high = ((None, None) if single else
-                     bootstrap_ci(values[name], level=DEFAULT_CI_LEVEL, seed=seed))
-        groups[name] = {
-            "n": int(values[name].size),
-            "mean": _mean(values[name]),
-            "std": None if single else _std(values[name]),
-            "ci_low": None if single else float(low),
-            "ci_high": None if single else float(high),
-        }
+    for name, v in values.items():
+        single = v.size < MIN_RUNS_FOR_TEST
+        low, high = (None, None) if single else map(float, t_interval(v))
+        groups[name] = {"n": int(v.size), "mean": _mean(v), "std": None if single else _std(v),
+                        "ci_low": low, "ci_high": high}
     alone = [name for name in names if values[name].size < MIN_RUNS_FOR_TEST]
     tested = [name for name in names if name not in alone]
-    pairs = [
-        {
-            "a": first,
-            "b": second,
-            **compare_final_scores(
-                finals_by_group[first], finals_by_group[second], test, names=(first, second)
-            ),
-        }
-        for first, second in itertools.combinations(tested, 2)
-    ]
+    pairs = [{"a": first, "b": second,
+              **compare_final_scores(finals_by_group[first], finals_by_group[second], test,
+                                     names=(first, second), margin=margin,
+                                     plan_effect=plan_effect)}
+             for first, second in itertools.combinations(tested, 2)]
+    for pair, adjusted in zip(pairs, holm([p["p_value"] for p in pairs]), strict=True):
+        pair["p_adjusted"] = adjusted
+    tost = [p["equivalence"] for p in pairs if p["equivalence"] is not None]
+    for equivalence, adjusted in zip(tost, holm([e["p_value"] for e in tost]), strict=True):
+        equivalence["p_adjusted"] = adjusted
+    for pair in pairs:
+        pair["verdict"] = verdict(pair)
     note = (f"not tested against the others, {MIN_RUNS_FOR_TEST} runs per group being the "
             f"least a test needs: {', '.join(f'{n!r} (1 run)' for n in alone)}"
             if alone else None)
-    return {"test": test, "ci_level": DEFAULT_CI_LEVEL, "groups": groups, "pairs": pairs,
-            "note": note}
+    return {"test": test, "ci_level": DEFAULT_CI_LEVEL, "ci_method": CI_METHOD,
+            "ci_method_text": CI_METHOD_TEXT, "adjustment": ADJUSTMENT, "alpha": ALPHA,
+            "power": POWER, "margin": margin, "plan_effect": plan_effect, "groups": groups,
+            "pairs": pairs, "note": note}

@@ -260,6 +260,24 @@ class CompareRequest(_Body):
     by: Literal["group", "method"] = Field(
         "group", description="'group': by run group (or each run alone); 'method': the same "
         "runs regrouped by algorithm x encoding (GA-DNE, GA-HNE, ES-DNE, ES-HNE, RS).")
+    at_frames: int | None = Field(
+        None, ge=1, le=10**15, description="Score every run at this many training frames: "
+        "its last generation within 5% above it (backend/scoring.py). Default: the fewest "
+        "frames any compared run used, so that every run is compared on one budget.")
+    margin: float | None = Field(
+        None, gt=0, le=1e12, description="Equivalence margin: each pair gets a TOST of "
+        "|mean a − mean b| < margin (Holm-adjusted over the pairs), so parity can be claimed "
+        "or refused. In score points, or percent of the reference group's mean (margin_unit).")
+    margin_unit: Literal["points", "percent"] = Field(
+        "points", description="'points': the margin is in score points; 'percent': a "
+        "percentage of |mean| of the group named by 'reference'.")
+    reference: str | None = Field(
+        None, max_length=NAME_MAX, description="The group a percent margin is taken of (one of "
+        "the compared groups' names, as the response's 'groups' lists them).")
+    plan_effect: float | None = Field(
+        None, gt=0, le=1e12, description="A difference in score points: each pair says how many "
+        "seeds per group a t-test would need to detect it at 80% power (alpha 0.05), given the "
+        "pair's measured spread.")
 
     # At least one run id or group: the document says so, so a client knows before sending.
     model_config = ConfigDict(extra="forbid", json_schema_extra={"anyOf": [

@@ -308,12 +308,27 @@ export function compareBands(result) {
     );
   });
   const level = Math.round((result.curves.ci_level || 0.95) * 100);
+  const method = result.curves.ci_method === "t" ? "t-interval" : result.curves.ci_method;
   return {
     data,
-    layout: baseLayout(`Elite score, mean and ${level}% CI`, {
+    layout: baseLayout(`Elite score, mean and ${level}% CI (${method})`, {
       height: 420, xaxis: { title: { text: "frames" } },
       yaxis: { title: { text: "elite validation mean" } },
     }),
+  };
+}
+
+// A performance profile (Agarwal et al. 2021): per group, the fraction of runs scoring above each
+// threshold tau, as steps; `aggregate` is one of the compare endpoint's aggregates.
+export function profileChart(aggregate, title, xTitle) {
+  const taus = aggregate.profile.taus;
+  const data = Object.entries(aggregate.profile.groups).map(([name, fractions], i) => ({
+    type: "scatter", mode: "lines", line: { shape: "hv", color: COLORS[i % COLORS.length], width: 2 },
+    x: taus, y: fractions, name }));
+  return {
+    data,
+    layout: baseLayout(title, { height: 300, hovermode: "closest",
+      xaxis: { title: { text: xTitle } }, yaxis: { title: { text: "fraction of runs > τ" }, range: [0, 1.05] } }),
   };
 }
 

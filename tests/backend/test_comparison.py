@@ -1,4 +1,5 @@
-"""backend.comparison: curves on a common frame grid, bootstrap bands, final-score tests.
+"""backend.comparison: curves on a common frame grid, t-interval bands, final-score tests with
+Holm-adjusted p-values, equivalence (TOST) and power.
 
 Expected values are exact or worked out by hand where the statistics allow it; where they
 do not (p-values), the result is checked against the scipy call it is documented to wrap.
@@ -18,12 +19,16 @@ from scipy import stats
 from backend.comparison import (
     DEFAULT_GRID_POINTS,
     ComparisonError,
-    bootstrap_ci,
     compare_final_scores,
+    detectable_d,
     final_score_table,
     frames_grid,
     group_curves,
+    holm,
     resample,
+    seeds_needed,
+    t_interval,
+    verdict,
 )
 
 JSON_TYPES = (dict, list, str, int, float, bool, type(None))
@@ -111,55 +116,65 @@ def test_resample_raises_for_grid_before_first_point() -> None:
         resample(frames, scores, np.array([5, 10]))
 
 
-# --- bootstrap_ci --------------------------------------------------------------------------
+# --- t_interval ----------------------------------------------------------------------------
 
 
-def test_bootstrap_is_deterministic_for_a_seed() -> None:
-    samples = np.random.default_rng(1).normal(size=(12, 4))
-    first = bootstrap_ci(samples, seed=7)
-    second = bootstrap_ci(samples, seed=7)
-    other = bootstrap_ci(samples, seed=8)
-    assert np.array_equal(first[0], second[0]) and np.array_equal(first[1], second[1])
-    assert not np.array_equal(first[0], other[0])
+def coverage(draw, n: int, interval, groups: int = 2000) -> float:
+    """How often ``interval`` of ``groups`` simulated groups of ``n`` (seeded) covers the true
+    mean 0 of ``draw``'s distribution."""
+    samples = draw(np.random.default_rng(n), (n, groups))
+    low, high = interval(samples)
+    return float(np.mean((low <= 0.0) & (0.0 <= high)))
 
 
-def test_bootstrap_ci_contains_the_mean() -> None:
-    samples = np.random.default_rng(2).exponential(size=30)
-    low, high = bootstrap_ci(samples)
-    assert low < samples.mean() < high
+def percentile_bootstrap(samples: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The interval the compare page drew before: a percentile bootstrap of the mean."""
+    result = stats.bootstrap((samples,), np.mean, axis=0, method="percentile",
+                             n_resamples=2000, rng=np.random.default_rng(0))
+    return result.confidence_interval.low, result.confidence_interval.high
 
 
-def test_bootstrap_ci_narrows_with_more_data() -> None:
-    rng = np.random.default_rng(3)
-    few_low, few_high = bootstrap_ci(rng.normal(size=10))
-    many_low, many_high = bootstrap_ci(rng.normal(size=1000))
-    assert many_high - many_low < (few_high - few_low) / 3
+@pytest.mark.parametrize("n", [3, 5, 10])
+def test_t_interval_covers_the_true_mean_95_percent_of_the_time_at_small_n(n: int) -> None:
+    normal = lambda rng, shape: rng.normal(size=shape)  # noqa: E731
+    assert 0.93 <= coverage(normal, n, t_interval) <= 0.97
 
 
-def test_bootstrap_ci_of_two_points_spans_both() -> None:
-    # Resampled means of [0, 1] are 0, 0.5, 1 with probability 1/4, 1/2, 1/4: the 2.5% and
-    # 97.5% percentiles of 2000 draws are the extremes.
-    low, high = bootstrap_ci(np.array([0.0, 1.0]))
-    assert (float(low), float(high)) == (0.0, 1.0)
+def test_coverage_check_fails_the_percentile_bootstrap_the_page_used_to_draw() -> None:
+    normal = lambda rng, shape: rng.normal(size=shape)  # noqa: E731
+    assert coverage(normal, 3, percentile_bootstrap) < 0.93
 
 
-def test_bootstrap_ci_collapses_to_a_single_sample() -> None:
-    low, high = bootstrap_ci(np.array([[3.5, -1.0, 0.1]]))
-    assert low.tolist() == [3.5, -1.0, 0.1]
-    assert high.tolist() == [3.5, -1.0, 0.1]
+def test_t_interval_is_mean_plus_minus_t_quantile_times_standard_error() -> None:
+    samples = np.array([1.0, 2.0, 4.0])
+    low, high = t_interval(samples)
+    half = stats.t.ppf(0.975, 2) * samples.std(ddof=1) / math.sqrt(3)
+    assert (float(low), float(high)) == pytest.approx((7 / 3 - half, 7 / 3 + half), rel=1e-12)
+    scipy_ci = stats.ttest_1samp(samples, 0.0).confidence_interval(0.95)
+    assert (float(low), float(high)) == pytest.approx((scipy_ci.low, scipy_ci.high), rel=1e-12)
 
 
-def test_bootstrap_ci_of_constant_samples_is_exactly_the_constant() -> None:
-    low, high = bootstrap_ci(np.full(7, 0.1))
+def test_t_interval_of_two_points_is_twelve_times_wider_than_their_spread() -> None:
+    # t(1) at 97.5% is 12.706: the honest width of a 2-seed interval, not [0, 1].
+    low, high = t_interval(np.array([0.0, 1.0]))
+    assert float(high - low) == pytest.approx(2 * 12.7062 * math.sqrt(0.5) / math.sqrt(2), rel=1e-4)
+
+
+def test_t_interval_of_constant_samples_is_exactly_the_constant() -> None:
+    low, high = t_interval(np.full(7, 0.1))
     assert float(low) == 0.1 and float(high) == 0.1
 
 
-def test_bootstrap_axis_selects_the_sample_dimension() -> None:
+def test_t_interval_axis_selects_the_sample_dimension() -> None:
     samples = np.random.default_rng(4).normal(size=(6, 3))
-    along_rows = bootstrap_ci(samples, axis=0)
-    along_columns = bootstrap_ci(samples.T, axis=1)
+    along_rows, along_columns = t_interval(samples, axis=0), t_interval(samples.T, axis=1)
     assert np.allclose(along_rows[0], along_columns[0])
     assert np.allclose(along_rows[1], along_columns[1])
+
+
+def test_t_interval_needs_two_samples() -> None:
+    with pytest.raises(ComparisonError, match="at least 2"):
+        t_interval(np.array([3.0]))
 
 
 # --- group_curves --------------------------------------------------------------------------
@@ -177,7 +192,8 @@ def test_group_curves_averages_step_curves_on_the_common_grid() -> None:
     assert list(result["groups"]) == ["x", "y"]
     assert result["groups"]["x"]["runs"] == 2
     assert result["groups"]["x"]["mean"] == [1.0, 1.0, 3.0]
-    assert result["groups"]["y"]["ci_low"] == result["groups"]["y"]["ci_high"] == [1.0] * 3
+    assert result["groups"]["y"]["ci_low"] is None  # one run: no interval
+    assert result["ci_method"] == "t"
     low, high = result["groups"]["x"]["ci_low"], result["groups"]["x"]["ci_high"]
     assert all(lo <= m <= hi for lo, m, hi in zip(low, [1.0, 1.0, 3.0], high, strict=True))
     assert_plain_json(result)
@@ -309,8 +325,11 @@ def test_table_summarises_groups_and_tests_every_sorted_pair() -> None:
         ("a", "c"),
         ("b", "c"),
     ]
-    first = {key: value for key, value in table["pairs"][0].items() if key not in ("a", "b")}
+    first = {key: value for key, value in table["pairs"][0].items()
+             if key not in ("a", "b", "p_adjusted", "verdict")}
     assert first == compare_final_scores(finals["a"], finals["b"], "welch")
+    low, high = t_interval(np.asarray(finals["c"]))
+    assert (table["groups"]["c"]["ci_low"], table["groups"]["c"]["ci_high"]) == (low, high)
 
 
 def test_table_output_is_strict_json_even_for_degenerate_groups() -> None:
@@ -329,3 +348,94 @@ def test_a_one_run_group_is_summarised_but_tested_against_nothing() -> None:
     with pytest.raises(ComparisonError, match="'empty'"):
         final_score_table({"empty": [], "hne": [1.0, 2.0]})
 
+
+
+# --- multiplicity, equivalence, power ------------------------------------------------------
+
+
+def test_holm_multiplies_the_smallest_p_by_the_family_size_and_keeps_order() -> None:
+    # Sorted 0.01, 0.03, 0.04: 3·0.01, max(0.03, 2·0.03), max(0.06, 1·0.04).
+    assert holm([0.04, 0.01, 0.03]) == pytest.approx([0.06, 0.03, 0.06])
+
+
+def test_holm_leaves_undefined_p_values_out_of_the_family() -> None:
+    assert holm([0.01, None, 0.04]) == pytest.approx([0.02, None, 0.04])
+    assert holm([None]) == [None]
+
+
+def test_table_adjusts_every_pair_over_the_pairs_shown() -> None:
+    finals = {"a": [1.0, 2.0, 3.0], "b": [2.0, 3.5, 5.0], "c": [9.0, 10.0, 12.0]}
+    table = final_score_table(finals)
+    raw = [p["p_value"] for p in table["pairs"]]
+    assert [p["p_adjusted"] for p in table["pairs"]] == pytest.approx(holm(raw))
+    assert table["adjustment"] == "holm" and table["ci_method"] == "t"
+    # a vs c differs even after the adjustment; a vs b is not shown to differ.
+    assert [p["verdict"] for p in table["pairs"]] == ["inconclusive", "a<b", "a<b"]
+
+
+def test_a_raw_p_below_alpha_is_not_significant_when_holm_lifts_it() -> None:
+    # Three pairs with raw p ~0.02-0.04: each alone "significant", none after Holm.
+    finals = {"a": [0.0, 1.0, 2.0, 3.0], "b": [2.6, 3.6, 4.6, 5.6], "c": [-2.6, -1.6, -0.6, 0.4]}
+    table = final_score_table(finals)
+    ab = table["pairs"][0]
+    assert ab["p_value"] < 0.05 <= ab["p_adjusted"]
+    assert ab["verdict"] == "inconclusive"
+
+
+def test_welch_interval_of_the_difference_matches_scipy() -> None:
+    a, b = [1.0, 2.0, 3.0, 4.0, 5.0], [2.0, 4.0, 7.0]
+    result = compare_final_scores(a, b)
+    expected = stats.ttest_ind(a, b, equal_var=False).confidence_interval(0.95)
+    assert (result["diff_ci_low"], result["diff_ci_high"]) == (expected.low, expected.high)
+    assert result["difference"] == 3.0 - 13 / 3
+
+
+def test_tost_matches_statsmodels_and_claims_equivalence_only_within_the_margin() -> None:
+    from statsmodels.stats.weightstats import ttost_ind
+
+    rng = np.random.default_rng(5)
+    a, b = rng.normal(100, 5, 12), rng.normal(101, 5, 12)
+    wide = compare_final_scores(list(a), list(b), margin=10.0)
+    assert wide["equivalence"]["p_value"] == ttost_ind(a, b, -10, 10, usevar="unequal")[0]
+    table = final_score_table({"a": list(a), "b": list(b)}, margin=10.0)
+    assert table["pairs"][0]["verdict"] == "equivalent"
+    narrow = final_score_table({"a": list(a), "b": list(b)}, margin=0.5)
+    assert narrow["pairs"][0]["verdict"] == "inconclusive"
+
+
+def test_a_small_real_difference_inside_the_margin_is_both() -> None:
+    a = [10.0, 10.1, 9.9, 10.05, 9.95, 10.0]
+    b = [11.0, 11.1, 10.9, 11.05, 10.95, 11.0]
+    assert final_score_table({"a": a, "b": b}, margin=3.0)["pairs"][0]["verdict"] == "both"
+
+
+def test_equivalence_is_undefined_for_groups_without_spread() -> None:
+    same = compare_final_scores([160.0, 160.0], [160.0, 160.0], margin=5.0)
+    differ = compare_final_scores([160.0, 160.0], [150.0, 150.0], margin=50.0)
+    assert same["equivalence"]["p_value"] is None
+    assert differ["equivalence"] is None and differ["diff_ci_low"] is None
+    pair = {**same, "p_adjusted": 1.0, "equivalence": {**same["equivalence"], "p_adjusted": None}}
+    assert verdict(pair) == "inconclusive"
+
+
+def test_margin_must_be_positive() -> None:
+    with pytest.raises(ComparisonError, match="margin"):
+        final_score_table({"a": [1.0, 2.0], "b": [1.0, 3.0]}, margin=0.0)
+
+
+def test_detectable_effect_at_three_seeds_is_over_two_standard_deviations() -> None:
+    from statsmodels.stats.power import TTestIndPower
+
+    d = detectable_d(3, 3)
+    assert d == TTestIndPower().solve_power(nobs1=3, ratio=1.0, alpha=0.05, power=0.8)
+    assert 3.0 < d < 3.2  # a design of 3 seeds sees only differences of about 3 SDs
+    result = compare_final_scores([1.0, 2.0, 3.0], [2.0, 3.0, 4.0])
+    assert result["detectable_effect"] == pytest.approx(d * 1.0)  # pooled SD is 1
+
+
+def test_seeds_needed_grows_with_the_square_of_the_noise_to_effect_ratio() -> None:
+    assert seeds_needed(1.0, 1.0) == 17  # the textbook 16.7 per group at d = 1
+    assert seeds_needed(0.5, 1.0) == 64
+    assert seeds_needed(1.0, 0.0) is None
+    pair = compare_final_scores([1.0, 2.0, 3.0], [2.0, 3.0, 4.0], plan_effect=1.0)
+    assert pair["seeds_to_detect"] == 17

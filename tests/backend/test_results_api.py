@@ -178,6 +178,56 @@ def test_compare_two_groups_gives_bands_and_a_significance_test(database_url):
     assert empty.status_code == 422
 
 
+def test_compare_scores_every_run_at_one_budget_with_adjusted_tests_and_equivalence(
+        database_url):
+    with make_client(database_url) as client:
+        for group, algorithm in (("ga", "ga"), ("rs", "rs")):
+            for seed in (1, 2, 3):
+                _run_with_results(client, tiny_config(seed=seed, algorithm=algorithm,
+                                                      test_episodes=2), group=group)
+        body = client.post("/api/v1/compare", json={
+            "groups": ["ga", "rs"], "margin": 10, "margin_unit": "percent",
+            "reference": "ga", "plan_effect": 5.0}).json()
+        no_reference = client.post("/api/v1/compare", json={
+            "groups": ["ga", "rs"], "margin": 10, "margin_unit": "percent"})
+        wrong_reference = client.post("/api/v1/compare", json={
+            "groups": ["ga", "rs"], "margin": 10, "margin_unit": "percent", "reference": "x"})
+        too_early = client.post("/api/v1/compare", json={"groups": ["ga"], "at_frames": 1})
+        bad_margin = client.post("/api/v1/compare", json={"groups": ["ga"], "margin": -1})
+        tested = [client.get(f"/api/v1/runs/{r['run']}").json()["test_score"]
+                  for r in body["final_scores"]["runs"]["ga"]]
+        longest = max(r["final_frames"] for rs in body["final_scores"]["runs"].values()
+                      for r in rs)
+        at_the_end = client.post("/api/v1/compare", json={"groups": ["ga"],
+                                                          "at_frames": longest}).json()
+    finals = body["final_scores"]
+    per_seed = finals["runs"]
+    assert [r["seed"] for r in per_seed["ga"]] == [1, 2, 3]
+    assert all(r["frames"] <= finals["at_frames"] * 1.05 for rs in per_seed.values() for r in rs)
+    scores = [r["score"] for r in per_seed["ga"]]  # the scores the table summarises
+    assert sum(scores) / 3 == pytest.approx(finals["groups"]["ga"]["mean"], rel=1e-12)
+    past = [r for rs in per_seed.values() for r in rs
+            if r["final_frames"] > finals["at_frames"] * 1.05]
+    assert (finals["score"] == "validation") == bool(past)
+    # At the longest run's frames every run is scored at its end: by its final test.
+    assert at_the_end["final_scores"]["score"] == "test"
+    assert [r["score"] for r in at_the_end["final_scores"]["runs"]["ga"]] == tested
+    pair = finals["pairs"][0]
+    assert pair["p_adjusted"] == pair["p_value"]  # one pair: Holm changes nothing
+    assert pair["equivalence"]["margin"] == pytest.approx(
+        0.1 * abs(finals["groups"]["ga"]["mean"]))
+    assert pair["verdict"] in ("a>b", "a<b", "equivalent", "both", "inconclusive")
+    assert pair["detectable_d"] > 3  # three seeds see only very large differences
+    assert finals["ci_method"] == "t" and body["curves"]["ci_method"] == "t"
+    assert set(body["aggregates"]["per_environment"]) == {"CartPole-v1"}
+    assert body["aggregates"]["across_environments"] is None
+    json.dumps(body, allow_nan=False)
+    for response, field in ((no_reference, "reference"), (wrong_reference, "reference"),
+                            (too_early, "at_frames"), (bad_margin, "margin")):
+        assert response.status_code == 422, response.json()
+        assert response.json()["detail"][0]["field"] == field, response.json()
+
+
 def test_compare_by_method_regroups_the_chosen_runs_by_algorithm_and_encoding(database_url):
     with make_client(database_url) as client:
         ids = [_run_with_results(client, tiny_config(seed=seed, algorithm=algorithm,

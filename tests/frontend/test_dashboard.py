@@ -310,9 +310,54 @@ def test_compare_draws_bands_for_three_runs_in_two_groups(browser, finished_runs
     page.wait_for_function("() => document.getElementById('compare-chart')?.data?.length === 6")
     fills = page.evaluate("() => document.getElementById('compare-chart').data.map(t => t.fill)")
     assert fills.count("tonexty") == 2  # one CI band per group
-    assert page.inner_text("#compare-tables").count("#") == 3
+    assert page.locator("#compare-tables .member a").count() == 3
+    assert page.locator("table.per-seed tbody tr").count() == 3  # every seed's own score
     assert page.locator("#share-link").get_attribute("href").endswith("#/compare?groups=dne,hne")
     browser.screenshot("compare")
+    browser.assert_no_console_errors()
+
+
+def _shown_p(p: float | None) -> str:
+    """A p-value as the compare page prints it."""
+    return "–" if p is None else f"{p:.4f}" if p >= 1e-4 else f"{p:.2e}".replace("e-0", "e-")
+
+
+def test_compare_shows_adjusted_p_equivalence_detectable_effect_and_interval_methods(
+        browser, system, finished_runs):
+    """Two more groups of two (random search, and HNE) beside the two DNE seeds: three pairs, so
+    Holm's adjustment differs from the raw p-values; a margin gives an equivalence verdict."""
+    ids = [*system.create_run(preset="cartpole-quick", group="rs", repeats=2,
+                              config={**QUICK, "algorithm": "rs"})["siblings"],
+           *system.create_run(preset="cartpole-hne", group="hne2", repeats=2,
+                              config=QUICK)["siblings"]]
+    for run_id in ids:
+        assert system.wait_finished(run_id)["status"] == "completed"
+    page = browser.open("#/compare?groups=dne,hne2,rs&margin=20&unit=percent&ref=dne&plan=50")
+    page.wait_for_selector("table.pairs tbody tr")
+    body = system.api.post("/compare", json={"groups": ["dne", "hne2", "rs"], "margin": 20,
+                                             "margin_unit": "percent", "reference": "dne",
+                                             "plan_effect": 50}).json()["final_scores"]
+    rows = page.locator("table.pairs tbody tr")
+    assert rows.count() == 3
+    headers = page.locator("table.pairs thead th").all_inner_texts()
+    assert {"p", "p (holm)", "TOST p (holm)", "seeds to detect 50", "verdict"} <= set(headers)
+    assert "detectable at 80% power" in headers
+    for i, pair in enumerate(body["pairs"]):
+        cells = dict(zip(headers, rows.nth(i).locator("td").all_inner_texts(), strict=True))
+        assert cells["a"] == pair["a"] and cells["b"] == pair["b"]
+        assert cells["p (holm)"] == _shown_p(pair["p_adjusted"])
+        assert cells["p"] == _shown_p(pair["p_value"])
+        assert cells["verdict"]  # the verdict in words, from the adjusted tests
+    assert "95% CI (t-interval)" in page.locator("table.final-scores thead").inner_text()
+    assert "Student's t-interval" in page.inner_text("#ci-method")
+    assert "Holm-adjusted over the 3 pairs" in page.inner_text("#adjustment")
+    assert "20% of |mean| of dne" in page.inner_text("#margin")
+    assert "Every run is scored at" in page.inner_text("#budget")
+    assert "t-interval" in page.evaluate(
+        "() => document.getElementById('compare-chart').layout.title.text")
+    page.wait_for_selector("#aggregate-env-0-profile .main-svg")
+    assert "IQM" in page.inner_text("#aggregate-env-0")
+    browser.screenshot("compare-statistics")
     browser.assert_no_console_errors()
 
 

@@ -1,0 +1,100 @@
+// The compare page's statistics, drawn from the compare endpoint's `final_scores` and
+// `aggregates` as the backend computed them (backend/comparison.py, scoring.py, aggregates.py):
+// nothing is recomputed here, and every interval says the method that drew it.
+import { profileChart } from "../charts.js";
+import { fmtFrames, fmtNumber, h, plot } from "../dom.js";
+
+const fmtP = (p) => (p === null || p === undefined ? "–" : p < 1e-4 ? p.toExponential(2) : p.toFixed(4));
+const interval = (low, high, digits = 2) => (low === null || low === undefined ? "–" : `[${fmtNumber(low, digits)}, ${fmtNumber(high, digits)}]`);
+const table = (cls, headers, rows) => h("table", { class: cls },
+  h("thead", {}, h("tr", {}, headers.map((t) => h("th", {}, t)))), h("tbody", {}, rows));
+const num = (text) => h("td", { class: "num" }, text);
+
+// What a pair's adjusted tests allow one to say (comparison.verdict's values, in words).
+const VERDICTS = {
+  "a>b": (p) => `${p.a} > ${p.b}`,
+  "a<b": (p) => `${p.a} < ${p.b}`,
+  equivalent: (p) => `equivalent within ±${fmtNumber(p.equivalence.margin, 2)}`,
+  both: (p) => `differ, by less than ±${fmtNumber(p.equivalence.margin, 2)}`,
+  inconclusive: (p) => (p.equivalence ? "inconclusive: neither a difference nor equivalence shown" : "no difference found (not parity: set a margin)"),
+};
+
+function budget(finals) {
+  const kind = finals.score === "test" ? "its final test's mean" : "its elite's validation mean";
+  return [
+    h("p", { class: "muted", id: "budget" }, `Every run is scored at ${fmtFrames(finals.at_frames)} frames `
+      + `(${finals.at_frames.toLocaleString()}: its last generation within ${Math.round(finals.tolerance * 100)}% above) by ${kind}.`),
+    finals.frames_note ? h("p", { class: "warning", id: "frames-note" }, `Frames: ${finals.frames_note}.`) : "",
+  ];
+}
+
+function perSeed(finals) {
+  const rows = Object.entries(finals.runs).flatMap(([name, runs]) => runs.map((r) => h("tr", { class: r.unequal ? "unequal" : "" },
+    h("td", {}, name), h("td", {}, h("a", { href: `#/runs/${r.run}` }, `#${r.run}`)), num(r.seed), num(fmtNumber(r.score, 2)),
+    num(r.frames.toLocaleString()), num(r.final_frames.toLocaleString()), num(fmtNumber(r.test_score, 2)),
+    h("td", {}, r.unequal ? `more than ${Math.round(finals.tolerance * 100)}% from the budget` : ""))));
+  return table("per-seed", ["group", "run", "seed", "score", "scored at frames", "frames used", "final test", "flag"], rows);
+}
+
+export function finalScoreSections(finals) {
+  const level = Math.round(finals.ci_level * 100);
+  const family = finals.pairs.filter((p) => p.p_adjusted !== null).length;
+  const groups = table("final-scores", ["group", "n", "mean", "std", `${level}% CI (${finals.ci_method}-interval)`],
+    Object.entries(finals.groups).map(([name, g]) => h("tr", {}, h("td", {}, name), num(g.n),
+      num(fmtNumber(g.mean, 2)), num(fmtNumber(g.std, 2)), num(interval(g.ci_low, g.ci_high)))));
+  const pairs = table("pairs", ["a", "b", "mean a − mean b", `${level}% CI (Welch)`, "statistic", "p", `p (${finals.adjustment})`,
+    "effect size", `detectable at ${Math.round(finals.power * 100)}% power`, ...(finals.margin !== null ? ["TOST p (holm)"] : []),
+    ...(finals.plan_effect !== null ? [`seeds to detect ${fmtNumber(finals.plan_effect, 2)}`] : []), "verdict", "note"],
+  finals.pairs.map((p) => h("tr", {}, h("td", {}, p.a), h("td", {}, p.b), num(fmtNumber(p.difference, 2)),
+    num(interval(p.diff_ci_low, p.diff_ci_high)), num(fmtNumber(p.statistic, 3)), num(fmtP(p.p_value)),
+    h("td", { class: "num p-adjusted" }, fmtP(p.p_adjusted)),
+    num(p.effect_size === null ? "–" : `${p.effect_size.toFixed(2)} (${p.effect_size_name.replace("_", " ")})`),
+    h("td", { class: "num detectable" }, `${fmtNumber(p.detectable_effect, 2)} (d = ${fmtNumber(p.detectable_d, 2)}, n = ${p.n_a}+${p.n_b})`),
+    ...(finals.margin !== null ? [num(fmtP(p.equivalence && p.equivalence.p_adjusted))] : []),
+    ...(finals.plan_effect !== null ? [num(p.seeds_to_detect ?? "–")] : []),
+    h("td", { class: "verdict" }, VERDICTS[p.verdict](p)), h("td", {}, p.note || ""))));
+  const margin = finals.margin === null ? "No equivalence margin set: a pair without a significant difference is not shown to be equal."
+    : `Equivalence margin ±${fmtNumber(finals.margin, 3)} score points`
+      + (finals.margin_unit === "percent" ? ` (${finals.margin_given}% of |mean| of ${finals.reference})` : "")
+      + `: a pair is equivalent when two one-sided Welch tests (TOST) reject a larger difference, Holm-adjusted over the pairs.`;
+  return [
+    h("h2", {}, "Final scores"), ...budget(finals), groups,
+    h("p", { class: "muted", id: "ci-method" }, `Intervals: ${finals.ci_method_text}; a difference of means: Welch's interval.`),
+    finals.note ? h("p", { class: "muted", id: "no-test" }, `Some groups are ${finals.note}.`) : "",
+    h("h3", {}, "Per-seed scores"), perSeed(finals),
+    h("h2", {}, `Pairwise tests (${finals.test === "welch" ? "Welch t-test" : "Mann–Whitney U"})`),
+    finals.pairs.length ? pairs : h("p", { class: "muted", id: "no-pairs" }, "The significance test needs at least two groups with two runs or more each."),
+    h("p", { class: "muted", id: "adjustment" }, `p (${finals.adjustment}): Holm-adjusted over the ${family} pair${family === 1 ? "" : "s"} shown; `
+      + `verdicts use the adjusted values at α = ${finals.alpha}. Detectable: the smallest difference a two-sided t-test at α = ${finals.alpha} `
+      + `finds with ${Math.round(finals.power * 100)}% power at these n, in score points (pooled SD × d).`),
+    h("p", { class: "muted", id: "margin" }, margin),
+  ];
+}
+
+function aggregateBlock(title, aggregate, xTitle, id) {
+  const chart = h("div", { class: "chart", id: `${id}-profile` });
+  const block = h("div", { class: "aggregate", id },
+    h("h3", {}, title),
+    table("iqm", ["group", "IQM", `95% CI (${aggregate.ci_method || "none"})`], Object.entries(aggregate.iqm).map(([name, v]) =>
+      h("tr", {}, h("td", {}, name), num(fmtNumber(v.value, 3)), num(interval(v.ci_low, v.ci_high, 3))))),
+    aggregate.improvement.length ? table("improvement", ["X", "Y", "P(X > Y)", "95% CI"], aggregate.improvement.map((p) =>
+      h("tr", {}, h("td", {}, p.a), h("td", {}, p.b), num(fmtNumber(p.p, 3)), num(interval(p.ci_low, p.ci_high, 3))))) : "",
+    aggregate.ci_note ? h("p", { class: "muted" }, `Intervals: ${aggregate.ci_note}.`) : "", chart);
+  requestAnimationFrame(() => plot(chart, profileChart(aggregate, `${title}: performance profile`, xTitle)));
+  return block;
+}
+
+export function aggregateSections(aggregates) {
+  const across = aggregates.across_environments;
+  return [
+    h("h2", {}, "RL aggregates (rliable)"),
+    h("p", { class: "muted" }, "Agarwal et al. 2021: interquartile mean (IQM), probability of improvement and performance profiles of the scores above."),
+    ...Object.entries(aggregates.per_environment).map(([env, a], i) => aggregateBlock(env, a, "score τ", `aggregate-env-${i}`)),
+    across ? h("div", { id: "across-environments" },
+      h("h2", {}, `Across environments (${across.environments.join(", ")})`),
+      h("p", { class: "muted" }, `Scores normalised as ${across.normalisation}: 0 is a random policy, 1 the reference `
+        + `(Atari: human; others: gymnasium's solved threshold). ${across.runs_per_environment} run(s) per group and environment.`
+        + (across.note ? ` ${across.note}.` : "")),
+      aggregateBlock("All environments", across, "normalised score τ", "aggregate-across")) : "",
+  ];
+}
