@@ -1,7 +1,10 @@
-"""LunarLander-v3: the Deep GA with the direct encoding (DNE) and with HNE, at a modest budget,
+"""LunarLander-v3: the Deep GA with the direct encoding (DNE) and with HNE at one frame budget,
 against a uniformly random agent. Prints and records the elite's validation mean per run.
 
-Usage: python bench/bench_lunarlander.py [generations] [seeds]
+Both encodings get the same training frames (``max_frames``): a run stops after the generation
+that reaches them, so it may end up to one generation past; the table gives each run's frames.
+
+Usage: python bench/bench_lunarlander.py [frames] [seeds]
 """
 
 from __future__ import annotations
@@ -25,11 +28,11 @@ from _markdown import table, write_section
 RANDOM_EPISODES = 100
 
 
-def config_for(encoding: str, seed: int, generations: int) -> RunConfig:
+def config_for(encoding: str, seed: int, frames: int) -> RunConfig:
     return RunConfig.model_validate({
         "env": {"id": "LunarLander-v3"}, "encoding": encoding, "population_size": 128,
         "truncation": 10, "sigma": 0.05, "elite_candidates": 5, "validation_episodes": 10,
-        "test_episodes": 100, "max_generations": generations, "seed": seed,
+        "test_episodes": 100, "max_generations": 100_000, "max_frames": frames, "seed": seed,
         "chunk_size": 128, "eval_slots": 128})
 
 
@@ -38,7 +41,8 @@ def _hypernetwork() -> str:
     from worker.evolution.hyper_layout import HyperLayout
 
     config = config_for("hyper", 0, 1)
-    return HyperLayout(build_architecture(config), config.hyper).describe()
+    return (f"{config.hyper.form} form, {config.hyper.sizing} sizing: "
+            + HyperLayout(build_architecture(config), config.hyper).describe())
 
 
 def random_agent(episodes: int) -> tuple[float, float]:
@@ -58,13 +62,13 @@ def random_agent(episodes: int) -> tuple[float, float]:
 
 def main() -> None:
     torch.set_num_threads(1)
-    generations = int(sys.argv[1]) if len(sys.argv) > 1 else 25
+    frames = int(sys.argv[1]) if len(sys.argv) > 1 else 500_000
     seeds = int(sys.argv[2]) if len(sys.argv) > 2 else 2
     random_mean, random_std = random_agent(RANDOM_EPISODES)
     rows = []
     for encoding in ("direct", "hyper"):
         for seed in range(1, seeds + 1):
-            config = config_for(encoding, seed, generations)
+            config = config_for(encoding, seed, frames)
             start = time.perf_counter()
             reports = list(loop.run(config))
             wall = time.perf_counter() - start
@@ -73,16 +77,16 @@ def main() -> None:
             rows.append([
                 "DNE" if encoding == "direct" else "HNE", seed, f"{last.genome_size:,}",
                 f"{first.elite_validation_mean:.1f}", f"{last.elite_validation_mean:.1f}",
-                f"**{test.test_mean:.1f} ± {test.test_std:.1f}**", f"{last.frames_total:,}",
-                f"{wall:.0f}"])
+                f"**{test.test_mean:.1f} ± {test.test_std:.1f}**", len(gens),
+                f"{last.frames_total:,}", f"{wall:.0f}"])
     body = (f"Uniformly random actions: **{random_mean:.1f} ± {random_std:.1f}** over "
             f"{RANDOM_EPISODES} episodes (solved is 200).\n\n")
     body += table(["encoding", "seed", "genome size", "elite, generation 0",
-                   f"elite, generation {generations - 1}", "final elite, 100 test episodes",
-                   "training frames", "wall s"], rows)
+                   "final elite (validation)", "final elite, 100 test episodes",
+                   "generations", "training frames", "wall s"], rows)
     body += (f"\n\nDeep GA, N = 128, T = 10, sigma = 0.05, C = 5, E = 10, one episode per "
-             f"individual, {generations} generations, 8-64-64-4 tanh MLP (4,996 weights); HNE "
-             f"with the default hypernetwork ({_hypernetwork()}, auto scale). "
+             f"individual, a budget of {frames:,} training frames per run, 8-64-64-4 tanh MLP "
+             f"(4,996 weights); HNE with today's default hypernetwork ({_hypernetwork()}). "
              "Elite columns are validation means on 10 episodes; the test column is the final "
              "elite on 100 fresh episodes, not counted in the training frames.")
     write_section("lunarlander", "LunarLander-v3: DNE and HNE against a random agent", body)

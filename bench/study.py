@@ -84,6 +84,10 @@ class Study:
     # first waves' runs, not a fraction of every run. None: one wave of every method and seed.
     waves: list[tuple[list[str], list[int]]] | None = None
     robustness: bool = False  # a table of each final elite's test episodes (mean and median)
+    # The equivalence margin of every pair: this percent of |mean| of the study's first method
+    # (DNE, GA-DNE). Set when the statistics were (#29), after earlier runs of these studies had
+    # been read: a margin chosen before any run is the preregistered study's (#30).
+    margin_percent: float = 10.0
     published: list[Reference] = field(default_factory=list)  # drawn on the chart
 
     @property
@@ -135,7 +139,7 @@ FROSTBITE_REFERENCES = [
 def _frostbite_2m(budget: int) -> dict:
     """Frostbite with sticky actions at a budget of millions of frames, not the paper's billion.
 
-    Table 1 (N = 1,000, T = 20) is for 1B frames: at 2M, one generation of it would be the whole
+    Table 1 (N = 1,000, T = 10) is for 1B frames: at 2M, one generation of it would be the whole
     budget. Learning needs generations, so N = 32 (16 mirrored pairs for ES) and T = 8 (the top
     quarter). Episodes are capped at 10k frames, half of Such et al.'s 20k: in the pilot's first
     generation the episodes that reach 20k were policies that stand still until the
@@ -175,7 +179,10 @@ FROSTBITE_2M_NOTE = (
     "paper's question at 1B frames), and whether ES with N = 32 in 1.69M (or 266k) "
     "dimensions can learn at all, stay open; so does any comparison with the Atari "
     "100k agents beyond where the curves stand, since those learn from gradients at 400k "
-    "frames.")
+    "frames. An earlier version of this section reported 15 runs, ES's included, from a "
+    "database that was not kept: docs/results/frostbite-2m-state.db.xz held 9 of them (5 "
+    "finished), and the section is now written from those alone (`--report`), so that every "
+    "number in it can be recomputed from the committed state.")
 
 STUDIES = {
     "classic": [
@@ -271,8 +278,28 @@ def submit(system, study: Study, wave: tuple[list[str], list[int]],
     return ids
 
 
-def frames_to(curve: list[dict], threshold: float) -> int | None:
+def stored_runs(system, study: Study) -> dict[str, list[int]]:
+    """Every stored run of the study's methods that is or may still be going (one per seed,
+    the first, in seed order), submitting nothing: what a ``--report`` invocation reads."""
+    runs: dict[str, list[int]] = {}
+    for method in study.methods:
+        items = system.api.get("/runs", params={"group": group_name(study, method),
+                                                "limit": 500}).json()["items"]
+        first: dict[int, int] = {}
+        for r in sorted(items, key=lambda r: r["id"]):
+            if r["status"] in ("queued", "running", "completed"):
+                first.setdefault(r["seed"], r["id"])
+        if first:
+            runs[method] = [first[seed] for seed in sorted(first)]
+    return runs
+
+
+def frames_to(curve: list[dict], threshold: float, budget: float = math.inf) -> int | None:
+    """The frames after which the elite's validation mean first reached ``threshold``, within
+    ``budget`` frames; None if it never did."""
     for g in curve:
+        if g["frames_total"] > budget:
+            return None
         if g["elite_validation_mean"] >= threshold:
             return g["frames_total"]
     return None
@@ -283,24 +310,40 @@ def _fmt(value: float | None, digits: int = 1) -> str:
         else f"{value:,.{digits}f}"
 
 
-ALPHA = 0.05
+def _short(name: str) -> str:
+    return name.rsplit(" ", 1)[1]
 
 
-def reading(welch_pairs: list[dict], sizes: dict[str, tuple[int, int]]) -> str:
-    """The section's findings in words, from its own numbers (so a rerun rewrites them)."""
+def reading(pairs: list[dict], sizes: dict[str, tuple[int, int]], margin: float | None) -> str:
+    """The section's findings in words, from the compare endpoint's Holm-adjusted tests and
+    equivalence verdicts (backend/comparison.verdict), so a rerun rewrites them."""
     sentences = []
-    for pair in welch_pairs:
-        a, b = pair["a"].rsplit(" ", 1)[1], pair["b"].rsplit(" ", 1)[1]
-        p = pair["p_value"]
-        if p is None:
-            sentences.append(f"{a} and {b} cannot be told apart ({pair['note']}).")
-        elif p < ALPHA:
-            hi, lo = (a, b) if pair["mean_a"] > pair["mean_b"] else (b, a)
-            sentences.append(f"{hi} scores higher than {lo} (Welch p = {p:.3g}, "
+    for pair in pairs:
+        a, b, p = _short(pair["a"]), _short(pair["b"]), pair["p_adjusted"]
+        tost = (pair["equivalence"] or {}).get("p_adjusted")
+        within = f"±{margin:,.1f}" if margin is not None else ""
+        verdict = pair["verdict"]
+        if verdict in ("a>b", "a<b"):
+            hi, lo = (a, b) if verdict == "a>b" else (b, a)
+            sentences.append(f"{hi} scores higher than {lo} (Welch p = {p:.3g} after Holm, "
                              f"Cohen's d = {abs(pair['effect_size']):.2f}).")
+        elif verdict == "equivalent":
+            sentences.append(f"{a} and {b} are equivalent within {within} (TOST p = "
+                             f"{tost:.3g} after Holm).")
+        elif verdict == "both":
+            sentences.append(f"{a} and {b} differ (Welch p = {p:.3g} after Holm) by less than "
+                             f"{within} (TOST p = {tost:.3g}).")
+        elif pair["p_value"] is None:
+            sentences.append(f"{a} and {b} cannot be told apart ({pair['note']}).")
         else:
-            sentences.append(f"No significant difference between {a} and {b} at {ALPHA} "
-                             f"(Welch p = {p:.3g}).")
+            detect = pair["detectable_effect"]
+            sentences.append(
+                f"No difference between {a} and {b} is shown (Welch p = {p:.3g} after Holm), "
+                f"and no equivalence within {within} either"
+                + (f" (TOST p = {tost:.3g})" if tost is not None else "")
+                + (f": at n = {pair['n_a']} and {pair['n_b']} only a difference of about "
+                   f"{detect:,.0f} would be found with 80% power." if detect is not None
+                   else "."))
     for method in (m for m in sizes if "HNE" in m):
         genome, policy = sizes[method]
         sentences.append(
@@ -309,6 +352,54 @@ def reading(welch_pairs: list[dict], sizes: dict[str, tuple[int, int]]) -> str:
             if genome > policy else f"{method}'s genome ({genome:,} parameters) is "
             f"{policy / genome:.1f}× smaller than the policy it generates ({policy:,}).")
     return " ".join(sentences)
+
+
+def _p(value: float | None) -> str:
+    return "–" if value is None else f"{value:.3g}"
+
+
+WORDS = {"a>b": "a > b", "a<b": "a < b", "equivalent": "equivalent", "both": "differ, within "
+         "the margin", "inconclusive": "inconclusive"}
+STATISTICS_WORDS = (
+    "Intervals are Student's t-intervals of the mean (a difference: Welch's), valid at these "
+    "few seeds. p (Holm): adjusted over the {pairs} pairs shown; the verdicts and the Reading "
+    "use the adjusted values at α = 0.05. TOST: two one-sided Welch tests of a difference "
+    "within ±{margin} ({percent}% of {reference}'s mean, the margin this study names); "
+    "\"equivalent\" needs TOST p (Holm) < 0.05, and \"inconclusive\" means neither a "
+    "difference nor equivalence is shown. Detectable: the difference a two-sided t-test finds "
+    "with 80% power at these n (pooled SD × d).")
+
+
+def scoring_words(scored: dict) -> str:
+    """How the compare endpoint scored the runs (backend/scoring.py), in a sentence."""
+    if not scored:
+        return ""
+    kind = "its final test" if scored["score"] == "test" else \
+        "its elite's validation mean at its last generation within the budget"
+    return (f"Every run is compared at {scored['at_frames']:,} frames (the fewest any run used; "
+            f"a generation may end up to {scored['tolerance']:.0%} past it) by {kind}."
+            + (f" {scored['frames_note'][0].upper()}{scored['frames_note'][1:]}."
+               if scored["frames_note"] else ""))
+
+
+def write_finals(slug: str, scored: dict, methods: dict[str, str]) -> str:
+    """Every run's score as compared (per seed) into ``{slug}-finals.csv``, and as a table."""
+    if not scored:
+        return ""
+    fields = ["run", "seed", "score", "frames", "final_frames", "test_score", "unequal"]
+    rows = []
+    with (OUT / f"{slug}-finals.csv").open("w", newline="") as handle:
+        writer = csv.writer(handle)
+        writer.writerow(["method", *fields, "score_kind", "at_frames"])
+        for group, runs in scored["runs"].items():
+            for r in runs:
+                writer.writerow([methods[group], *(r[f] for f in fields), scored["score"],
+                                 scored["at_frames"]])
+                rows.append([methods[group], r["seed"], r["run"], _fmt(r["score"]),
+                             f"{r['frames']:,}", f"{r['final_frames']:,}",
+                             _fmt(r["test_score"]), "yes" if r["unequal"] else ""])
+    return table(["method", "seed", "run", "score compared", "at frames", "frames used",
+                  "final test", "unequal frames"], rows)
 
 
 SAME_CURVE = ["seed", "index", "frames_total", "elite_validation_mean", "fitness_max",
@@ -464,17 +555,24 @@ def report(system, browser, study: Study, runs: dict[str, list[int]], workers: i
             for m, ids in runs.items()}
     done = {m: ids for m, ids in done.items() if ids}
     compared = [i for ids in done.values() for i in ids]
-    welch = system.api.post("/compare", json={"runs": compared}).json() if done else {}
-    mann = system.api.post("/compare", json={"runs": compared, "test": "mannwhitney"}).json() \
+    reference = group_name(study, next(iter(study.methods)))
+    request = {"runs": compared, "margin": study.margin_percent, "margin_unit": "percent",
+               "reference": reference}
+    if reference not in {group_name(study, m) for m in done}:
+        request = {"runs": compared}  # the reference method has no finished run yet
+    welch = system.api.post("/compare", json=request).json() if done else {}
+    mann = system.api.post("/compare", json={**request, "test": "mannwhitney"}).json() \
         if done else {}
-    finals = {m: welch["final_scores"]["groups"][group_name(study, m)] for m in done} \
-        if welch.get("final_scores") else {}
+    scored = welch.get("final_scores") or {}
+    finals = {m: scored["groups"][group_name(study, m)] for m in done} if scored else {}
+    budget = scored.get("at_frames", study.budget)
     rows = []
     for method, ids in done.items():
         final = finals.get(method)
-        reached = [frames_to(curves[i][1], study.threshold) for i in ids]
+        reached = [frames_to(curves[i][1], study.threshold, budget * 1.05) for i in ids]
         hit = [f for f in reached if f is not None]
-        lower = [frames_to(curves[i][1], study.also) for i in ids] if study.also is not None else []
+        lower = [frames_to(curves[i][1], study.also, budget * 1.05) for i in ids] \
+            if study.also is not None else []
         lower_hit = [f for f in lower if f is not None]
         first = curves[ids[0]][0]
         rows.append([
@@ -491,16 +589,20 @@ def report(system, browser, study: Study, runs: dict[str, list[int]], workers: i
             f"{statistics.mean(curves[i][0]['generations_done'] for i in ids):.1f}",
             f"{first['genome_size']:,} / {first['policy_params']:,}",
         ])
-    welch_pairs = welch["final_scores"]["pairs"] if welch.get("final_scores") else []
+    welch_pairs = scored.get("pairs", [])
     mann_pairs = mann["final_scores"]["pairs"] if mann.get("final_scores") else []
+    margin = scored.get("margin")
     pairs = []
     for w, m in zip(welch_pairs, mann_pairs, strict=True):
-        pairs.append([f"{w['a'].rsplit(' ', 1)[1]} vs {w['b'].rsplit(' ', 1)[1]}",
-                      _fmt(w["mean_a"]), _fmt(w["mean_b"]),
-                      f"{w['p_value']:.3g}" if w["p_value"] is not None else "–",
-                      _fmt(w["effect_size"], 2),
-                      f"{m['p_value']:.3g}" if m["p_value"] is not None else "–",
-                      _fmt(m["effect_size"], 2), w["note"] or ""])
+        tost = (w["equivalence"] or {}).get("p_adjusted")
+        pairs.append([f"{_short(w['a'])} vs {_short(w['b'])}",
+                      _fmt(w["difference"]),
+                      f"[{_fmt(w['diff_ci_low'])}, {_fmt(w['diff_ci_high'])}]",
+                      _p(w["p_value"]), _p(w["p_adjusted"]), _fmt(w["effect_size"], 2),
+                      _p(tost), _fmt(w["detectable_effect"], 0),
+                      _p(m["p_value"]), _p(m["p_adjusted"]), WORDS[w["verdict"]],
+                      w["note"] or ""])
+    per_seed = write_finals(slug, scored, {group_name(study, m): m for m in done})
     figure = "No finished method to draw yet."
     if welch.get("curves") is not None:
         page = browser.open("#/compare?runs=" + ",".join(map(str, compared)))
@@ -532,21 +634,28 @@ def report(system, browser, study: Study, runs: dict[str, list[int]], workers: i
                f"{study.es['learning_rate']}, L2 0.005, the mean validated on E episodes "
                "each generation" if study.es and any(m.startswith("ES") for m in runs) else "")
             + f"; final score = the final elite's mean over {c['test_episodes']} test "
-              "episodes.\n\n"
-            + table(["method", "runs", "final score, mean [95% CI]", "std",
-                     f"reached {study.threshold:g}", "median frames to reach it",
-                     *([f"reached {study.also:g}", "median frames to reach it"]
+              "episodes. " + scoring_words(scored) + "\n\n"
+            + table(["method", "runs", "final score, mean [95% t-interval]", "std",
+                     f"validation reached {study.threshold:g}", "median frames to reach it",
+                     *([f"validation reached {study.also:g}", "median frames to reach it"]
                        if study.also is not None else []),
                      "frames used", "generations", "genome / policy parameters"], rows)
-            + ("\n\n" + table(["pair", "mean a", "mean b", "Welch p", "Cohen's d",
-                                "Mann-Whitney p", "rank-biserial", "note"], pairs)
+            + ("\n\n" + per_seed if per_seed else "")
+            + ("\n\n" + table(["pair", "mean a − mean b", "95% CI (Welch)", "Welch p",
+                                "Welch p (Holm)", "Cohen's d",
+                                f"TOST p (Holm), ±{_fmt(margin)}" if margin else "TOST p",
+                                "detectable at 80% power", "Mann-Whitney p",
+                                "Mann-Whitney p (Holm)", "verdict", "note"], pairs)
+               + "\n\n" + STATISTICS_WORDS.format(
+                   pairs=len(pairs), percent=f"{study.margin_percent:g}",
+                   reference=_short(reference), margin=_fmt(margin))
                if pairs else "")
             + f"\n\n{figure}\n\nPer-generation data: "
-              f"[results/{slug}-generations.csv](results/{slug}-generations.csv)."
-            + (f" p-values are not corrected for the {len(pairs)} comparisons." if pairs else ""))
+              f"[results/{slug}-generations.csv](results/{slug}-generations.csv); per-seed "
+              f"final scores: [results/{slug}-finals.csv](results/{slug}-finals.csv).")
     sizes = {m: (curves[ids[0]][0]["genome_size"], curves[ids[0]][0]["policy_params"])
              for m, ids in runs.items()}
-    body += "\n\n**Reading.** " + reading(welch_pairs, sizes)
+    body += "\n\n**Reading.** " + reading(welch_pairs, sizes, margin)
     published = against_published(study, finals)
     if published:
         body += " " + published
@@ -659,12 +768,40 @@ def restore_state(directory: Path, state: Path) -> bool:
     return True
 
 
+def _moments(state: object) -> list[str]:
+    """The digests of Adam's moments anywhere in a run's stored state (ES: adam_m, adam_v)."""
+    if isinstance(state, dict):
+        return [v for k, v in state.items() if k in ("adam_m", "adam_v") and v] + [
+            d for v in state.values() for d in _moments(v)]
+    return [d for v in state for d in _moments(v)] if isinstance(state, list) else []
+
+
+def prune(database: Path) -> int:
+    """Drop from a copy of a study's database what no report or replay reads: the Adam moments
+    that finished ES runs' states name (dense vectors of the genome's size), which
+    only a run that goes on needs. Returns how many checkpoints it dropped."""
+    with sqlite3.connect(database) as db:
+        dropped = 0
+        for run_id, state in db.execute(
+                "SELECT id, state FROM runs WHERE status = 'completed' AND state IS NOT NULL"):
+            digests = _moments(json.loads(state))
+            dropped += db.execute(
+                f"DELETE FROM checkpoints WHERE run_id = ? AND digest IN "
+                f"({','.join('?' * len(digests))})", [run_id, *digests]).rowcount \
+                if digests else 0
+    with sqlite3.connect(database) as db:
+        db.execute("VACUUM")
+    return dropped
+
+
 def save_state(directory: Path, state: Path) -> None:
-    """The data directory's database, consistent (SQLite's backup) and xz-compressed."""
+    """The data directory's database, consistent (SQLite's backup), pruned (``prune``) and
+    xz-compressed."""
     database = directory / "data" / "hne.db"
     copy = directory / "state-copy.db"
     with sqlite3.connect(database) as source, sqlite3.connect(copy) as target:
         source.backup(target)
+    prune(copy)
     state.parent.mkdir(parents=True, exist_ok=True)
     state.write_bytes(lzma.compress(copy.read_bytes(), preset=9))
     copy.unlink()
@@ -687,6 +824,10 @@ def main() -> None:
                         help="an xz file of the study's database: restored into a --dir that "
                              "has none, written back when the study stops (to go on with a "
                              "study on another machine)")
+    parser.add_argument("--report", action="store_true",
+                        help="write the sections from the runs stored in --dir (or --state) "
+                             "and nothing else: the API alone is started (`hne serve`), so "
+                             "no run is submitted and none trains on")
     parser.add_argument("--spans", type=Path,
                         help="the clock's file, when each invocation was up (default: beside "
                              "--state, else in --dir)")
@@ -713,6 +854,16 @@ def run_studies(studies: list[Study], args: argparse.Namespace, deadline: float)
     # The clock travels with a saved state (the time spent before counts in the cost).
     spans = args.spans or (args.state.with_name(args.state.name.split(".")[0] + "-spans.json")
                            if args.state is not None else args.dir / "study-spans.json")
+    if args.report:
+        with Clock(spans) as clock, running_system(args.dir, serve_only=True) as system, \
+                chromium(system.base) as browser:
+            for study in studies:
+                runs = stored_runs(system, study)
+                unfinished = any(system.api.get(f"/runs/{i}").json()["status"] != "completed"
+                                 for ids in runs.values() for i in ids)
+                report(system, browser, study, runs, args.workers, clock,
+                       clock.total_minutes() if unfinished else None)
+        return
     with Clock(spans) as clock, running_system(args.dir, workers=args.workers) as system:
         # Every study's first wave at once (a part's studies interleave on the queue).
         submitted = [(study, {}) for study in studies]

@@ -42,12 +42,16 @@ class System:
 
 
 @contextmanager
-def running_system(directory: Path, workers: int = 1) -> Iterator[System]:
+def running_system(directory: Path, workers: int = 1, serve_only: bool = False
+                   ) -> Iterator[System]:
+    """`hne up` in ``directory``; ``serve_only``: the API alone (`hne serve` on the directory's
+    database, no Redis, no worker), to read stored runs without any of them training on."""
     port = free_port()
     env = {k: v for k, v in os.environ.items() if k not in ("REDIS_URL", "DATABASE_URL")}
     log = (directory / "up.log").open("wb")
-    process = subprocess.Popen([sys.executable, "-m", "worker.cli", "up", "--port", str(port),
-                                "--workers", str(workers)], cwd=directory, env=env,
+    command = ["serve"] if serve_only else ["up", "--workers", str(workers)]
+    process = subprocess.Popen([sys.executable, "-m", "worker.cli", *command, "--port",
+                                str(port)], cwd=directory, env=env,
                                stdout=log, stderr=subprocess.STDOUT)
     base = f"http://127.0.0.1:{port}"
     try:

@@ -1,5 +1,5 @@
-"""backend.comparison: curves on a common frame grid, t-interval bands, final-score tests with
-Holm-adjusted p-values, equivalence (TOST) and power.
+"""backend.comparison and backend.curves: curves on a common frame grid, t-interval bands,
+final-score tests with Holm-adjusted p-values, equivalence (TOST) and power.
 
 Expected values are exact or worked out by hand where the statistics allow it; where they
 do not (p-values), the result is checked against the scipy call it is documented to wrap.
@@ -17,19 +17,16 @@ import pytest
 from scipy import stats
 
 from backend.comparison import (
-    DEFAULT_GRID_POINTS,
     ComparisonError,
     compare_final_scores,
     detectable_d,
     final_score_table,
-    frames_grid,
-    group_curves,
     holm,
-    resample,
     seeds_needed,
     t_interval,
     verdict,
 )
+from backend.curves import DEFAULT_GRID_POINTS, frames_grid, group_curves, resample
 
 JSON_TYPES = (dict, list, str, int, float, bool, type(None))
 
@@ -124,7 +121,7 @@ def coverage(draw, n: int, interval, groups: int = 2000) -> float:
     mean 0 of ``draw``'s distribution."""
     samples = draw(np.random.default_rng(n), (n, groups))
     low, high = interval(samples)
-    return float(np.mean((low <= 0.0) & (0.0 <= high)))
+    return float(np.mean((low <= 0.0) & (high >= 0.0)))
 
 
 def percentile_bootstrap(samples: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -55,7 +55,7 @@ def test_an_explicit_budget_scores_each_run_at_its_last_generation_within_it() -
                              at_frames=200)
     assert (result["runs"]["a"][0]["frames"], result["runs"]["a"][0]["score"]) == (200, 2.0)
     edge = at_equal_frames({"a": [run(1, [100, 210], [1, 2], test=9.0)]}, at_frames=200)
-    assert 210 <= 200 * (1 + TOLERANCE) and edge["score"] == "test"
+    assert 200 * (1 + TOLERANCE) >= 210 and edge["score"] == "test"
 
 
 def test_a_budget_before_a_runs_first_generation_is_a_clear_error() -> None:

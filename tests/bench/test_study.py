@@ -10,7 +10,15 @@ import sqlite3
 from datetime import UTC, datetime, timedelta
 
 import pytest
-from study import STUDIES, Clock, frames_to, method_config, restore_state, save_state
+from study import (
+    STUDIES,
+    Clock,
+    frames_to,
+    method_config,
+    prune,
+    restore_state,
+    save_state,
+)
 
 from worker.evolution.config import RunConfig
 
@@ -67,7 +75,8 @@ def test_a_saved_state_restores_the_database_into_an_empty_directory_only(tmp_pa
     source = tmp_path / "a"
     (source / "data").mkdir(parents=True)
     with sqlite3.connect(source / "data" / "hne.db") as db:
-        db.execute("create table runs (id integer primary key, frames integer)")
+        db.execute("create table runs (id integer primary key, frames integer, status text, "
+                   "state text)")
         db.executemany("insert into runs (frames) values (?)", [(1_823_644,), (357_176,)])
     state = tmp_path / "state.db.xz"
     save_state(source, state)
@@ -81,7 +90,34 @@ def test_a_saved_state_restores_the_database_into_an_empty_directory_only(tmp_pa
     assert not restore_state(tmp_path / "c", tmp_path / "absent.db.xz")
 
 
+def test_a_saved_state_drops_the_adam_moments_of_finished_es_runs_only(tmp_path):
+    from sqlalchemy import create_engine
+    from sqlalchemy.orm import Session
+
+    from backend.models import Base, Checkpoint, Run
+
+    database = tmp_path / "hne.db"
+    engine = create_engine(f"sqlite:///{database}")
+    Base.metadata.create_all(engine)
+    state = {"phase": "evaluate", "algorithm": {"mean": "m0", "adam_m": "am", "adam_v": "av"}}
+    with Session(engine) as session:
+        for run_id, status in ((1, "completed"), (2, "running")):
+            session.add(Run(id=run_id, name="es", status=status, algorithm="es",
+                            encoding="direct", env_id="CartPole-v1", config={}, seed=0,
+                            tags=[], notes="", genome_size=1, policy_params=1, state=state))
+            session.add_all(Checkpoint(run_id=run_id, digest=d, size=1, data=b"\0")
+                            for d in ("m0", "am", "av"))
+        session.commit()
+    engine.dispose()
+    assert prune(database) == 2
+    with sqlite3.connect(database) as db:
+        kept = db.execute("select run_id, digest from checkpoints order by 1, 2").fetchall()
+    # The finished run keeps its mean (its elite's base); the running one keeps everything.
+    assert kept == [(1, "m0"), (2, "am"), (2, "av"), (2, "m0")]
+
+
 def test_frames_to_a_threshold_is_the_first_generation_at_or_above_it():
     curve = [{"elite_validation_mean": m, "frames_total": f}
              for m, f in ((100.0, 10), (300.0, 20), (250.0, 30), (400.0, 40))]
     assert (frames_to(curve, 300), frames_to(curve, 350), frames_to(curve, 500)) == (20, 40, None)
+    assert frames_to(curve, 350, budget=30) is None  # reached only after the budget

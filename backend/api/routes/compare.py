@@ -11,7 +11,7 @@ from typing import Any
 
 from fastapi import APIRouter
 
-from ... import aggregates, comparison, crud, scoring
+from ... import aggregates, comparison, crud, curves, scoring
 from ...deps import ReadAccess, SessionDep
 from ...exceptions import InvalidRequestError, NotReadyError
 from ...schemas import CompareRequest
@@ -68,7 +68,7 @@ def compare(body: CompareRequest, session: SessionDep) -> dict[str, Any]:
     # final scores to test: the curves are then null, with the reason beside them.
     result: dict[str, Any] = {"curves": None, "curves_note": None}
     try:
-        result["curves"] = comparison.group_curves(
+        result["curves"] = curves.group_curves(
             {name: [(r.frames, r.scores) for r in runs] for name, runs in records.items()},
             points=body.points)
     except comparison.ComparisonError as exc:
