@@ -126,35 +126,29 @@ def normalised(env: str, values: list[float]) -> np.ndarray | None:
 
 
 def across_environments(scores: dict[str, dict[str, list[float]]]) -> dict[str, Any] | None:
-    """The aggregates over every environment that has anchors and runs of every group, on
-    normalised scores; each group's matrix keeps the same number of runs per environment (the
-    fewest any group has there: rliable's stratified bootstrap needs a rectangle, and the runs
-    dropped are named). None when fewer than two environments qualify."""
-    groups = sorted({g for per_env in scores.values() for g in per_env})
-    used, left_out, trimmed = [], [], []
-    columns: dict[str, list[np.ndarray]] = {g: [] for g in groups}
-    for env in sorted(scores):
-        per_env = scores[env]
-        if set(per_env) != set(groups) or normalised(env, [0.0]) is None:
-            left_out.append(env)
-            continue
-        k = min(len(v) for v in per_env.values())
-        trimmed += [f"{g} on {env}: {len(v) - k}" for g, v in per_env.items() if len(v) > k]
-        for g in groups:
-            columns[g].append(normalised(env, per_env[g][:k]))
-        used.append(env)
-    if len(used) < 2:
+    """The aggregates over every environment with anchors, on normalised scores, for the groups
+    that have runs on all of them (rliable's stratified bootstrap needs a rectangle of runs ×
+    environments: groups run elsewhere only, and runs beyond the fewest any group has on an
+    environment, are left out and named). None when fewer than two environments or no group
+    qualify."""
+    anchored = sorted(env for env in scores if normalised(env, [0.0]) is not None)
+    groups = sorted(set.intersection(*(set(scores[env]) for env in anchored))) if anchored else []
+    if len(anchored) < 2 or not groups:
         return None
-    k = min(len(c) for cs in columns.values() for c in cs)
-    matrices = {g: np.stack([c[:k] for c in columns[g]], axis=1) for g in groups}
+    k = min(len(scores[env][g]) for env in anchored for g in groups)
+    matrices = {g: np.stack([normalised(env, scores[env][g][:k]) for env in anchored], axis=1)
+                for g in groups}
     result = aggregate(matrices, np.linspace(0.0, 1.0, PROFILE_POINTS))
     notes = []
-    if left_out:
-        notes.append("left out (no anchors, or not every group has runs there): "
-                     + ", ".join(left_out))
-    if trimmed or any(len(c) > k for cs in columns.values() for c in cs):
+    if len(anchored) < len(scores):
+        notes.append("left out, having no score anchors: "
+                     + ", ".join(sorted(set(scores) - set(anchored))))
+    elsewhere = sorted({g for env in anchored for g in scores[env]} - set(groups))
+    if elsewhere:
+        notes.append("left out, not run on every environment: " + ", ".join(elsewhere))
+    if any(len(scores[env][g]) > k for env in anchored for g in groups):
         notes.append(f"{k} run(s) per group and environment are used, the fewest any has "
                      "(a stratified bootstrap needs the same count per environment)")
-    return {"environments": used, "runs_per_environment": k,
+    return {"environments": anchored, "runs_per_environment": k,
             "normalisation": "(score − random) / (reference − random)",
             "note": "; ".join(notes) or None, **result}

@@ -139,9 +139,15 @@ def seeds_needed(effect: float, sd: float, alpha: float = ALPHA, power: float = 
         return None
     from statsmodels.stats.power import TTestIndPower
 
-    n = TTestIndPower().solve_power(effect_size=abs(effect) / sd, nobs1=None, ratio=1.0,
-                                    alpha=alpha, power=power)
-    return max(MIN_RUNS_FOR_TEST, math.ceil(n))
+    d, solver = abs(effect) / sd, TTestIndPower()
+    if d > 100 or solver.power(d, MIN_RUNS_FOR_TEST, alpha, ratio=1.0) >= power:
+        return MIN_RUNS_FOR_TEST  # so large an effect that the fewest runs a test needs see it
+    if d < 1e-4:
+        return None  # over a billion seeds per group: nothing to plan
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the root finder's, where it does not converge
+        n = solver.solve_power(effect_size=d, nobs1=None, ratio=1.0, alpha=alpha, power=power)
+    return math.ceil(n) if math.isfinite(n) else None
 
 
 def compare_final_scores(a: list[float], b: list[float], test: Test = DEFAULT_TEST, *,
@@ -271,7 +277,7 @@ def final_score_table(finals_by_group: dict[str, list[float]], test: Test = DEFA
         single = v.size < MIN_RUNS_FOR_TEST
         low, high = (None, None) if single else map(float, t_interval(v))
         groups[name] = {"n": int(v.size), "mean": _mean(v), "std": None if single else _std(v),
-                        "ci_low": low, "ci_high": high}
+                        "ci_low": _finite_or_none(low), "ci_high": _finite_or_none(high)}
     alone = [name for name in names if values[name].size < MIN_RUNS_FOR_TEST]
     tested = [name for name in names if name not in alone]
     pairs = [{"a": first, "b": second,
@@ -289,7 +295,17 @@ def final_score_table(finals_by_group: dict[str, list[float]], test: Test = DEFA
     note = (f"not tested against the others, {MIN_RUNS_FOR_TEST} runs per group being the "
             f"least a test needs: {', '.join(f'{n!r} (1 run)' for n in alone)}"
             if alone else None)
-    return {"test": test, "ci_level": DEFAULT_CI_LEVEL, "ci_method": CI_METHOD,
-            "ci_method_text": CI_METHOD_TEXT, "adjustment": ADJUSTMENT, "alpha": ALPHA,
-            "power": POWER, "margin": margin, "plan_effect": plan_effect, "groups": groups,
-            "pairs": pairs, "note": note}
+    return _finite({"test": test, "ci_level": DEFAULT_CI_LEVEL, "ci_method": CI_METHOD,
+                    "ci_method_text": CI_METHOD_TEXT, "adjustment": ADJUSTMENT, "alpha": ALPHA,
+                    "power": POWER, "margin": margin, "plan_effect": plan_effect,
+                    "groups": groups, "pairs": pairs, "note": note})
+
+
+def _finite(value: Any) -> Any:
+    """``value`` with every float that overflowed (scores near ±1e308 summed or squared) as
+    None, so that the table is always valid JSON."""
+    if isinstance(value, dict):
+        return {k: _finite(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_finite(v) for v in value]
+    return _finite_or_none(value) if isinstance(value, float) else value

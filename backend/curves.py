@@ -84,6 +84,11 @@ def resample(frames: np.ndarray, scores: np.ndarray, grid: np.ndarray) -> np.nda
     return scores[np.searchsorted(frames, grid, side="right") - 1]
 
 
+def _plain(values: np.ndarray) -> list[float | None]:
+    """Floats for JSON: an interval end that overflowed (scores near 1e308) is None."""
+    return [float(v) if np.isfinite(v) else None for v in values]
+
+
 def group_curves(runs_by_group: dict[str, list[Curve]], points: int = DEFAULT_GRID_POINTS
                  ) -> dict[str, Any]:
     """Mean learning curve and its t-interval band per group, all on one frame grid.
@@ -103,7 +108,7 @@ def group_curves(runs_by_group: dict[str, list[Curve]], points: int = DEFAULT_GR
         single = table.shape[0] < MIN_RUNS_FOR_TEST
         low, high = (None, None) if single else t_interval(table)
         groups[name] = {"runs": table.shape[0], "mean": table.mean(axis=0).tolist(),
-                        "ci_low": None if single else low.tolist(),
-                        "ci_high": None if single else high.tolist()}
+                        "ci_low": None if single else _plain(low),
+                        "ci_high": None if single else _plain(high)}
     return {"frames": grid.tolist(), "ci_level": DEFAULT_CI_LEVEL, "ci_method": CI_METHOD,
             "ci_method_text": CI_METHOD_TEXT, "groups": groups}

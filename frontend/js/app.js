@@ -1,10 +1,11 @@
-// The dashboard's router: #/runs, #/new, #/runs/<id>, #/compare?..., #/workers.
+// The dashboard's router: #/runs, #/new, #/runs/<id>, #/compare?..., #/summary, #/workers.
 import { learnContracts, setToken, token } from "./api.js";
 import { clear, h } from "./dom.js";
 import { comparePage } from "./pages/compare.js";
 import { newRunPage } from "./pages/new_run.js";
 import { runPage } from "./pages/run.js";
 import { runsPage } from "./pages/runs.js";
+import { summaryPage } from "./pages/summary.js";
 import { workersPage } from "./pages/workers.js";
 
 const view = document.getElementById("view");
@@ -26,6 +27,7 @@ async function route() {
     runs: () => (parts[1] ? runPage(view, Number(parts[1])) : runsPage(view, params)),
     new: () => newRunPage(view, params),
     compare: () => comparePage(view, params),
+    summary: () => summaryPage(view, params),
     workers: () => workersPage(view),
   };
   const page = pages[parts[0]] || pages.runs;

@@ -79,13 +79,16 @@ def test_scores_normalise_to_zero_at_random_and_one_at_the_reference() -> None:
 
 
 def test_across_environments_uses_anchored_envs_with_every_group_and_equal_counts() -> None:
-    by_env = {"CartPole-v1": scores(3, {"a": (400, 30), "b": (200, 30)}, 6),
+    by_env = {"CartPole-v1": {**scores(3, {"a": (400, 30), "b": (200, 30)}, 6),
+                              "c": [300.0, 310.0]},
               "Acrobot-v1": scores(4, {"a": (-120, 10), "b": (-300, 10)}, 5),
               "Pendulum-v1": scores(5, {"a": (-200, 10), "b": (-900, 10)}, 5)}
     result = across_environments(by_env)
     assert result["environments"] == ["Acrobot-v1", "CartPole-v1"]
+    assert list(result["iqm"]) == ["a", "b"]  # c was only run on CartPole
     assert result["runs_per_environment"] == 5
     assert "Pendulum-v1" in result["note"] and "5 run(s)" in result["note"]
+    assert "not run on every environment: c" in result["note"]
     assert result["ci_method"] is not None  # 5 runs x 2 environments = 10 scores per group
     assert result["improvement"][0]["p"] == 1.0
     assert across_environments({"CartPole-v1": by_env["CartPole-v1"]}) is None

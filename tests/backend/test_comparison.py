@@ -436,3 +436,18 @@ def test_seeds_needed_grows_with_the_square_of_the_noise_to_effect_ratio() -> No
     assert seeds_needed(1.0, 0.0) is None
     pair = compare_final_scores([1.0, 2.0, 3.0], [2.0, 3.0, 4.0], plan_effect=1.0)
     assert pair["seeds_to_detect"] == 17
+
+
+def test_the_planner_answers_at_both_extremes_without_failing() -> None:
+    assert seeds_needed(1e3, 1.0) == 2  # the fewest a test needs already see it
+    assert seeds_needed(1e-12, 1.0) is None  # beyond any number of seeds worth planning
+    assert seeds_needed(1.0, 1e300) is None
+
+
+@pytest.mark.filterwarnings("ignore:overflow encountered:RuntimeWarning",
+                            "ignore:invalid value encountered:RuntimeWarning")
+def test_scores_that_overflow_give_nulls_not_invalid_json() -> None:
+    table = final_score_table({"a": [1e308, -1e308, 3.0], "b": [1e308, 1e307]}, margin=1e12,
+                              plan_effect=1e12)
+    assert_plain_json(table)
+    assert table["groups"]["a"]["std"] is None

@@ -67,3 +67,32 @@ def test_compare_groups_the_chosen_runs_by_algorithm_and_encoding(browser, syste
                            ".querySelectorAll('table.final-scores tbody tr').length === 6")
     browser.screenshot("compare-by-method")
     browser.assert_no_console_errors()
+
+
+def test_the_summary_aggregates_methods_across_environments_on_normalised_scores(
+        browser, system):
+    """The Deep GA and random search, two seeds each on CartPole and Acrobot: the summary puts
+    both environments on one scale (0 random, 1 solved) and draws the IQM, the probability of
+    improvement and a performance profile, without intervals at 4 scores per method."""
+    tiny = {"population_size": 8, "truncation": 3, "elite_candidates": 2,
+            "validation_episodes": 2, "max_generations": 1}
+    ids = [system.create_run(preset="cartpole-quick", group=f"summary {env} {algorithm}",
+                             repeats=2, config={**tiny, "env": {"id": env},
+                                                "algorithm": algorithm})["siblings"]
+           for env in ("CartPole-v1", "Acrobot-v1") for algorithm in ("ga", "rs")]
+    for run_id in (i for group in ids for i in group):
+        assert system.wait_finished(run_id)["status"] == "completed"
+    groups = ",".join(f"summary {env} {algorithm}" for env in ("CartPole-v1", "Acrobot-v1")
+                      for algorithm in ("ga", "rs"))
+    page = browser.open(f"#/summary?groups={groups}")
+    page.wait_for_selector("#aggregate-across-profile .main-svg")
+    across = page.inner_text("#across-environments")
+    assert "Acrobot-v1, CartPole-v1" in across and "(score − random) / (reference − random)" in across
+    assert page.locator("#aggregate-across table.iqm tbody tr td:first-child").all_inner_texts() \
+        == ["GA-DNE", "RS"]
+    assert "none drawn" in across  # 4 scores per method: no bootstrap interval
+    profile = page.evaluate("() => document.getElementById('aggregate-across-profile').data"
+                            ".map(t => t.name)")
+    assert profile == ["GA-DNE", "RS"]
+    browser.screenshot("summary")
+    browser.assert_no_console_errors()
