@@ -60,6 +60,7 @@ bench: venv
 study: venv
 	PYTHONPATH=.:bench $(PY) bench/study.py all
 	PYTHONPATH=.:bench $(PY) bench/hne_initial_policies.py
+	PYTHONPATH=.:bench $(PY) bench/interval_coverage.py
 
 clean:
 	rm -rf $(VENV) .pytest_cache .ruff_cache

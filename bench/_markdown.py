@@ -46,9 +46,12 @@ RESULTS_HEADER = """# Results: DNE vs HNE vs random search
 Written by `bench/study.py`: every run below went through the real system (`hne up`: the API,
 an embedded Redis, the queue workers), and the statistics are the ones the dashboard's compare
 page shows (`POST /api/v1/compare`). The section by `bench/hne_initial_policies.py` looks
-inside the policies that evolution starts from; the last, by `bench/validation_split.py`,
-compares the old and new defaults of elite validation at one frame budget. Rerun the command
-above a section to refresh it.
+inside the policies that evolution starts from; the one by `bench/validation_split.py`
+compares the old and new defaults of elite validation at one frame budget, and the one by
+`bench/interval_coverage.py` measures how often the 95% intervals cover the true mean at these
+sample sizes. Rerun the command above a section to refresh it. Each study's runs are in
+`docs/results/*-state.db.xz` (restore one with `bench/study.py PART --state FILE --dir DIR
+--report` to recompute its section from the stored runs, training nothing).
 """
 
 

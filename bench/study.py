@@ -363,11 +363,13 @@ WORDS = {"a>b": "a > b", "a<b": "a < b", "equivalent": "equivalent", "both": "di
 STATISTICS_WORDS = (
     "Intervals are Student's t-intervals of the mean (a difference: Welch's), valid at these "
     "few seeds. p (Holm): adjusted over the {pairs} pairs shown; the verdicts and the Reading "
-    "use the adjusted values at α = 0.05. TOST: two one-sided Welch tests of a difference "
-    "within ±{margin} ({percent}% of {reference}'s mean, the margin this study names); "
-    "\"equivalent\" needs TOST p (Holm) < 0.05, and \"inconclusive\" means neither a "
+    "use the adjusted values at α = 0.05. {tost} \"Inconclusive\" means neither a "
     "difference nor equivalence is shown. Detectable: the difference a two-sided t-test finds "
     "with 80% power at these n (pooled SD × d).")
+TOST_WORDS = (
+    "TOST: two one-sided Welch tests of a difference within ±{margin} ({percent}% of "
+    "{reference}'s mean, the margin this study names); \"equivalent\" needs TOST p (Holm) "
+    "< 0.05.")
 
 
 def scoring_words(scored: dict) -> str:
@@ -646,9 +648,11 @@ def report(system, browser, study: Study, runs: dict[str, list[int]], workers: i
                                 f"TOST p (Holm), ±{_fmt(margin)}" if margin else "TOST p",
                                 "detectable at 80% power", "Mann-Whitney p",
                                 "Mann-Whitney p (Holm)", "verdict", "note"], pairs)
-               + "\n\n" + STATISTICS_WORDS.format(
-                   pairs=len(pairs), percent=f"{study.margin_percent:g}",
-                   reference=_short(reference), margin=_fmt(margin))
+               + "\n\n" + STATISTICS_WORDS.format(pairs=len(pairs), tost=TOST_WORDS.format(
+                   percent=f"{study.margin_percent:g}", reference=_short(reference),
+                   margin=_fmt(margin)) if margin is not None else
+                   f"No equivalence test: {_short(reference)}, the reference, has no finished "
+                   "run.")
                if pairs else "")
             + f"\n\n{figure}\n\nPer-generation data: "
               f"[results/{slug}-generations.csv](results/{slug}-generations.csv); per-seed "

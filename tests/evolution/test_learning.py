@@ -1,10 +1,16 @@
 """The algorithms learn: fixed seeds, each run to a stated threshold within a stated budget,
 and a stated number of the seeds must get there (deterministic: the same seeds give the same
-count on every run of the suite)."""
+count on every run of the suite).
+
+CartPole is solved by random search too (5 of 5 seeds in docs/RESULTS.md): its tests show that
+each algorithm and encoding runs to a solution end to end, not that it learns. The LunarLander
+test is the one random search fails: its assertion holds for the Deep GA and not for random
+search on the same seeds and frames, and the test checks both."""
 
 import pytest
 
 from worker.evolution import loop
+from worker.evolution.config import RunConfig
 from worker.evolution.presets import get_preset
 
 SOLVED = 475.0
@@ -25,13 +31,26 @@ def test_deep_ga_solves_cartpole_within_30_generations_for_4_of_5_seeds():
     assert sum(g is not None for g in solved) >= 4, solved
 
 
-@pytest.mark.slow
-def test_deep_ga_improves_a_small_population_on_acrobot():
-    config = get_preset("cartpole-quick").config.with_overrides({
-        "env": {"id": "Acrobot-v1"}, "population_size": 32, "validation_episodes": 5,
-        "elite_candidates": 5, "max_generations": 6, "seed": 3})
+def _recent_elite_level(algorithm: str, seed: int) -> float:
+    """The elite's validation mean averaged over a LunarLander run's last five generations (one
+    elite's five validation episodes are noisy; five elites' are a level), at 200,000 frames."""
+    config = RunConfig.model_validate({
+        "env": {"id": "LunarLander-v3"}, "algorithm": algorithm, "population_size": 64,
+        "truncation": 10, "sigma": 0.05, "elite_candidates": 5, "validation_episodes": 5,
+        "max_generations": 1_000, "max_frames": 200_000, "seed": seed})
     reports = list(loop.run(config))
-    assert reports[-1].elite_validation_mean > reports[0].summary.median
+    return sum(r.elite_validation_mean for r in reports[-5:]) / 5
+
+
+@pytest.mark.slow
+def test_the_deep_ga_lands_above_zero_where_random_search_on_the_same_frames_does_not():
+    """A random lander scores about -190 (bench/random_scores.py). Within 200,000 frames the
+    Deep GA's elites hold a level above 0 on both seeds; random search, which samples a fresh
+    population every generation, finds lucky elites but holds no level (its elites here: -74
+    and -96). The RS half is the control: without it this test could pass for any method."""
+    ga = [_recent_elite_level("ga", seed) for seed in (1, 2)]
+    rs = [_recent_elite_level("rs", seed) for seed in (1, 2)]
+    assert min(ga) > 0 >= max(rs), (ga, rs)
 
 
 def test_random_search_runs_end_to_end_with_the_same_reports():

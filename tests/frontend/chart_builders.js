@@ -45,5 +45,10 @@ async () => {
       charts.generationAxis(1).nticks, charts.generationAxis(500).nticks],
     framesXTitle: charts.learningCurve(gens).layout.xaxis.title.text,
     fmt: [dom.fmtNumber(-0.004, 2), dom.fmtNumber(-0.05, 2), dom.fmtNumber(0, 1), dom.fmtNumber(-0, 3)],
+    profile: ((f) => [f.data.map((t) => [t.name, t.line.shape, t.y]), f.layout.yaxis.title.text])(
+      charts.profileChart({ profile: { taus: [0, 0.5, 1], groups: { a: [1, 0.5, 0], b: [1, 1, 0.5] } } },
+        "All", "normalised score τ")),
+    bandsTitle: charts.compareBands({ curves: { frames: [1, 2], ci_level: 0.95, ci_method: "t",
+      groups: { a: { runs: 1, mean: [1, 2], ci_low: null, ci_high: null } } } }).layout.title.text,
   };
 }

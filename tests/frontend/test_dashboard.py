@@ -473,6 +473,10 @@ def test_chart_builders_are_pure_data_to_figure_functions(browser):
     assert result["signedExtCustom"] == [-100] and result["plainExtKeys"] == ["x", "y"]
     assert result["signedFanMedian"] == [-3.0] * 3
     assert result["signedFanAxis"] == "fitness (signed log)"
+    # A performance profile: one step line per group, the fraction of runs above each tau.
+    assert result["profile"] == [[["a", "hv", [1, 0.5, 0]], ["b", "hv", [1, 1, 0.5]]],
+                                 "fraction of runs > τ"]
+    assert result["bandsTitle"] == "Elite score, mean and 95% CI (t-interval)"
 
 
 def test_log_y_draws_both_charts_of_a_run_whose_returns_are_negative(browser, system):
