@@ -15,7 +15,6 @@ says the smallest effect its sample sizes could detect (statsmodels ``TTestIndPo
 Pure numpy + scipy + statsmodels (imported when a statistic runs, not when the request schemas
 load this module), no web or database imports. Every dict returned is ready for
 ``json.dumps(..., allow_nan=False)``; a value that is mathematically undefined is ``None``.
-
 """
 
 from __future__ import annotations
@@ -39,21 +38,14 @@ POWER = 0.8
 MIN_RUNS_FOR_TEST = 2
 """A test, a standard deviation or a t-interval needs at least two runs per group."""
 
-CI_METHOD = "t"
-"""How every interval of a mean here is drawn: Student's t (a difference: Welch's)."""
+CI_METHOD = "t"  # how every interval of a mean here is drawn (a difference: Welch's)
 CI_METHOD_TEXT = "Student's t-interval of the mean (n − 1 degrees of freedom)"
 ADJUSTMENT = "holm"
 
 
 class ComparisonError(ValueError):
-    """The runs cannot be compared as asked (too few runs, no common frame range, bad curve).
-
-    The API turns it into a 4xx response: it is always a problem with the request's choice of
-    runs or parameters, never a server fault.
-    """
-
-
-# --- intervals -----------------------------------------------------------------------------
+    """The runs cannot be compared as asked (too few runs, no common frame range, bad curve):
+    always the request's choice of runs or parameters, so the API answers it with a 4xx."""
 
 
 def t_interval(samples: np.ndarray, axis: int = 0, level: float = DEFAULT_CI_LEVEL
@@ -79,9 +71,6 @@ def t_interval(samples: np.ndarray, axis: int = 0, level: float = DEFAULT_CI_LEV
     half = stats.t.ppf(0.5 + level / 2.0, n - 1) * data.std(axis=0, ddof=1) / math.sqrt(n)
     half = np.where(constant, 0.0, half)
     return mean - half, mean + half
-
-
-# --- final scores --------------------------------------------------------------------------
 
 
 def _checked_scores(scores: list[float], name: str, least: int = MIN_RUNS_FOR_TEST

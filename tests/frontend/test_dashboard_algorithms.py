@@ -87,7 +87,8 @@ def test_the_summary_aggregates_methods_across_environments_on_normalised_scores
     page = browser.open(f"#/summary?groups={groups}")
     page.wait_for_selector("#aggregate-across-profile .main-svg")
     across = page.inner_text("#across-environments")
-    assert "Acrobot-v1, CartPole-v1" in across and "(score − random) / (reference − random)" in across
+    assert "Acrobot-v1, CartPole-v1" in across
+    assert "(score − random) / (reference − random)" in across
     assert page.locator("#aggregate-across table.iqm tbody tr td:first-child").all_inner_texts() \
         == ["GA-DNE", "RS"]
     assert "none drawn" in across  # 4 scores per method: no bootstrap interval
