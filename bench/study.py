@@ -317,11 +317,11 @@ def _short(name: str) -> str:
 def reading(pairs: list[dict], sizes: dict[str, tuple[int, int]], margin: float | None) -> str:
     """The section's findings in words, from the compare endpoint's Holm-adjusted tests and
     equivalence verdicts (backend/comparison.verdict), so a rerun rewrites them."""
-    sentences = []
+    sentences, open_pairs = [], []
+    within = f"±{margin:,.1f}" if margin is not None else ""
     for pair in pairs:
         a, b, p = _short(pair["a"]), _short(pair["b"]), pair["p_adjusted"]
         tost = (pair["equivalence"] or {}).get("p_adjusted")
-        within = f"±{margin:,.1f}" if margin is not None else ""
         verdict = pair["verdict"]
         if verdict in ("a>b", "a<b"):
             hi, lo = (a, b) if verdict == "a>b" else (b, a)
@@ -337,13 +337,16 @@ def reading(pairs: list[dict], sizes: dict[str, tuple[int, int]], margin: float 
             sentences.append(f"{a} and {b} cannot be told apart ({pair['note']}).")
         else:
             detect = pair["detectable_effect"]
-            sentences.append(
-                f"No difference between {a} and {b} is shown (Welch p = {p:.3g} after Holm), "
-                f"and no equivalence within {within} either"
-                + (f" (TOST p = {tost:.3g})" if tost is not None else "")
-                + (f": at n = {pair['n_a']} and {pair['n_b']} only a difference of about "
-                   f"{detect:,.0f} would be found with 80% power." if detect is not None
-                   else "."))
+            open_pairs.append(f"{a} vs {b} (p = {p:.3g}"
+                              + (f", TOST p = {tost:.3g}" if tost is not None else "")
+                              + (f"; n = {pair['n_a']} and {pair['n_b']} detect about "
+                                 f"{detect:,.0f}" if detect is not None else "") + ")")
+    if open_pairs:
+        sentences.append(
+            "Neither a difference nor "
+            + (f"equivalence within {within}" if margin is not None else "equivalence (no "
+               "margin)") + " is shown for " + "; ".join(open_pairs) + " (p after Holm; "
+            "\"detect\": the difference these seeds find with 80% power).")
     for method in (m for m in sizes if "HNE" in m):
         genome, policy = sizes[method]
         sentences.append(
@@ -376,10 +379,9 @@ def scoring_words(scored: dict) -> str:
     """How the compare endpoint scored the runs (backend/scoring.py), in a sentence."""
     if not scored:
         return ""
-    kind = "its final test" if scored["score"] == "test" else \
-        "its elite's validation mean at its last generation within the budget"
     return (f"Every run is compared at {scored['at_frames']:,} frames (the fewest any run used; "
-            f"a generation may end up to {scored['tolerance']:.0%} past it) by {kind}."
+            f"a generation may end up to {scored['tolerance']:.0%} past it)"
+            + (" by its final test." if scored["score"] == "test" else ".")
             + (f" {scored['frames_note'][0].upper()}{scored['frames_note'][1:]}."
                if scored["frames_note"] else ""))
 
@@ -772,27 +774,33 @@ def restore_state(directory: Path, state: Path) -> bool:
     return True
 
 
-def _moments(state: object) -> list[str]:
-    """The digests of Adam's moments anywhere in a run's stored state (ES: adam_m, adam_v)."""
-    if isinstance(state, dict):
-        return [v for k, v in state.items() if k in ("adam_m", "adam_v") and v] + [
-            d for v in state.values() for d in _moments(v)]
-    return [d for v in state for d in _moments(v)] if isinstance(state, list) else []
+def _digests(value: object) -> set[str]:
+    """Every checkpoint digest named anywhere in a stored JSON value (a state or a genome)."""
+    if isinstance(value, dict):
+        return {d for v in value.values() for d in _digests(v)}
+    if isinstance(value, list):
+        return {d for v in value for d in _digests(v)}
+    return {value} if isinstance(value, str) and value.startswith("sha256:") else set()
 
 
 def prune(database: Path) -> int:
-    """Drop from a copy of a study's database what no report or replay reads: the Adam moments
-    that finished ES runs' states name (dense vectors of the genome's size), which
-    only a run that goes on needs. Returns how many checkpoints it dropped."""
+    """Drop from a copy of a study's database what no report or replay reads: a finished ES
+    run's checkpoints that none of its elites is built on (Adam's moments, and the means of
+    generations whose elite was another), dense vectors of the genome's size that only a run
+    going on would need. Returns how many checkpoints it dropped."""
     with sqlite3.connect(database) as db:
         dropped = 0
-        for run_id, state in db.execute(
-                "SELECT id, state FROM runs WHERE status = 'completed' AND state IS NOT NULL"):
-            digests = _moments(json.loads(state))
-            dropped += db.execute(
-                f"DELETE FROM checkpoints WHERE run_id = ? AND digest IN "
-                f"({','.join('?' * len(digests))})", [run_id, *digests]).rowcount \
-                if digests else 0
+        finished = [r for (r,) in db.execute("SELECT id FROM runs WHERE status = 'completed'")]
+        for run_id in finished:
+            kept = {d for (genome,) in db.execute(
+                "SELECT genome FROM elites WHERE run_id = ?", (run_id,))
+                for d in _digests(json.loads(genome))}
+            stored = [d for (d,) in db.execute(
+                "SELECT digest FROM checkpoints WHERE run_id = ?", (run_id,))]
+            gone = [d for d in stored if d not in kept]
+            db.executemany("DELETE FROM checkpoints WHERE run_id = ? AND digest = ?",
+                           [(run_id, d) for d in gone])
+            dropped += len(gone)
     with sqlite3.connect(database) as db:
         db.execute("VACUUM")
     return dropped

@@ -90,30 +90,38 @@ def test_a_saved_state_restores_the_database_into_an_empty_directory_only(tmp_pa
     assert not restore_state(tmp_path / "c", tmp_path / "absent.db.xz")
 
 
-def test_a_saved_state_drops_the_adam_moments_of_finished_es_runs_only(tmp_path):
+def test_a_saved_state_keeps_only_the_checkpoints_a_finished_runs_elites_are_built_on(
+        tmp_path):
     from sqlalchemy import create_engine
     from sqlalchemy.orm import Session
 
-    from backend.models import Base, Checkpoint, Run
+    from backend.models import Base, Checkpoint, Elite, Run
 
     database = tmp_path / "hne.db"
     engine = create_engine(f"sqlite:///{database}")
     Base.metadata.create_all(engine)
-    state = {"phase": "evaluate", "algorithm": {"mean": "m0", "adam_m": "am", "adam_v": "av"}}
+    state = {"phase": "evaluate", "mean": "sha256:m1", "adam_m": "sha256:am",
+             "adam_v": "sha256:av"}
     with Session(engine) as session:
         for run_id, status in ((1, "completed"), (2, "running")):
             session.add(Run(id=run_id, name="es", status=status, algorithm="es",
                             encoding="direct", env_id="CartPole-v1", config={}, seed=0,
                             tags=[], notes="", genome_size=1, policy_params=1, state=state))
-            session.add_all(Checkpoint(run_id=run_id, digest=d, size=1, data=b"\0")
-                            for d in ("m0", "am", "av"))
+            session.add_all(Checkpoint(run_id=run_id, digest=f"sha256:{d}", size=1, data=b"\0")
+                            for d in ("m0", "m1", "am", "av"))
+        session.flush()
+        session.add(Elite(run_id=1, generation=0, genome={"format": "hne-genome",
+                                                          "base": "sha256:m0"},
+                          validation_mean=1.0, validation_std=0.0, validation_seeds=[],
+                          validation_returns=[], numerics={}))
         session.commit()
     engine.dispose()
-    assert prune(database) == 2
+    assert prune(database) == 3
     with sqlite3.connect(database) as db:
         kept = db.execute("select run_id, digest from checkpoints order by 1, 2").fetchall()
-    # The finished run keeps its mean (its elite's base); the running one keeps everything.
-    assert kept == [(1, "m0"), (2, "am"), (2, "av"), (2, "m0")]
+    # The finished run keeps its elite's base; the running one keeps everything to go on.
+    assert kept == [(1, "sha256:m0"), (2, "sha256:am"), (2, "sha256:av"), (2, "sha256:m0"),
+                    (2, "sha256:m1")]
 
 
 def test_frames_to_a_threshold_is_the_first_generation_at_or_above_it():
