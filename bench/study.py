@@ -329,7 +329,8 @@ def reading(pairs: list[dict], sizes: dict[str, tuple[int, int]], margin: float 
                              f"Cohen's d = {abs(pair['effect_size']):.2f}).")
         elif verdict == "equivalent":
             sentences.append(f"{a} and {b} are equivalent within {within} (TOST p = "
-                             f"{tost:.3g} after Holm).")
+                             f"{tost:.3g} after Holm; an exploratory margin, set after "
+                             "earlier runs were read).")
         elif verdict == "both":
             sentences.append(f"{a} and {b} differ (Welch p = {p:.3g} after Holm) by less than "
                              f"{within} (TOST p = {tost:.3g}).")
@@ -371,8 +372,9 @@ STATISTICS_WORDS = (
     "with 80% power at these n (pooled SD × d).")
 TOST_WORDS = (
     "TOST: two one-sided Welch tests of a difference within ±{margin} ({percent}% of "
-    "{reference}'s mean, the margin this study names); \"equivalent\" needs TOST p (Holm) "
-    "< 0.05.")
+    "{reference}'s mean); \"equivalent\" needs TOST p (Holm) < 0.05. The margin was set "
+    "after earlier runs of these studies had been read, so an equivalence here is exploratory, "
+    "not a preregistered finding.")
 
 
 def scoring_words(scored: dict) -> str:
