@@ -139,6 +139,33 @@ def seeds_needed(effect: float, sd: float, alpha: float = ALPHA, power: float = 
     return math.ceil(n) if math.isfinite(n) else None
 
 
+def equivalence_power(n: int, sd: float, margin: float, difference: float = 0.0,
+                      alpha: float = ALPHA) -> float:
+    """The power of TOST within ±``margin`` with ``n`` runs per group varying by ``sd``, when
+    the true difference is ``difference``: the shifted central-t approximation of Chow, Shao &
+    Wang ("Sample Size Calculations in Clinical Research", §3.2), with 2n - 2 degrees of
+    freedom, floored at 0 (a margin narrower than the interval can never be passed)."""
+    from scipy import stats
+
+    if n < MIN_RUNS_FOR_TEST or sd <= 0 or margin <= abs(difference):
+        return 0.0
+    df, se = 2 * n - 2, sd * math.sqrt(2.0 / n)
+    critical = stats.t.ppf(1 - alpha, df)
+    power = (stats.t.cdf((margin - difference) / se - critical, df)
+             + stats.t.cdf((margin + difference) / se - critical, df) - 1)
+    return max(0.0, float(power))
+
+
+def equivalence_seeds(sd: float, margin: float, power: float = POWER, cap: int = 10_000,
+                      alpha: float = ALPHA) -> int | None:
+    """The fewest runs per group (at most ``cap``) whose TOST within ±``margin`` has
+    ``power`` when the true difference is 0; None when even ``cap`` runs have not."""
+    for n in range(MIN_RUNS_FOR_TEST, cap + 1):
+        if equivalence_power(n, sd, margin, alpha=alpha) >= power:
+            return n
+    return None
+
+
 def compare_final_scores(a: list[float], b: list[float], test: Test = DEFAULT_TEST, *,
                          names: tuple[str, str] = ("a", "b"), margin: float | None = None,
                          plan_effect: float | None = None) -> dict[str, Any]:

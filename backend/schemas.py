@@ -14,7 +14,7 @@ from worker.evolution.config import RunConfig
 from worker.evolution.cost import CostEstimate
 from worker.evolution.presets import PRESETS
 from worker.evolution.reports import InitialPolicies
-from worker.evolution.sizes import size_warnings
+from worker.evolution.sizes import ChunkSpace, chunk_space, size_warnings
 
 MAX_ID = 2**31 - 1  # ids, seeds and generation indices are 32-bit integers in every database
 NAME_MAX = 200
@@ -100,6 +100,18 @@ class RunPublic(BaseModel):
     def compression(self) -> float:
         return self.policy_params / self.genome_size if self.genome_size else 0.0
 
+    @computed_field(description="HNE: the space each generated chunk lies in (its dimension "
+                    "and, for the linear form, the rank bound) beside the compression; null "
+                    "for the direct encoding.")
+    @property
+    def chunk_space(self) -> ChunkSpace | None:
+        if self.encoding != "hyper":
+            return None
+        try:
+            return chunk_space(RunConfig.from_stored(self.config))
+        except (ValueError, LookupError):  # a config this engine no longer reads
+            return None
+
     @computed_field(description="What the researcher should know about this config before "
                     "trusting its results (each names the field).")
     @property
@@ -119,6 +131,8 @@ class RunCheckPublic(BaseModel):
     genome_size: int
     policy_params: int
     compression: float = Field(description="Policy parameters per genome parameter.")
+    chunk_space: ChunkSpace | None = Field(
+        None, description="HNE: the space each generated chunk lies in; null for DNE.")
     estimate: CostEstimate = Field(description="Expected episodes, frames and wall time per "
                                    "generation and for the budget.")
     warnings: list[str] = Field(description="What to know before starting (each names the "

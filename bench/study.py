@@ -39,14 +39,17 @@ import statistics
 import sys
 import threading
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
 from pathlib import Path
+from typing import Any
 
 from harness.system import chromium, running_system
 from worker.evolution.config import DEFAULT_HYPER_FORM, LEGACY_HYPER
 from worker.evolution.presets import get_preset
 
+import preregister
 from _atari_refs import FROSTBITE, FROSTBITE_WORDS, Reference, draw
 from _markdown import RESULTS, RESULTS_HEADER, table, write_section
 
@@ -54,13 +57,27 @@ ROOT = Path(__file__).resolve().parents[1]
 OUT = ROOT / "docs" / "results"
 # HNE-relu is H as every HNE run before hyper.form existed (relu, the paper's sizes); HNE is
 # today's default form (worker/evolution/config.py), sized for the policy.
+# These studies ran before hyper.mutation_scale existed: their HNE arms keep its 'absolute'
+# (one sigma on H and z), so that a rerun reproduces them; the preregistered parity study
+# (bench/preregister.py) compares it with the new default, 'policy'.
+ABSOLUTE = {"mutation_scale": "absolute"}
 METHODS = {"DNE": {"algorithm": "ga", "encoding": "direct"},
            "HNE-relu": {"algorithm": "ga", "encoding": "hyper", "hyper": LEGACY_HYPER},
-           f"HNE-{DEFAULT_HYPER_FORM}": {"algorithm": "ga", "encoding": "hyper"},
+           f"HNE-{DEFAULT_HYPER_FORM}": {"algorithm": "ga", "encoding": "hyper",
+                                         "hyper": ABSOLUTE},
            "RS": {"algorithm": "rs", "encoding": "direct"}}
 # OpenAI-ES (worker/evolution/openai_es.py) over either encoding, with the study's es settings.
 ES_METHODS = {"ES-DNE": {"algorithm": "es", "encoding": "direct"},
-              "ES-HNE": {"algorithm": "es", "encoding": "hyper"}}
+              "ES-HNE": {"algorithm": "es", "encoding": "hyper", "hyper": ABSOLUTE}}
+# The preregistered parity study's arms (bench/preregister.py: fixed before its runs).
+PARITY_METHODS = {"DNE": METHODS["DNE"],
+                  "HNE-absolute": {"algorithm": "ga", "encoding": "hyper", "hyper": ABSOLUTE},
+                  "HNE-policy": {"algorithm": "ga", "encoding": "hyper",
+                                 "hyper": {"mutation_scale": "policy"}}}
+COMPRESSION_METHODS = {
+    f"HNE-d{d}": {"algorithm": "ga", "encoding": "hyper", "hyper": {
+        "mutation_scale": "policy", "sizing": "explicit", "z_dim": d, "hidden_sizes": [d],
+        "chunk_size": 64, "generate_biases": True}} for d in preregister.COMPRESSION}
 CURVE_FIELDS = ["index", "frames_total", "frames_evaluation", "elite_validation_mean",
                 "elite_validation_std", "fitness_max", "fitness_mean", "fitness_median"]
 
@@ -88,11 +105,19 @@ class Study:
     # (DNE, GA-DNE). Set when the statistics were (#29), after earlier runs of these studies had
     # been read: a margin chosen before any run is the preregistered study's (#30).
     margin_percent: float = 10.0
+    # A margin in points, fixed before any run (the preregistered study's): used instead.
+    margin_points: float | None = None
+    preregistered: bool = False  # its plan is the section 'hne-parity-plan'
+    first_seed: int = 0  # seeds first_seed .. first_seed + seeds - 1
+    # A paragraph more, from the system and the compare endpoint's final scores (the
+    # preregistered primary analysis, the compression curve).
+    after: Callable[[Any, Study, dict], str] | None = None
     published: list[Reference] = field(default_factory=list)  # drawn on the chart
 
     @property
     def method_waves(self) -> list[tuple[list[str], list[int]]]:
-        return self.waves or [(list(self.methods), list(range(self.seeds)))]
+        return self.waves or [(list(self.methods),
+                               list(range(self.first_seed, self.first_seed + self.seeds)))]
 
     @property
     def slug(self) -> str:
@@ -238,6 +263,7 @@ STUDIES = {
                         "same with and without sticky actions: see 'What the initial policies "
                         "do with their inputs'."),
     ],
+    "hne-parity": [],  # filled below: its hooks need the functions that follow
 }
 
 
@@ -314,7 +340,8 @@ def _short(name: str) -> str:
     return name.rsplit(" ", 1)[1]
 
 
-def reading(pairs: list[dict], sizes: dict[str, tuple[int, int]], margin: float | None) -> str:
+def reading(pairs: list[dict], sizes: dict[str, tuple[int, int]], margin: float | None,
+            preregistered: bool = False) -> str:
     """The section's findings in words, from the compare endpoint's Holm-adjusted tests and
     equivalence verdicts (backend/comparison.verdict), so a rerun rewrites them."""
     sentences, open_pairs = [], []
@@ -329,8 +356,9 @@ def reading(pairs: list[dict], sizes: dict[str, tuple[int, int]], margin: float 
                              f"Cohen's d = {abs(pair['effect_size']):.2f}).")
         elif verdict == "equivalent":
             sentences.append(f"{a} and {b} are equivalent within {within} (TOST p = "
-                             f"{tost:.3g} after Holm; an exploratory margin, set after "
-                             "earlier runs were read).")
+                             f"{tost:.3g} after Holm; " + (
+                                 "the preregistered margin)." if preregistered else
+                                 "an exploratory margin, set after earlier runs were read)."))
         elif verdict == "both":
             sentences.append(f"{a} and {b} differ (Welch p = {p:.3g} after Holm) by less than "
                              f"{within} (TOST p = {tost:.3g}).")
@@ -375,6 +403,15 @@ TOST_WORDS = (
     "{reference}'s mean); \"equivalent\" needs TOST p (Holm) < 0.05. The margin was set "
     "after earlier runs of these studies had been read, so an equivalence here is exploratory, "
     "not a preregistered finding.")
+
+
+def tost_words(study: Study, reference: str, margin: float) -> str:
+    if study.margin_points is not None:
+        return (f"TOST: two one-sided Welch tests of a difference within ±{_fmt(margin)} "
+                "points, the margin the preregistration fixed before these runs; "
+                "\"equivalent\" needs TOST p (Holm) < 0.05.")
+    return TOST_WORDS.format(percent=f"{study.margin_percent:g}", reference=_short(reference),
+                             margin=_fmt(margin))
 
 
 def scoring_words(scored: dict) -> str:
@@ -563,7 +600,8 @@ def report(system, browser, study: Study, runs: dict[str, list[int]], workers: i
     compared = [i for ids in done.values() for i in ids]
     reference = group_name(study, next(iter(study.methods)))
     request = {"runs": compared, "margin": study.margin_percent, "margin_unit": "percent",
-               "reference": reference}
+               "reference": reference} if study.margin_points is None else \
+        {"runs": compared, "margin": study.margin_points, "margin_unit": "points"}
     if reference not in {group_name(study, m) for m in done}:
         request = {"runs": compared}  # the reference method has no finished run yet
     welch = system.api.post("/compare", json=request).json() if done else {}
@@ -652,9 +690,8 @@ def report(system, browser, study: Study, runs: dict[str, list[int]], workers: i
                                 f"TOST p (Holm), ±{_fmt(margin)}" if margin else "TOST p",
                                 "detectable at 80% power", "Mann-Whitney p",
                                 "Mann-Whitney p (Holm)", "verdict", "note"], pairs)
-               + "\n\n" + STATISTICS_WORDS.format(pairs=len(pairs), tost=TOST_WORDS.format(
-                   percent=f"{study.margin_percent:g}", reference=_short(reference),
-                   margin=_fmt(margin)) if margin is not None else
+               + "\n\n" + STATISTICS_WORDS.format(pairs=len(pairs), tost=tost_words(
+                   study, reference, margin) if margin is not None else
                    f"No equivalence test: {_short(reference)}, the reference, has no finished "
                    "run.")
                if pairs else "")
@@ -663,7 +700,9 @@ def report(system, browser, study: Study, runs: dict[str, list[int]], workers: i
               f"final scores: [results/{slug}-finals.csv](results/{slug}-finals.csv).")
     sizes = {m: (curves[ids[0]][0]["genome_size"], curves[ids[0]][0]["policy_params"])
              for m, ids in runs.items()}
-    body += "\n\n**Reading.** " + reading(welch_pairs, sizes, margin)
+    if study.after is not None and scored:
+        body += "\n\n" + study.after(system, study, scored)
+    body += "\n\n**Reading.** " + reading(welch_pairs, sizes, margin, study.preregistered)
     published = against_published(study, finals)
     if published:
         body += " " + published
@@ -820,6 +859,97 @@ def save_state(directory: Path, state: Path) -> None:
     state.write_bytes(lzma.compress(copy.read_bytes(), preset=9))
     copy.unlink()
 
+
+def primary_analysis(system, study: Study, scored: dict) -> str:
+    """The preregistered primary analysis (bench/preregister.py) of a parity study."""
+    return preregister.primary(scored.get("pairs", []), lambda m: group_name(study, m))
+
+
+def compression_curve(system, study: Study, scored: dict) -> str:
+    """The compression study's final scores against genome ÷ policy, with part 1's DNE (its
+    mean and t-interval) as the reference line and its auto-sized HNE-policy as one more
+    point: a table and results/{slug}-curve.png."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    part1 = PARITY[0]
+    reference = system.api.post("/compare", json={"runs": [
+        i for ids in stored_runs(system, part1).values() for i in ids
+        if system.api.get(f"/runs/{i}").json()["status"] == "completed"]}).json()
+    groups = (reference.get("final_scores") or {}).get("groups", {})
+    points = [(m, group_name(study, m)) for m in study.methods] \
+        + [("HNE-policy (auto, part 1)", group_name(part1, "HNE-policy"))]
+    rows, xs = [], []
+    for label, group in points:
+        stats = (scored.get("groups") or {}).get(group) or groups.get(group)
+        runs = system.api.get("/runs", params={"group": group, "limit": 1}).json()["items"]
+        if not stats or not runs:
+            continue
+        ratio = runs[0]["genome_size"] / runs[0]["policy_params"]
+        rows.append([label, f"1/{1 / ratio:.1f}", f"{runs[0]['genome_size']:,}", stats["n"],
+                     f"{_fmt(stats['mean'])} [{_fmt(stats['ci_low'])}, {_fmt(stats['ci_high'])}]"])
+        xs.append((ratio, stats, label))
+    dne = groups.get(group_name(part1, "DNE"))
+    if not xs:
+        return "No compression run has finished yet."
+    figure, axes = plt.subplots(figsize=(7, 4), dpi=110)
+    for ratio, stats, label in xs:
+        low, high = stats["ci_low"], stats["ci_high"]
+        error = None if low is None else [[stats["mean"] - low], [high - stats["mean"]]]
+        axes.errorbar([ratio], [stats["mean"]], yerr=error, fmt="o" if "auto" not in label
+                      else "s", color="C1" if "auto" in label else "C0", capsize=4)
+    if dne:
+        axes.axhline(dne["mean"], color="C2", label=f"DNE (part 1, n = {dne['n']})")
+        if dne["ci_low"] is not None:
+            axes.axhspan(dne["ci_low"], dne["ci_high"], color="C2", alpha=0.15)
+    axes.set_xscale("log", base=2)
+    axes.set_xlabel("genome ÷ policy parameters")
+    axes.set_ylabel("final score (mean, 95% t-interval)")
+    axes.set_title("LunarLander-v3, 1M frames: HNE-policy against compression")
+    axes.legend(loc="lower right")
+    figure.tight_layout()
+    figure.savefig(OUT / f"{study.slug}-curve.png")
+    plt.close(figure)
+    return ("**The compression curve** (squares: part 1's auto-sized HNE-policy; the line and "
+            "band: part 1's DNE, mean and 95% t-interval):\n\n"
+            + table(["arm", "genome ÷ policy", "genome", "runs",
+                     "final score, mean [95% t-interval]"], rows)
+            + f"\n\n![final score against compression](results/{study.slug}-curve.png)")
+
+
+PARITY_WORDS = ("Preregistered: the arms, seeds, margin and analysis are the plan's "
+                "(section 'Preregistration' above), fixed before any of these runs.")
+PARITY = [
+    Study("LunarLander-v3 parity (preregistered)",
+          _classic("LunarLander-v3", 128, 0.02, 1_000_000, truncation=20), preregister.SEEDS,
+          200.0, PARITY_WORDS, methods=PARITY_METHODS, also=100.0,
+          margin_points=preregister.MARGIN, preregistered=True,
+          first_seed=preregister.FIRST_SEED, after=primary_analysis,
+          waves=[(list(PARITY_METHODS), list(range(first, min(first + 5, preregister.FIRST_SEED
+                                                             + preregister.SEEDS))))
+                 for first in range(preregister.FIRST_SEED,
+                                    preregister.FIRST_SEED + preregister.SEEDS, 5)]),
+    Study("LunarLander-v3 compression (preregistered)",
+          _classic("LunarLander-v3", 128, 0.02, 1_000_000, truncation=20),
+          preregister.SMALL_SEEDS, 200.0, PARITY_WORDS + " Secondary: it decides nothing.",
+          methods=COMPRESSION_METHODS, also=100.0, first_seed=preregister.FIRST_SEED,
+          after=compression_curve),
+    Study("BipedalWalker-v3 parity (preregistered)",
+          _classic("BipedalWalker-v3", 64, 0.02, 1_000_000, policy={"hidden_sizes": [256, 256]}),
+          preregister.SMALL_SEEDS, 300.0, PARITY_WORDS + " Secondary; its margin (20% of DNE's "
+          "mean here) is not fixed in points, so an equivalence is exploratory.",
+          methods={m: PARITY_METHODS[m] for m in ("DNE", "HNE-policy")}, also=0.0,
+          margin_percent=20.0, first_seed=preregister.FIRST_SEED),
+    Study("Frostbite 2M parity (preregistered)", _frostbite_2m(2_000_000), 3,
+          1000.0, PARITY_WORDS + " Secondary and descriptive (3 seeds). " + FROSTBITE_2M_NOTE,
+          methods={"GA-DNE": METHODS["DNE"], "GA-HNE-policy": PARITY_METHODS["HNE-policy"]},
+          also=300.0, margin_percent=20.0,
+          waves=[(["GA-DNE", "GA-HNE-policy"], [seed]) for seed in range(3)],
+          robustness=True, published=FROSTBITE),
+]
+STUDIES["hne-parity"] = PARITY
 
 # Each part, and each study alone (by its slug): a study's sections are written one by one.
 PARTS = {**STUDIES, **{s.slug: [s] for part in STUDIES.values() for s in part}}

@@ -13,7 +13,7 @@ from sqlalchemy.orm import Session, load_only
 
 from worker.evolution.config import RunConfig, config_errors, deep_merge
 from worker.evolution.presets import PRESETS
-from worker.evolution.sizes import parameter_counts, size_warnings
+from worker.evolution.sizes import chunk_space, parameter_counts, size_warnings
 
 from ..exceptions import (
     ConfigValidationError,
@@ -84,7 +84,7 @@ def check_run(session: Session, body: RunCreate, settings: Settings, workers: in
     cost = cost_estimate(session, config, workers)
     return RunCheckPublic(config=config, runs=body.repeats, genome_size=genome_size,
                           policy_params=policy_params, compression=policy_params / genome_size,
-                          estimate=cost,
+                          chunk_space=chunk_space(config), estimate=cost,
                           warnings=size_warnings(config.encoding, genome_size, policy_params)
                           + cost.warnings)
 

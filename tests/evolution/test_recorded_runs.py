@@ -48,17 +48,26 @@ def _fixture() -> dict:
 
 @pytest.mark.parametrize("name", sorted(_configs()))
 def test_a_recorded_run_replays_every_report_bit_for_bit(name):
+    """Read as every stored config is (``from_stored``: a field added since, such as
+    hyper.mutation_scale, takes the value that means what the config meant when written)."""
     recorded = _fixture()["runs"][name]
-    config = RunConfig.model_validate(recorded["config"])
+    config = RunConfig.from_stored(recorded["config"])
     assert _played(config) == recorded["reports"]
 
 
 def test_the_recorded_configs_still_read_as_they_were_written():
-    """Every recorded field reads back with its recorded value; a section added since (es)
-    takes its defaults, which a GA or RS run never reads."""
+    """Every recorded field reads back with its recorded value; a section or field added
+    since (es, hyper.mutation_scale) takes the value from_stored gives it."""
     for name, recorded in _fixture()["runs"].items():
-        dumped = RunConfig.model_validate(recorded["config"]).model_dump(mode="json")
-        assert {k: dumped[k] for k in recorded["config"]} == recorded["config"], name
+        dumped = RunConfig.from_stored(recorded["config"]).model_dump(mode="json")
+        assert _recorded_keys(dumped, recorded["config"]) == recorded["config"], name
+
+
+def _recorded_keys(dumped: dict, recorded: dict) -> dict:
+    """``dumped`` cut to the keys ``recorded`` has, in nested sections too (a field added to
+    a section since, such as hyper.mutation_scale, is not part of what was written)."""
+    return {k: _recorded_keys(dumped[k], v) if isinstance(v, dict) else dumped[k]
+            for k, v in recorded.items()}
 
 
 def _record() -> None:

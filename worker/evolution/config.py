@@ -149,7 +149,7 @@ HyperForm = Literal["relu", "linear", "tanh"]
 DEFAULT_HYPER_FORM: HyperForm = "linear"  # measured: bench/hne_initial_policies.py
 # What a config written before these fields existed meant (an absent field means the old
 # behaviour): stored configs and elite documents lacking them are read with these values.
-LEGACY_HYPER = {"form": "relu", "sizing": "explicit"}
+LEGACY_HYPER = {"form": "relu", "sizing": "explicit", "mutation_scale": "absolute"}
 LEGACY_ENV = {"backend": "gymnasium"}
 LEGACY_RUN = {"numerics": "legacy", "test_chunk_episodes": None}
 DEFAULT_TEST_CHUNK_EPISODES = 25
@@ -198,11 +198,23 @@ class HyperConfig(_Strict):
         description="Probability that a mutation touches the z vectors rather than H (the "
         "paper's 'z_v evolution P').",
     )
+    mutation_scale: Literal["policy", "absolute"] = Field(
+        "policy",
+        description="How sigma is applied to H and z. 'policy': each lineage derives, from its "
+        "initial genome, the sigma of each target whose mutation moves the generated weight "
+        "layers by the same median relative step as a direct-encoding mutation of sigma moves "
+        "the direct ones (the sigma used is stored in every mutation); 'absolute': sigma as "
+        "given on H and z alike, every run made before this field existed (its z steps are "
+        "~0.1x a DNE step on classic-control MLPs). Hyper-ES scales its noise per part the "
+        "same way.",
+    )
     sigma_h: float | None = Field(
-        None, gt=0.0, le=10.0, description="Mutation power on H (and direct biases); None: sigma."
+        None, gt=0.0, le=10.0, description="Mutation power on H (and direct biases), used as "
+        "given whatever mutation_scale says; None: from sigma.",
     )
     sigma_z: float | None = Field(
-        None, gt=0.0, le=10.0, description="Mutation power on the z vectors; None: sigma."
+        None, gt=0.0, le=10.0, description="Mutation power on the z vectors, used as given "
+        "whatever mutation_scale says; None: from sigma.",
     )
     scale_mode: Literal["auto", "constant"] = Field(
         "auto",

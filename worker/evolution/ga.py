@@ -5,13 +5,15 @@ Competitive Alternative for Training Deep Neural Networks for Reinforcement Lear
 Generation g+1 is the elite of g, unchanged, plus N-1 children, each of a parent drawn
 uniformly from the top T by training fitness with one Gaussian mutation appended. Under the
 hypernetwork encoding (HNE) a mutation touches either H or z (``hyper.z_mutation_prob``), each
-with its own sigma when set. The phases (evaluate, validate, test) are ``population.py``'s.
+with its own sigma when set; with ``hyper.mutation_scale = 'policy'`` each target's sigma is
+the parent lineage's, measured in the policy's terms (``mutation_scale.py``). The phases (evaluate, validate, test) are ``population.py``'s.
 """
 
 from __future__ import annotations
 
 from . import seeding
 from .genome import Genome
+from .mutation_scale import target_sigmas
 from .population import PopulationAlgorithm, PopulationState, rank
 
 
@@ -32,7 +34,7 @@ class DeepGA(PopulationAlgorithm):
                                                generation, index)]
         target = self._mutation_target(generation, index)
         return parent.mutate(seeding.derive_seed(seed, seeding.PURPOSE_MUTATION, generation,
-                                                 index), self._mutation_sigma(target), target)
+                                                 index), self._mutation_sigma(parent, target), target)
 
     def _mutation_target(self, generation: int, index: int) -> str:
         if self.config.encoding != "hyper":
@@ -43,10 +45,5 @@ class DeepGA(PopulationAlgorithm):
                                       self.config.hyper.z_mutation_prob, generation, index)
         return TARGET_Z if touches_z else TARGET_H
 
-    def _mutation_sigma(self, target: str) -> float:
-        hyper = self.config.hyper
-        if self.config.encoding == "hyper":
-            specific = hyper.sigma_z if target == "z" else hyper.sigma_h
-            if specific is not None:
-                return specific
-        return self.config.sigma
+    def _mutation_sigma(self, parent: Genome, target: str) -> float:
+        return target_sigmas(self.config, self.encoding, parent.init_seed)[target]

@@ -6,7 +6,9 @@ Three per-policy figures, all pure functions of the weights and a few observatio
   pairs of chunks; independently drawn weights give 0, relu hypernetworks about 0.5);
 - per layer, the mean absolute pre-activation on the observations (DNE's init gives 0.3-0.5;
   far above 1, tanh saturates and the layer reads the same whatever the input);
-- the distinct actions picked over the observations (1: a single-action policy).
+- the distinct actions picked over the observations (1: a single-action policy);
+- per layer, how far one mutation moves the policy, for a DNE-equivalent step (sigma on the
+  weights themselves) and each HNE target (``mutation_steps``, mutation_scale.py).
 The paper's authors checked such things by hand ("weights on average in the hundreds"); every
 run gets them for generation 0 (``initial_policies``), shown on its run page.
 """
@@ -26,13 +28,15 @@ from .envs import make_env
 from .evaluation import Evaluator
 from .genome import Genome
 from .hyper_layout import HyperLayout
+from .mutation_scale import layer_steps, target_sigmas
 from .policies import PolicyBatch
-from .reports import InitialPolicies, LayerProbe
-from .seeding import PURPOSE_DIAGNOSTICS, env_seed
+from .reports import InitialPolicies, LayerProbe, LayerStep, MutationSteps
+from .seeding import PURPOSE_DIAGNOSTICS, derive_seed, env_seed
 
 PROBED_POLICIES = 12  # the first policies of generation 0 that a run probes
 PROBE_OBSERVATIONS = 32
 PROBE_EVERY = 4  # keep every 4th observation of the random-action play
+STEP_CHILDREN = 4  # the first parents of generation 0 mutated once per kind
 
 
 @dataclass(frozen=True)
@@ -137,4 +141,47 @@ def initial_policies(evaluator: Evaluator, genomes: list[Genome], run_seed: int,
         policies=len(found), observations=count, chunk_size=chunk, layers=layers,
         single_action=sum(d == 1 for d in distinct) if distinct else None,
         distinct_actions=statistics.median(distinct) if distinct else None,
-        output_ratio=statistics.median(ratios) if ratios else None)
+        output_ratio=statistics.median(ratios) if ratios else None,
+        mutation_steps=mutation_steps(evaluator, genomes, run_seed))
+
+
+def mutation_steps(evaluator: Evaluator, genomes: list[Genome], run_seed: int
+                   ) -> MutationSteps | None:
+    """Mutate each of the first ``STEP_CHILDREN`` genomes once per target, with the sigma the
+    run's algorithm would give it (``target_sigmas``), decode parent and child as a worker
+    does, and measure each weight layer's relative step; the DNE-equivalent adds sigma * N(0,
+    I) to the parent's policy weights themselves. None for random search (it never mutates)."""
+    config, encoding = evaluator.config, evaluator.encoding
+    if config.algorithm == "rs":
+        return None
+    arch = encoding.architecture
+    parents = genomes[:STEP_CHILDREN]
+    dne_sigma = config.es.sigma if config.algorithm == "es" else config.sigma
+    generator = torch.Generator(device="cpu")
+    per_kind: dict[str, list[list[float]]] = {"dne": []}
+    used: dict[str, list[float]] = {}
+    for i, parent in enumerate(parents):
+        sigmas = target_sigmas(config, encoding, parent.init_seed)
+        children = [parent.mutate(derive_seed(run_seed, PURPOSE_DIAGNOSTICS, i, t), sigma,
+                                  target)
+                    for t, (target, sigma) in enumerate(sigmas.items())]
+        params = evaluator.decoder.policy_params([parent, *children])
+        if config.encoding != "hyper":  # the child is a DNE mutation
+            per_kind["dne"].append(layer_steps(arch, params[0], params[1]))
+            continue
+        noise = torch.randn(arch.num_params, dtype=torch.float32, generator=generator
+                            .manual_seed(derive_seed(run_seed, PURPOSE_DIAGNOSTICS, i, 1 << 20)))
+        per_kind["dne"].append(layer_steps(arch, params[0], params[0] + noise * dne_sigma))
+        for (target, sigma), row in zip(sigmas.items(), params[1:], strict=True):
+            per_kind.setdefault(target, []).append(layer_steps(arch, params[0], row))
+            used.setdefault(target, []).append(sigma)
+    medians = {kind: [statistics.median(steps[i] for steps in rows)
+                      for i in range(len(arch.layers))] for kind, rows in per_kind.items()}
+    layers = [LayerStep(name=layer.name, **{kind: values[i] for kind, values in medians.items()})
+              for i, layer in enumerate(arch.layers)]
+    median = {kind: statistics.median(values) for kind, values in medians.items()}
+    return MutationSteps(
+        children=len(parents), sigma=dne_sigma,
+        sigmas={t: statistics.median(v) for t, v in used.items()} or {"theta": dne_sigma},
+        layers=layers, median=median,
+        ratio={t: median[t] / median["dne"] for t in used if median["dne"] > 0})

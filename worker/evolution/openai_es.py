@@ -33,6 +33,7 @@ from .encoding import Encoding, build_encoding
 from .evaluation import EvaluationResult
 from .exceptions import AlgorithmStateError
 from .genome import Genome
+from .mutation_scale import target_sigmas
 from .population import check_answer, is_last, test_report, test_seeds, test_task
 from .population import validation_seeds as shared_validation_seeds
 from .reports import CandidateScore, FitnessSummary, GenerationReport, TestReport
@@ -86,10 +87,18 @@ class OpenAIES:
 
     def perturbation(self, state: ESState, pair: int, sign: int) -> Genome:
         """θ + sign · σ ε_pair: one mutation per part of the genome, of the pair's seeds."""
-        genome, sigma = self.mean_genome(state), sign * self.config.es.sigma
+        genome, sigmas = self.mean_genome(state), self.part_sigmas()
         for part, target in enumerate(self.encoding.targets):
-            genome = genome.mutate(self._noise_seed(state.generation, pair, part), sigma, target)
+            genome = genome.mutate(self._noise_seed(state.generation, pair, part),
+                                   sign * sigmas[target], target)
         return genome
+
+    def part_sigmas(self) -> dict[str, float]:
+        """The noise's sigma per part: es.sigma, or under HNE with ``mutation_scale 'policy'``
+        each part's measured in the policy's terms from the run's initial mean
+        (``mutation_scale.py``). Adam's step is invariant to a part's noise scale, so the
+        update reads unit noise either way."""
+        return target_sigmas(self.config, self.encoding, self.init_seed)
 
     # -- ask / tell ---------------------------------------------------------------------
 

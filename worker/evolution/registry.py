@@ -43,7 +43,7 @@ ALGORITHMS: dict[str, AlgorithmSpec] = {spec.name: spec for spec in (
     AlgorithmSpec("rs", "Random search", "random search, N fresh genomes every generation "
                   "(the paper's baseline)", "random_search:RandomSearch", label="RS",
                   unused=("truncation", "sigma", "hyper.z_mutation_prob", "hyper.sigma_h",
-                          "hyper.sigma_z")),
+                          "hyper.sigma_z", "hyper.mutation_scale")),
     AlgorithmSpec("es", "OpenAI-ES", "OpenAI's evolution strategy of Salimans et al. (mirrored "
                   "noise around one mean, centred ranks, Adam); with encoding 'hyper' the noise "
                   "is over the hypernetwork genome (Hyper-ES)", "openai_es:OpenAIES",

@@ -111,6 +111,7 @@ class TestReport(BaseModel):
 # Above these, generation 0 is handicapped (docs/RESULTS.md, "What the initial policies do"):
 CORRELATED_CHUNKS = 0.25  # a relu hypernetwork's chunks correlate ~0.5, independent ones 0
 SATURATED = 3.0  # mean |pre-activation|: the direct init gives ~0.3-1; tanh(3) = 0.995
+STEP_RATIO = (0.5, 2.0)  # an HNE target's step ÷ DNE's outside this: mutated unlike (#30)
 
 
 class LayerProbe(BaseModel):
@@ -123,6 +124,41 @@ class LayerProbe(BaseModel):
     mean_abs_preactivation: float = Field(
         description="Mean |pre-activation| on the observations; the direct init gives about "
         "0.3-1, far above that tanh saturates and the layer ignores its input.")
+
+
+class LayerStep(BaseModel):
+    """One weight layer's relative step ``||dW|| / ||W||`` under one mutation of each kind
+    (medians over the probed children)."""
+
+    name: str
+    dne: float = Field(description="A DNE-equivalent mutation: sigma * N(0, I) added to the "
+                       "policy's weights themselves.")
+    H: float | None = Field(None, description="A mutation of H (HNE only).")
+    z: float | None = Field(None, description="A mutation of the z vectors (HNE only).")
+
+
+class MutationSteps(BaseModel):
+    """How far one mutation moves generation 0's policies, per kind: what makes a sigma mean
+    the same under DNE and HNE (worker/evolution/mutation_scale.py)."""
+
+    children: int = Field(description="Probed parents, each mutated once per kind.")
+    sigma: float = Field(description="The run's sigma (es.sigma for ES): the DNE-equivalent's.")
+    sigmas: dict[str, float] = Field(
+        description="The sigma each target's mutation used, per target (HNE under "
+        "mutation_scale 'policy': medians over the probed lineages).")
+    layers: list[LayerStep]
+    median: dict[str, float] = Field(
+        description="Per kind (dne, H, z), the median over layers of the relative step.")
+    ratio: dict[str, float] = Field(
+        description="Per HNE target, its median step ÷ the DNE-equivalent's (1: the same).")
+
+    def describe(self) -> str:
+        """One line, e.g. 'one mutation moves a layer (median ||dW||/||W||): DNE-equivalent
+        16.0%, H 15.8% (0.99x, sigma 0.0462), z 16.3% (1.02x, sigma 0.16)'."""
+        parts = [f"DNE-equivalent {self.median['dne']:.1%}"]
+        parts += [f"{t} {self.median[t]:.1%} ({r:.2f}x, sigma {self.sigmas[t]:.4g})"
+                  for t, r in self.ratio.items()]
+        return "one mutation moves a layer (median ||dW||/||W||): " + ", ".join(parts)
 
 
 class InitialPolicies(BaseModel):
@@ -141,6 +177,9 @@ class InitialPolicies(BaseModel):
     output_ratio: float | None = Field(
         description="Median of the outputs' spread across observations ÷ their spread across "
         "actions: well below 1, the same action wins whatever the input.")
+    mutation_steps: MutationSteps | None = Field(
+        None, description="How far one mutation of each kind moves these policies (null for "
+        "random search, and for runs probed before this was measured).")
 
     def warnings(self, relu_hyper: bool = False) -> list[str]:
         """What the probe says a researcher should know, each naming its field."""
@@ -163,4 +202,11 @@ class InitialPolicies(BaseModel):
                          f"policies pick the same action on all {self.observations} "
                          "observations: evolution starts from policies that ignore what they "
                          "see")
+        steps = self.mutation_steps
+        for target, ratio in (steps.ratio.items() if steps is not None else ()):
+            if not STEP_RATIO[0] <= ratio <= STEP_RATIO[1]:
+                found.append(f"initial_policies.mutation_steps: a {target}-mutation moves the "
+                             f"policy {ratio:.2g}x as far as a DNE mutation of the same sigma "
+                             f"(outside {STEP_RATIO[0]:g}-{STEP_RATIO[1]:g}x): the encodings are "
+                             "not mutated alike (hyper.mutation_scale 'policy' matches them)")
         return found

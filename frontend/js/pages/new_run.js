@@ -95,6 +95,7 @@ export async function newRunPage(view, params) {
       shown = [h("p", {}, `${found.runs > 1 ? `${found.runs} runs, each with a` : "A"} genome of `
         + `${found.genome_size.toLocaleString()} parameters generating a policy of `
         + `${found.policy_params.toLocaleString()} (${ratio}).`),
+      found.chunk_space ? h("p", { id: "chunk-space" }, found.chunk_space.text) : "",
       costTable(found.estimate),
       found.warnings.length ? h("div", { class: "warning" }, found.warnings.map((w) => h("p", {}, w))) : ""];
     } catch (error) {

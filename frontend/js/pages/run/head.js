@@ -157,6 +157,7 @@ export function headSection(state, onRun) {
     run.error ? h("details", { class: "error", open: true }, h("summary", {}, "The run failed"), h("pre", {}, run.error)) : "",
     h("div", { class: "cards" }, cards.gens, cards.frames, cards.best, cards.test,
       card("genome / policy parameters", `${run.genome_size.toLocaleString()} / ${run.policy_params.toLocaleString()} (${fmtCompression(run)})`, "card-params")),
+    run.chunk_space ? h("p", { id: "chunk-space", class: "muted" }, run.chunk_space.text) : "",
     warningsBox);
   return { element, draw, checkStall, checkProgress,
     close: () => { clearTimeout(stallTimer); clearTimeout(progressTimer); } };

@@ -25,7 +25,29 @@ export function probeSection(state) {
         ["layer", `chunk correlation (chunks of ${probe.chunk_size})`, "mean |pre-activation|"].map((t) => h("th", {}, t)))),
       h("tbody", {}, probe.layers.map((l) => h("tr", { dataset: { layer: l.name } }, h("td", {}, l.name),
         h("td", { class: "num" }, fmtNumber(l.chunk_correlation, 3)),
-        h("td", { class: "num" }, fmtNumber(l.mean_abs_preactivation, 3)))))));
+        h("td", { class: "num" }, fmtNumber(l.mean_abs_preactivation, 3))))),
+      stepsTable(probe.mutation_steps));
   }
   return { element, draw };
+}
+
+// How far one mutation of each kind moves these policies, per layer: a sigma means the same
+// under both encodings only when the H and z columns are close to the DNE one.
+function stepsTable(steps) {
+  if (!steps) return "";
+  const kinds = ["dne", ...Object.keys(steps.ratio)];
+  const label = { dne: "DNE-equivalent", H: "H-mutation", z: "z-mutation" };
+  const pct = (v) => (v === null || v === undefined ? "–" : `${fmtNumber(100 * v, 3)}%`);
+  const sigmas = Object.entries(steps.sigmas).map(([t, s]) => `${t}: ${fmtNumber(s, 4)}`).join(", ");
+  return h("div", { id: "mutation-steps" },
+    h("h3", {}, "One mutation's step, ‖ΔW‖ / ‖W‖"),
+    h("p", { class: "muted" }, `${steps.children} parents of generation 0, each mutated once per kind `
+      + `(sigma used: ${sigmas}; the DNE-equivalent adds sigma ${fmtNumber(steps.sigma, 4)} × N(0, I) to the weights). `
+      + "Outside 0.5–2× of the DNE step, the encodings are not mutated alike."),
+    h("table", { class: "probe" }, h("thead", {}, h("tr", {},
+      ["layer", ...kinds.map((k) => label[k] || k)].map((t) => h("th", {}, t)))),
+    h("tbody", {}, steps.layers.map((l) => h("tr", { dataset: { layer: l.name } }, h("td", {}, l.name),
+      kinds.map((k) => h("td", { class: "num" }, pct(l[k]))))),
+    h("tr", { class: "median" }, h("td", {}, "median"), kinds.map((k) => h("td", { class: "num" },
+      pct(steps.median[k]) + (k === "dne" ? "" : ` (${fmtNumber(steps.ratio[k], 2)}×)`)))))));
 }
