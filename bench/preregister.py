@@ -125,6 +125,9 @@ margin of 20% of DNE's mean there, labelled exploratory (no earlier run fixes it
 3 seeds of the existing 2M study (0–2, its settings), resumable across sessions
 (`--state`); descriptive: 3 seeds test nothing at this spread.
 
+**Order.** Part 1, then 2, 3 and 4, each resumable from its stored state (`--state`); part
+1 in waves of 5 seeds of all three arms, so that a stopped part has whole seeds of every arm.
+
 **What would change the conclusion.** Part 1 alone decides "at parity" or "not": equivalent
 if the primary contrast's adjusted TOST p < {ALPHA}; a difference if Welch's p (Holm over the
 same two contrasts) < {ALPHA}; otherwise inconclusive, with the interval of the difference and

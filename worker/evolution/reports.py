@@ -205,7 +205,8 @@ class InitialPolicies(BaseModel):
         steps = self.mutation_steps
         for target, ratio in (steps.ratio.items() if steps is not None else ()):
             if not STEP_RATIO[0] <= ratio <= STEP_RATIO[1]:
-                found.append(f"initial_policies.mutation_steps: a {target}-mutation moves the "
+                found.append(f"initial_policies.mutation_steps: {'an' if target == 'H' else 'a'} "
+                             f"{target}-mutation moves the "
                              f"policy {ratio:.2g}x as far as a DNE mutation of the same sigma "
                              f"(outside {STEP_RATIO[0]:g}-{STEP_RATIO[1]:g}x): the encodings are "
                              "not mutated alike (hyper.mutation_scale 'policy' matches them)")
