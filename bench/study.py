@@ -45,11 +45,12 @@ from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
+import preregister
+
 from harness.system import chromium, running_system
 from worker.evolution.config import DEFAULT_HYPER_FORM, LEGACY_HYPER
 from worker.evolution.presets import get_preset
 
-import preregister
 from _atari_refs import FROSTBITE, FROSTBITE_WORDS, Reference, draw
 from _markdown import RESULTS, RESULTS_HEADER, table, write_section
 

@@ -20,6 +20,8 @@ from backend.comparison import (
     ComparisonError,
     compare_final_scores,
     detectable_d,
+    equivalence_power,
+    equivalence_seeds,
     final_score_table,
     holm,
     seeds_needed,
@@ -451,3 +453,24 @@ def test_scores_that_overflow_give_nulls_not_invalid_json() -> None:
                               plan_effect=1e12)
     assert_plain_json(table)
     assert table["groups"]["a"]["std"] is None
+
+
+@pytest.mark.parametrize(("n", "sd", "margin"),
+                         [(25, 37.0, 27.2), (10, 1.0, 1.2), (30, 50.0, 40.0)])
+def test_equivalence_power_agrees_with_a_seeded_simulation_of_welchs_tost(n, sd, margin) -> None:
+    """The approximation the preregistered study was sized with, against 4,000 simulated
+    designs of its own test (statsmodels' ttost_ind, Welch) with no true difference."""
+    from statsmodels.stats.weightstats import ttost_ind
+
+    rng = np.random.default_rng(7)
+    passed = sum(ttost_ind(rng.normal(0, sd, n), rng.normal(0, sd, n), -margin, margin,
+                           usevar="unequal")[0] < 0.05 for _ in range(4000))
+    assert abs(equivalence_power(n, sd, margin) - passed / 4000) < 0.03
+
+
+def test_equivalence_seeds_is_the_fewest_that_reach_the_power_and_none_past_the_cap() -> None:
+    n = equivalence_seeds(37.0, 27.2)
+    assert equivalence_power(n, 37.0, 27.2) >= 0.8 > equivalence_power(n - 1, 37.0, 27.2)
+    assert equivalence_seeds(86.0, 27.2, cap=25) is None
+    assert equivalence_power(25, 86.0, 27.2) == 0.0  # the interval is wider than the margin
+    assert equivalence_power(25, 37.0, 10.0, difference=12.0) == 0.0  # outside: never passed

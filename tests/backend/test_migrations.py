@@ -100,6 +100,23 @@ def test_configs_stored_before_hyper_forms_read_as_the_relu_form_after_upgrading
             assert (hyper["form"], hyper["sizing"], hyper["z_dim"]) == ("relu", "explicit", 32)
 
 
+def test_configs_stored_before_mutation_scale_read_as_the_absolute_rule_after_upgrading(
+        tmp_path):
+    """0011 writes 'absolute' (sigma as given on H and z) into every HNE config stored
+    before the field existed; a new run's config keeps what it says."""
+    from tests.factories import make_config
+
+    old = make_config(encoding="hyper").model_dump(mode="json")
+    del old["hyper"]["mutation_scale"]  # as the code of 0010's time stored it
+    with postgres_database() as postgres:
+        for url in (f"sqlite:///{tmp_path / 'old.db'}", postgres):
+            run = _old_run_read_back(url, "0010", algorithm="ga", encoding="hyper",
+                                     env_id=old["env"]["id"], config=old, genome_size=1068,
+                                     policy_params=4996)
+            assert run.config["hyper"]["mutation_scale"] == "absolute"
+            assert run.config["hyper"]["form"] == old["hyper"]["form"]
+
+
 @pytest.mark.processes
 def test_processes_upgrading_one_new_database_at_once_all_succeed(tmp_path):
     """Two `hne serve` on one new SQLite file used to race Alembic: one of them died of

@@ -221,6 +221,10 @@ def test_checking_a_create_body_answers_what_the_run_would_be_and_stores_nothing
     assert big["config"] == created["config"]
     assert auto["warnings"] == [] and auto["compression"] >= 4
     assert auto["config"]["population_size"] == 64  # the preset's
+    # Where the chunks live: linear H of z 32 → 128 → 128 → 256 spans 32 of each chunk's 256.
+    assert (big["chunk_space"]["dimension"], big["chunk_space"]["chunk_size"]) == (32, 256)
+    assert big["chunk_space"] == created["chunk_space"] and big["chunk_space"]["linear"]
+    assert auto["chunk_space"]["dimension"] == 4
     assert bad.status_code == 422 and _fields(bad) == ["config.sigma"]
     assert too_many.status_code == 422 and _fields(too_many) == ["repeats"]
     assert stored == 0
@@ -258,6 +262,7 @@ def test_a_run_whose_initial_policies_ignore_their_inputs_says_so(database_url):
     assert relu["warnings"][2].startswith("initial_policies: 12 of 12")
     assert relu["initial_policies"] == collapsed.model_dump(mode="json")
     assert fine["warnings"] == [] and fine["initial_policies"]["single_action"] == 4
+    assert fine["chunk_space"] is None  # the direct encoding generates nothing
 
 
 def test_a_check_warns_when_validation_would_eat_most_of_a_generation(database_url):

@@ -39,7 +39,8 @@ def test_every_method_of_every_study_is_a_config_the_engine_accepts(definition):
 def test_a_studys_waves_submit_every_method_and_seed_exactly_once(definition):
     submitted = [(m, seed) for methods, seeds in definition.method_waves
                  for m in methods for seed in seeds]
-    expected = {(m, seed) for m in definition.methods for seed in range(definition.seeds)}
+    expected = {(m, seed) for m in definition.methods
+                for seed in range(definition.first_seed, definition.first_seed + definition.seeds)}
     assert sorted(submitted) == sorted(expected)
 
 

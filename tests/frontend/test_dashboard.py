@@ -154,6 +154,8 @@ def test_the_form_warns_before_submitting_a_hypernetwork_that_compresses_nothing
     page.wait_for_function("() => /policy of 4,610 \\([4-9][.0-9]*× smaller\\)/"
                            ".test(document.getElementById('run-check').innerText)")
     assert page.locator("#run-check .warning").count() == 0
+    # The rank bound beside the compression: cartpole's auto H is z 4 → 8 → 32, linear.
+    assert "4-dimensional affine subspace" in page.inner_text("#chunk-space")
     page.select_option("[data-field='config.hyper.sizing'] select", "explicit")
     warning = page.locator("#run-check .warning")
     warning.wait_for()
@@ -181,12 +183,18 @@ def test_the_run_page_shows_how_generation_0s_policies_use_their_inputs(browser,
     hne = finished_runs[2]
     page = browser.open(f"#/runs/{hne}")
     page.wait_for_selector("#initial-policies table.probe")
-    layers = page.locator("#initial-policies tbody tr").evaluate_all(
+    layers = page.locator("#initial-policies > table.probe tbody tr").evaluate_all(
         "rows => rows.map(r => r.dataset.layer)")
     assert layers == ["fc1", "fc2", "out"]
     text = page.inner_text("#initial-policies")
     assert "pick the same action on every observation" in text
     assert "smaller" in page.inner_text("#elite-sizes")
+    steps = page.locator("#mutation-steps tbody tr").evaluate_all(
+        "rows => rows.map(r => r.dataset.layer || r.cells[0].innerText)")
+    assert steps == ["fc1", "fc2", "out", "median"]
+    assert "H-mutation" in page.inner_text("#mutation-steps thead")
+    assert "z-mutation" in page.inner_text("#mutation-steps thead")
+    assert "affine subspace" in page.inner_text("#chunk-space")
     page.locator("#initial-policies").screenshot(path=str(SCREENSHOTS / "initial-policies.png"))
     browser.assert_no_console_errors()
 

@@ -6,7 +6,8 @@ Generation g+1 is the elite of g, unchanged, plus N-1 children, each of a parent
 uniformly from the top T by training fitness with one Gaussian mutation appended. Under the
 hypernetwork encoding (HNE) a mutation touches either H or z (``hyper.z_mutation_prob``), each
 with its own sigma when set; with ``hyper.mutation_scale = 'policy'`` each target's sigma is
-the parent lineage's, measured in the policy's terms (``mutation_scale.py``). The phases (evaluate, validate, test) are ``population.py``'s.
+the parent lineage's, measured in the policy's terms (``mutation_scale.py``). The phases
+(evaluate, validate, test) are ``population.py``'s.
 """
 
 from __future__ import annotations
@@ -33,8 +34,8 @@ class DeepGA(PopulationAlgorithm):
         parent = parents[seeding.uniform_index(seed, seeding.PURPOSE_PARENT, len(parents),
                                                generation, index)]
         target = self._mutation_target(generation, index)
-        return parent.mutate(seeding.derive_seed(seed, seeding.PURPOSE_MUTATION, generation,
-                                                 index), self._mutation_sigma(parent, target), target)
+        mutation_seed = seeding.derive_seed(seed, seeding.PURPOSE_MUTATION, generation, index)
+        return parent.mutate(mutation_seed, self._mutation_sigma(parent, target), target)
 
     def _mutation_target(self, generation: int, index: int) -> str:
         if self.config.encoding != "hyper":

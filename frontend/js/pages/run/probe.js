@@ -25,7 +25,7 @@ export function probeSection(state) {
         ["layer", `chunk correlation (chunks of ${probe.chunk_size})`, "mean |pre-activation|"].map((t) => h("th", {}, t)))),
       h("tbody", {}, probe.layers.map((l) => h("tr", { dataset: { layer: l.name } }, h("td", {}, l.name),
         h("td", { class: "num" }, fmtNumber(l.chunk_correlation, 3)),
-        h("td", { class: "num" }, fmtNumber(l.mean_abs_preactivation, 3))))),
+        h("td", { class: "num" }, fmtNumber(l.mean_abs_preactivation, 3)))))),
       stepsTable(probe.mutation_steps));
   }
   return { element, draw };
@@ -37,7 +37,7 @@ function stepsTable(steps) {
   if (!steps) return "";
   const kinds = ["dne", ...Object.keys(steps.ratio)];
   const label = { dne: "DNE-equivalent", H: "H-mutation", z: "z-mutation" };
-  const pct = (v) => (v === null || v === undefined ? "–" : `${fmtNumber(100 * v, 3)}%`);
+  const pct = (v) => (v === null || v === undefined ? "–" : `${fmtNumber(100 * v, 1)}%`);
   const sigmas = Object.entries(steps.sigmas).map(([t, s]) => `${t}: ${fmtNumber(s, 4)}`).join(", ");
   return h("div", { id: "mutation-steps" },
     h("h3", {}, "One mutation's step, ‖ΔW‖ / ‖W‖"),
