@@ -159,6 +159,13 @@ def primary(pairs: list[dict], group: callable) -> str:
                      _p(pair["p_value"]), _p(w), verdict])
         words.append((a, b, verdict, pair))
     a, b, verdict, pair = words[0]
+    finished = min(min(p["n_a"], p["n_b"]) for p in found)
+    if finished < SEEDS:
+        return (f"**Interim, not the preregistered analysis**: {finished} of the plan's {SEEDS} "
+                "seeds per arm have finished; the plan's analysis is run on all of them "
+                "(nothing is concluded before):\n\n"
+                + table(["contrast", "mean difference", "95% CI (Welch)", "TOST p",
+                         "TOST p (Holm)", "Welch p", "Welch p (Holm)", "verdict so far"], rows))
     outcome = {
         "equivalent": f"**{b} is at parity with {a}**: their difference lies within ±{MARGIN}",
         "inconclusive": f"**Parity is neither shown nor refused**: the 95% interval of "

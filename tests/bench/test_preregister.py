@@ -59,3 +59,10 @@ def test_the_primary_analysis_waits_for_every_arm():
     pairs = final_score_table({group_name(study, "DNE"): [1.0, 2.0],
                                group_name(study, "HNE-policy"): [1.0, 3.0]})["pairs"]
     assert "waits" in preregister.primary(pairs, lambda m: group_name(study, m))
+
+
+def test_fewer_seeds_than_planned_give_an_interim_table_and_no_conclusion():
+    rng = np.random.default_rng(3)
+    dne = list(140 + rng.normal(0, 10, 10))
+    interim = _analysis(dne, list(20 + rng.normal(0, 10, 10)), list(141 + rng.normal(0, 10, 10)))
+    assert interim.startswith("**Interim") and "parity" not in interim
