@@ -269,7 +269,7 @@ def _evolve(args: argparse.Namespace) -> int:
             for warning in (size_warnings(config.encoding, *parameter_counts(config))
                             + probe.warnings(relu)):
                 print(f"warning: {warning}", file=sys.stderr)
-            if probe.mutation_steps is not None and not args.quiet:
+            if probe.mutation_steps is not None:
                 print(probe.mutation_steps.describe(), file=sys.stderr)
         with progress:
             for report in loop.run(config, evaluator, state=state, on_state=out.save_state,

@@ -50,6 +50,8 @@ def test_evolve_probes_generation_0_and_warns_of_a_relu_hypernetworks_repeated_c
     assert [layer["name"] for layer in probe["layers"]] == ["fc1", "fc2", "out"]
     assert probe["layers"][0]["chunk_correlation"] > 0.4
     assert "warning: initial_policies: the chunks of layer(s) fc1, fc2" in done.stderr
+    assert set(probe["mutation_steps"]["ratio"]) == {"H", "z"}  # and said in a line:
+    assert "one mutation moves a layer (median ||dW||/||W||): DNE-equivalent" in done.stderr
     elite = json.loads((out / "elite.json").read_text())
     assert (elite["genome_size"], elite["policy_params"]) == (54_500, 4_996)
     assert "warning: hyper: the genome (54,500 parameters) is larger" in done.stderr
