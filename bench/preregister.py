@@ -22,7 +22,8 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from backend.comparison import ALPHA, POWER, equivalence_power, equivalence_seeds, holm
+from backend.comparison import holm
+from backend.power import ALPHA, POWER, equivalence_power, equivalence_seeds
 
 from _markdown import RESULTS, RESULTS_HEADER, table, write_section
 

@@ -19,16 +19,13 @@ from scipy import stats
 from backend.comparison import (
     ComparisonError,
     compare_final_scores,
-    detectable_d,
-    equivalence_power,
-    equivalence_seeds,
     final_score_table,
     holm,
-    seeds_needed,
     t_interval,
     verdict,
 )
 from backend.curves import DEFAULT_GRID_POINTS, frames_grid, group_curves, resample
+from backend.power import detectable_d, equivalence_power, equivalence_seeds, seeds_needed
 
 JSON_TYPES = (dict, list, str, int, float, bool, type(None))
 

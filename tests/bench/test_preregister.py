@@ -8,7 +8,8 @@ import numpy as np
 import preregister
 from study import PARITY, group_name
 
-from backend.comparison import equivalence_power, final_score_table
+from backend.comparison import final_score_table
+from backend.power import equivalence_power
 
 
 def test_the_plan_is_sized_by_power_at_the_earlier_spread_and_capped():
