@@ -942,7 +942,9 @@ PARITY = [
           preregister.SMALL_SEEDS, 300.0, PARITY_WORDS + " Secondary; its margin (20% of DNE's "
           "mean here) is not fixed in points, so an equivalence is exploratory.",
           methods={m: PARITY_METHODS[m] for m in ("DNE", "HNE-policy")}, also=0.0,
-          margin_percent=20.0, first_seed=preregister.FIRST_SEED),
+          margin_percent=20.0, first_seed=preregister.FIRST_SEED,
+          waves=[(["DNE", "HNE-policy"], [seed]) for seed in range(
+              preregister.FIRST_SEED, preregister.FIRST_SEED + preregister.SMALL_SEEDS)]),
     Study("Frostbite 2M parity (preregistered)", _frostbite_2m(2_000_000), 3,
           1000.0, PARITY_WORDS + " Secondary and descriptive (3 seeds). " + FROSTBITE_2M_NOTE,
           methods={"GA-DNE": METHODS["DNE"], "GA-HNE-policy": PARITY_METHODS["HNE-policy"]},
