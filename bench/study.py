@@ -105,7 +105,7 @@ class Study:
     # The equivalence margin of every pair: this percent of |mean| of the study's first method
     # (DNE, GA-DNE). Set when the statistics were (#29), after earlier runs of these studies had
     # been read: a margin chosen before any run is the preregistered study's (#30).
-    margin_percent: float = 10.0
+    margin_percent: float | None = 10.0  # None: no equivalence test (the compression curve)
     # A margin in points, fixed before any run (the preregistered study's): used instead.
     margin_points: float | None = None
     preregistered: bool = False  # its plan is the section 'hne-parity-plan'
@@ -603,8 +603,9 @@ def report(system, browser, study: Study, runs: dict[str, list[int]], workers: i
     request = {"runs": compared, "margin": study.margin_percent, "margin_unit": "percent",
                "reference": reference} if study.margin_points is None else \
         {"runs": compared, "margin": study.margin_points, "margin_unit": "points"}
-    if reference not in {group_name(study, m) for m in done}:
-        request = {"runs": compared}  # the reference method has no finished run yet
+    if reference not in {group_name(study, m) for m in done} or (
+            study.margin_points is None and study.margin_percent is None):
+        request = {"runs": compared}  # no reference run yet, or a part without a margin
     welch = system.api.post("/compare", json=request).json() if done else {}
     mann = system.api.post("/compare", json={**request, "test": "mannwhitney"}).json() \
         if done else {}
@@ -693,8 +694,10 @@ def report(system, browser, study: Study, runs: dict[str, list[int]], workers: i
                                 "Mann-Whitney p (Holm)", "verdict", "note"], pairs)
                + "\n\n" + STATISTICS_WORDS.format(pairs=len(pairs), tost=tost_words(
                    study, reference, margin) if margin is not None else
-                   f"No equivalence test: {_short(reference)}, the reference, has no finished "
-                   "run.")
+                   ("No equivalence test: this part has no margin (its plan's)."
+                    if study.margin_percent is None and study.margin_points is None else
+                    f"No equivalence test: {_short(reference)}, the reference, has no "
+                    "finished run."))
                if pairs else "")
             + f"\n\n{figure}\n\nPer-generation data: "
               f"[results/{slug}-generations.csv](results/{slug}-generations.csv); per-seed "
@@ -936,7 +939,7 @@ PARITY = [
           _classic("LunarLander-v3", 128, 0.02, 1_000_000, truncation=20),
           preregister.SMALL_SEEDS, 200.0, PARITY_WORDS + " Secondary: it decides nothing.",
           methods=COMPRESSION_METHODS, also=100.0, first_seed=preregister.FIRST_SEED,
-          after=compression_curve),
+          margin_percent=None, after=compression_curve),
     Study("BipedalWalker-v3 parity (preregistered)",
           _classic("BipedalWalker-v3", 64, 0.02, 1_000_000, policy={"hidden_sizes": [256, 256]}),
           preregister.SMALL_SEEDS, 300.0, PARITY_WORDS + " Secondary; its margin (20% of DNE's "
