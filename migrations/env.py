@@ -24,12 +24,31 @@ def run_migrations_offline() -> None:
 
 
 def run_migrations_online() -> None:
+    """On SQLite, foreign keys are off while migrating: a batch operation rebuilds a table
+    (create a copy, drop the old, rename), and dropping ``runs`` with them on would cascade
+    into every run's generations, elites and results (it did, for 0008, before this).
+    The pragma only acts outside a transaction; the migrated schema is checked against its
+    foreign keys before the commit, as SQLite's "other kinds of table schema changes" asks.
+    https://www.sqlite.org/lang_altertable.html, https://alembic.sqlalchemy.org/en/latest/batch.html"""
     engine = make_engine(_url())
     with engine.connect() as connection:
+        sqlite = connection.dialect.name == "sqlite"
+        if sqlite:
+            connection.exec_driver_sql("PRAGMA foreign_keys=OFF")
+            connection.commit()  # ends the transaction the statement began, so that
+            # alembic's own transaction below is the one that commits the migration
         context.configure(connection=connection, target_metadata=target_metadata,
-                          render_as_batch=connection.dialect.name == "sqlite")
+                          render_as_batch=sqlite)
         with context.begin_transaction():
             context.run_migrations()
+            if sqlite:
+                broken = connection.exec_driver_sql("PRAGMA foreign_key_check").fetchall()
+                if broken:
+                    raise RuntimeError(f"migrating left rows whose foreign keys point nowhere: "
+                                       f"{broken[:5]}")
+        if sqlite:
+            connection.exec_driver_sql("PRAGMA foreign_keys=ON")
+            connection.commit()
     engine.dispose()
 
 

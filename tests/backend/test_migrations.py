@@ -85,6 +85,53 @@ def _old_run_read_back(url: str, revision: str, **row):
     return run
 
 
+def test_upgrading_sqlite_through_table_rebuilds_keeps_results_and_never_reuses_an_id(
+        tmp_path):
+    """0008 and 0012 rebuild the runs table on SQLite (copy, drop, rename). With foreign keys
+    on, the drop cascaded into every run's generations (0008 did, before migrations/env.py
+    turned them off); and a deleted newest run's id must not come back after 0012."""
+    from datetime import UTC, datetime
+
+    from sqlalchemy import MetaData, Table, func, select
+    from sqlalchemy.orm import Session
+
+    from backend.models import Generation, Run
+
+    url = f"sqlite:///{tmp_path / 'old.db'}"
+    upgrade(url, "0007")
+    engine = create_engine(url)
+    tables = MetaData()
+    runs, generations, deletions = (Table(name, tables, autoload_with=engine) for name in (
+        "runs", "generations", "run_deletions"))
+    now = datetime.now(UTC)
+    run = dict(status="completed", seed=0, tags=[], notes="", created_at=now, updated_at=now,
+               generations_done=1, frames_total=10, pause_requested=False, algorithm="ga",
+               encoding="direct", env_id="CartPole-v1", config={}, genome_size=1,
+               policy_params=1, change_seq=1)
+    with engine.begin() as connection:
+        connection.execute(runs.insert(), [dict(run, id=1, name="kept"),
+                                           dict(run, id=2, name="deleted")])
+        connection.execute(generations.insert().values(
+            run_id=1, index=0, frames_total=10, frames_generation=10, frames_evaluation=10,
+            frames_validation=0, fitness_max=1.0, fitness_mean=1.0, fitness_median=1.0,
+            fitness_std=0.0, summary={}, fitness=b"\x00\x00\x80?", elite_validation_mean=1.0,
+            elite_validation_std=0.0, layer_scales=[], evaluation_wall_s=0.0,
+            validation_wall_s=0.0, decode_wall_s=0.0, created_at=now))
+        connection.execute(runs.delete().where(runs.c.id == 2))
+        connection.execute(deletions.insert().values(seq=2, run_id=2))
+    engine.dispose()
+    upgrade(url)
+    engine = create_engine(url)
+    with Session(engine) as session:
+        assert session.scalar(select(func.count()).select_from(Generation)) == 1
+        new = Run(**{k: v for k, v in run.items() if k not in ("pause_requested",)},
+                  name="new")
+        session.add(new)
+        session.commit()
+        assert (session.get(Run, 1).name, new.id) == ("kept", 3)
+    engine.dispose()
+
+
 def test_configs_stored_before_hyper_forms_read_as_the_relu_form_after_upgrading(tmp_path):
     import json
     from pathlib import Path

@@ -120,6 +120,18 @@ def test_patch_and_delete(database_url):
         assert client.get(f"/api/v1/runs/{run_id}").status_code == 404
 
 
+def test_a_deleted_newest_runs_id_is_never_given_to_another_run(database_url):
+    """Links, compare URLs and notes cite runs by id: SQLite would hand the largest id out
+    again once its row was gone (issue 31)."""
+    with make_client(database_url) as client:
+        first, newest = (client.post("/api/v1/runs", json={"name": n}).json()["id"]
+                         for n in ("a", "b"))
+        assert client.delete(f"/api/v1/runs/{newest}").status_code == 204
+        later = client.post("/api/v1/runs", json={"name": "c"}).json()["id"]
+        assert later > newest > first
+        assert client.get(f"/api/v1/runs/{newest}").status_code == 404
+
+
 def test_run_control_follows_the_state_machine(database_url):
     with make_client(database_url) as client:
         run_id = client.post("/api/v1/runs", json={}).json()["id"]
