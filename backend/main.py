@@ -15,6 +15,7 @@ from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
 from worker.evolution.exceptions import EvolutionError
 
+from . import api_docs
 from .api import api_router, responses
 from .changes import fan_out, redis_publisher
 from .db import make_engine, session_factory
@@ -131,7 +132,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         await app.state.feed.stop()
         app.state.engine.dispose()
 
-    app = FastAPI(title="HNE Lab", version="0.1.0", lifespan=lifespan,
+    app = FastAPI(title="HNE Lab", version="0.1.0", lifespan=lifespan, docs_url=None,
+                  redoc_url=None,
                   description="Deep neuroevolution runs, generations, elites and statistics.")
     app.state.settings = settings
     app.state.engine = make_engine(settings.resolved_database_url)
@@ -142,6 +144,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
                       if settings.redis_url else None)
     app.state.sessions = feed.sessions = session_factory(app.state.engine, publish)
     app.include_router(api_router)
+    api_docs.install(app)  # /docs and /redoc, their assets served here (no CDN)
     if settings.cors_origins:
         app.add_middleware(CORSMiddleware, allow_origins=settings.cors_origins,
                            allow_methods=["*"], allow_headers=["*"])

@@ -141,10 +141,13 @@ def list_runs(session: Session, *, status: str | None = None, env: str | None = 
               sort: str = "id", order: str = "desc", limit: int = 50, offset: int = 0
               ) -> tuple[Sequence[Run], int]:
     query = select(Run)
-    if q:  # a name search: LIKE's own wildcards in the text are matched as themselves
-        escaped = q.replace("\\", "\\\\").replace("%", "\\%").replace("_", "\\_")
-        query = query.where(func.lower(Run.name).like(f"%{escaped.lower()}%", escape="\\"))
-    for column, value in ((Run.status, status), (Run.env_id, env),
+    # Searches by part of the text, in any case: a name, or an env ("frostbite" finds
+    # ALE/Frostbite-v5). LIKE's own wildcards in the text are matched as themselves.
+    for column, text in ((Run.name, q), (Run.env_id, env)):
+        if text:
+            escaped = text.replace("\\", "\\\\").replace("%", "\\%").replace("_", "\\_")
+            query = query.where(func.lower(column).like(f"%{escaped.lower()}%", escape="\\"))
+    for column, value in ((Run.status, status),
                           (Run.algorithm, algorithm), (Run.encoding, encoding),
                           (Run.group_name, group)):
         if value is not None:

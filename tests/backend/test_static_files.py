@@ -38,3 +38,20 @@ def test_the_pages_scripts_are_gzipped_and_revalidated_and_the_api_is_left_alone
     assert page.status_code == 200 and "<html" in page.text.lower()
     assert "content-encoding" not in api.headers and api.status_code == 200
     assert len(gzip.compress(api.content)) < len(api.content)  # it could have been: it is not
+
+
+def test_the_api_docs_pages_load_their_scripts_from_this_server(tmp_path):
+    """/docs and /redoc name only this server's files (FastAPI's defaults name a CDN)."""
+    import re
+
+    with make_client(f"sqlite:///{tmp_path / 'hne.db'}") as client:
+        pages = {url: client.get(url) for url in ("/docs", "/redoc")}
+        assets = {src: client.get(src, headers={"Accept-Encoding": "gzip"})
+                  for page in pages.values()
+                  for src in re.findall(r'(?:src|href)="([^"]+)"', page.text)}
+        redirect = client.get("/docs/oauth2-redirect")
+    assert all(page.status_code == 200 for page in pages.values())
+    assert assets and all(src.startswith("/docs-assets/") for src in assets), list(assets)
+    assert all(a.status_code == 200 and len(a.content) > 1000 for a in assets.values())
+    assert assets["/docs-assets/swagger-ui-bundle.js"].headers["content-encoding"] == "gzip"
+    assert redirect.status_code == 200

@@ -109,6 +109,36 @@ def test_runs_are_searched_paged_edited_and_deleted_with_a_confirmation(browser,
     browser.assert_no_console_errors()
 
 
+def test_live_updates_keep_the_runs_pages_order_size_and_total(browser, system):
+    """A live update neither prepends a row to a sorted page nor grows it past its limit
+    (issue 31): a run renamed to sort first moves to the top, one renamed to sort last
+    leaves the page, and a new run changes the total."""
+    group = "live-order"
+    ids = system.create_run(preset="cartpole-quick", group=group, repeats=4,
+                            config=QUICK)["siblings"]
+    for i, run_id in enumerate(ids):
+        system.api.post(f"/runs/{run_id}/cancel")
+        system.api.patch(f"/runs/{run_id}", json={"name": f"order {'bcde'[i]}"})
+    page = browser.open(f"#/runs?group={group}&sort=name&order=asc&limit=2")
+    names = "() => [...document.querySelectorAll('table.runs tbody tr')].map(r => " \
+            "r.children[2].textContent).join(',')"
+    page.wait_for_function(f"({names})() === 'order b,order c'")
+    system.api.patch(f"/runs/{ids[3]}", json={"name": "order a"})  # from page 2 to the top
+    page.wait_for_function(f"({names})() === 'order a,order b'", timeout=30_000)
+    system.api.patch(f"/runs/{ids[0]}", json={"name": "order z"})  # off this page
+    page.wait_for_function(f"({names})() === 'order a,order c'", timeout=30_000)
+    extra = system.create_run(preset="cartpole-quick", group=group, name="order y",
+                              config=QUICK)["id"]
+    system.api.post(f"/runs/{extra}/cancel")
+    page.wait_for_function("() => document.getElementById('runs-summary').textContent"
+                           " === '1–2 of 5 runs'", timeout=30_000)
+    assert page.evaluate(names) == "order a,order c"
+    page = browser.open(f"#/runs?group={group}&env=nothing-like-it")
+    page.wait_for_selector("#runs-empty")
+    assert "No runs match these filters" in page.inner_text("#runs-empty")
+    browser.assert_no_console_errors()
+
+
 def test_the_run_page_says_how_far_the_generation_playing_now_is(browser, system):
     # One long Atari chunk (8 Frostbite episodes, 2 at a time): seconds before it is stored.
     run = system.create_run(config={"env": {"id": "ALE/Frostbite-v5", "max_episode_frames": 8000},
@@ -410,6 +440,38 @@ def test_a_clone_says_it_repeats_its_run_and_compare_counts_the_pair_once(
     page.wait_for_selector("#no-test")
     assert "(1 run)" in page.inner_text("#no-test")
     browser.assert_no_console_errors()
+
+
+def test_the_api_docs_render_with_every_request_kept_on_this_server(browser, system):
+    """/docs and /redoc were blank offline: their scripts came from a CDN (issue 31). Any
+    request off this server is refused here, as an offline machine would."""
+    page = browser.page
+    elsewhere = []
+
+    def local_only(route):
+        if route.request.url.startswith(system.base):
+            route.continue_()
+        else:
+            elsewhere.append(route.request.url)
+            route.abort()
+
+    page.route("**/*", local_only)
+    page.goto(f"{system.base}/docs")
+    page.wait_for_selector(".swagger-ui .info .title", timeout=30_000)
+    assert "HNE Lab" in page.inner_text(".swagger-ui .info .title")
+    page.wait_for_selector(".opblock-tag", timeout=30_000)  # the operations, from openapi.json
+    page.goto(f"{system.base}/redoc")
+    page.wait_for_selector("h1", timeout=30_000)
+    assert "HNE Lab" in page.inner_text("h1")
+    # ReDoc's footer asks its CDN for a logo and hides the image when that fails (its
+    # onError): the one request off this server, and harmless.
+    assert set(elsewhere) <= {REDOC_LOGO}, elsewhere
+    refused = "console: Failed to load resource: net::ERR_FAILED"  # that logo, refused above
+    browser.errors[:] = [e for e in browser.errors if e != refused or not elsewhere]
+    browser.assert_no_console_errors()
+
+
+REDOC_LOGO = "https://cdn.redoc.ly/redoc/logo-mini.svg"
 
 
 PHONE = {"width": 390, "height": 844}

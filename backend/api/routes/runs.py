@@ -55,7 +55,8 @@ def check_run(body: RunCreate, session: SessionDep, settings: SettingsDep) -> Ru
 def list_runs(
     session: SessionDep,
     status: RunStatus | None = None,
-    env: str | None = Query(None, max_length=64),
+    env: str | None = Query(None, max_length=64, description="Runs whose env id contains "
+                            "this text, in any case (frostbite finds ALE/Frostbite-v5)."),
     algorithm: Literal[ALGORITHM_NAMES] | None = None,  # type: ignore[valid-type]
     encoding: Literal[ENCODINGS] | None = None,  # type: ignore[valid-type]
     group: str | None = Query(None, max_length=200),

@@ -13,6 +13,7 @@ const COLUMNS = [
   ["gens", null], ["curve", null], ["age", "created_at"],
 ];
 const SPARK_POINTS = 40;
+const RELOAD_MS = 500; // how long a reload waits for more updates to arrive with it
 
 function hashWith(params) {
   const entries = [...params.entries()].filter(([, v]) => v);
@@ -124,11 +125,38 @@ export async function runsPage(view, params) {
     return tr;
   }
 
-  function put(run) {
+  // The run field each sort key orders by: an update that moves it may move the row.
+  const SORT_FIELD = { id: "id", name: "name", status: "status", env: "env_id", best_score: "best_score",
+    frames_total: "frames_total", created_at: "created_at" };
+  const shown = new Map(); // run id -> the run its row shows
+  function show(run) {
     const tr = rowOf(run);
-    const old = rows.get(run.id);
-    if (old) old.replaceWith(tr); else tbody.prepend(tr);
     rows.set(run.id, tr);
+    shown.set(run.id, run);
+    return tr;
+  }
+  // The page is the API's page: a row is updated where it stands while its place cannot
+  // change; an update that may move it (its sort value changed, it left or may enter the
+  // page's filters) or a deletion reloads the page, at most one reload at a time and a few a
+  // second, so the order, the page size and the pager's total stay the API's.
+  let reloading = null;
+  let again = false;
+  function reloadSoon() {
+    if (reloading) { again = true; return; }
+    reloading = new Promise((resolve) => setTimeout(resolve, RELOAD_MS)).then(load).finally(() => {
+      reloading = null;
+      if (again) { again = false; reloadSoon(); }
+    });
+  }
+  function put(run) {
+    const before = shown.get(run.id);
+    const field = SORT_FIELD[sort] || "id";
+    if (before && matches(run) && before[field] === run[field]) {
+      const old = rows.get(run.id);
+      old.replaceWith(show(run));
+    } else if (before || matches(run)) {
+      reloadSoon();
+    }
   }
 
   async function load() {
@@ -136,14 +164,17 @@ export async function runsPage(view, params) {
       const page = await api.listRuns(query);
       clear(tbody);
       rows.clear();
-      page.items.forEach((run) => { const tr = rowOf(run); rows.set(run.id, tr); tbody.append(tr); });
+      shown.clear();
+      page.items.forEach((run) => tbody.append(show(run)));
       summary.textContent = page.items.length
         ? `${offset + 1}–${offset + page.items.length} of ${page.total} runs` : `0 of ${page.total} runs`;
       pager.querySelectorAll("a").forEach((a) => a.remove());
       if (offset > 0) pager.prepend(pageLink(Math.max(0, offset - limit), "← previous", "runs-prev"), " ");
       if (offset + page.items.length < page.total) pager.append(" ", pageLink(offset + limit, "next →", "runs-next"));
-      if (!page.items.length) tbody.append(h("tr", {}, h("td", { colspan: COLUMNS.length, class: "muted" },
-        "No runs yet: start one from “New run”.")));
+      const filtered = FILTERS.some((name) => query[name]);
+      if (!page.items.length) tbody.append(h("tr", {}, h("td", { colspan: COLUMNS.length, class: "muted", id: "runs-empty" },
+        filtered ? h("span", {}, "No runs match these filters. ", h("a", { href: "#/runs" }, "Show every run"))
+          : page.total ? "No runs on this page." : "No runs yet: start one from “New run”.")));
     } catch (error) {
       view.append(errorBox(error));
     }
@@ -153,15 +184,16 @@ export async function runsPage(view, params) {
   const matches = (run) => FILTERS.every((name) => {
     const want = query[name];
     if (!want) return true;
+    // As the API filters: q and env by part of the text in any case, the others exactly.
     if (name === "q") return run.name.toLowerCase().includes(want.toLowerCase());
-    const have = { status: run.status, env: run.env_id, algorithm: run.algorithm, encoding: run.encoding,
+    if (name === "env") return run.env_id.toLowerCase().includes(want.toLowerCase());
+    const have = { status: run.status, algorithm: run.algorithm, encoding: run.encoding,
       group: run.group, tag: null }[name];
     return name === "tag" ? (run.tags || []).includes(want) : have === want;
   });
   return runListEvents({
-    // A new run belongs on the first page; later pages keep their rows (and update them).
-    run: (run) => { if (rows.has(run.id) || (offset === 0 && matches(run))) put(run); },
-    deleted: ({ id }) => { rows.get(id)?.remove(); rows.delete(id); },
+    run: put,
+    deleted: reloadSoon, // the page refills and the total drops, wherever the run stood
     refresh: load,
   });
 }
