@@ -119,19 +119,23 @@ def enqueue_replay(settings: Settings, replay_id: int, numerics: str | None) -> 
 
 
 def drop_jobs(settings: Settings, run_id: int) -> int:
-    """Remove a cancelled run's queued jobs; running ones see the status and stop."""
+    """Remove a cancelled run's queued jobs and its deferred ones (a gather waiting on chunks
+    that will now never finish: RQ would keep it deferred for ever, and the Workers page
+    count it); running ones see the status and stop."""
     if not settings.redis_url:
         return 0
     from redis.exceptions import RedisError
     from rq.exceptions import InvalidJobOperation, NoSuchJobError
     from rq.job import Job
+    from rq.registry import DeferredJobRegistry
 
     try:
         prefix = run_job_prefix(run_id)
         dropped = 0
         for name in QUEUE_NAMES:
             queue = _queue(settings, name)
-            for job_id in queue.get_job_ids():
+            waiting = [*queue.get_job_ids(), *DeferredJobRegistry(queue=queue).get_job_ids()]
+            for job_id in waiting:
                 if job_id.startswith(prefix):
                     try:
                         Job.fetch(job_id, connection=queue.connection).cancel()

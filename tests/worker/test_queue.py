@@ -161,6 +161,9 @@ def test_cancel_stops_the_run_and_drops_its_queued_jobs(system):
     done_then = _generations(client, run_id)
     queue = Queue("hne", connection=Redis.from_url(redis_url))
     assert not [j for j in queue.get_job_ids() if j.startswith(f"hne-{run_id}-")]
+    # Nor is its gather left deferred on chunks that will never run (issue 31).
+    assert not [j for j in queue.deferred_job_registry.get_job_ids()
+                if j.startswith(f"hne-{run_id}-")]
     time.sleep(3)
     assert _generations(client, run_id) <= done_then + 1  # at most the generation in flight
     assert client.get(f"/api/v1/runs/{run_id}").json()["status"] == "cancelled"
