@@ -11,6 +11,11 @@ class BackendError(Exception):
 
     def __init__(self, message: str, field: str | None = None) -> None:
         super().__init__(message)
+        # The answer's shape carries the field beside the message, and clients show them
+        # together ("repeats: at most 50"): a message written as "field: reason" for a log
+        # or a CLI loses its prefix there, so that nobody reads "repeats: repeats: ...".
+        if field and message.startswith(f"{field}: "):
+            message = message[len(field) + 2:]
         self.message = message
         self.field = field
 

@@ -53,9 +53,10 @@ function field(path, name, rawSchema, root, choices) {
     input = h("input", { id, type: "number", step: schema.type === "integer" ? 1 : "any", ...bounds(schema),
       placeholder: nullable ? (schema.unset || "none") : "" });
     // "6e" is no number: the browser shows it but reports "" (badInput). It is sent as typed
-    // text, so that the API refuses it at its field instead of the preset's value going in.
+    // text, so that the API refuses it at its field instead of the preset's value going in;
+    // an empty field is sent as null for the same reason ("a value is required here").
     read = () => (input.validity.badInput ? "not a number"
-      : input.value === "" ? (nullable ? null : undefined) : Number(input.value));
+      : input.value === "" ? null : Number(input.value));
     write = (v) => { input.value = v ?? ""; };
   } else if (schema.type === "array") {
     input = h("input", { id, type: "text", placeholder: nullable ? "none" : "comma-separated, e.g. 64, 64" });

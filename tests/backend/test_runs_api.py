@@ -120,6 +120,24 @@ def test_patch_and_delete(database_url):
         assert client.get(f"/api/v1/runs/{run_id}").status_code == 404
 
 
+def test_an_error_message_never_repeats_the_field_it_is_at(database_url):
+    """The shape carries the field; clients print "field: message" ("repeats: repeats: at
+    most 50" before, issue 31)."""
+    with make_client(database_url, max_population=100) as client:
+        answers = [client.post("/api/v1/runs", json={"repeats": 500}),
+                   client.post("/api/v1/runs", json={"preset": "nope"}),
+                   client.post("/api/v1/runs", json={"config": {"population_size": 1000}}),
+                   client.post("/api/v1/compare", json={"groups": ["no-such-group"]}),
+                   client.post("/api/v1/runs", json={"config": {"population_size": None}})]
+    for answer in answers:
+        error = answer.json()["detail"][0]
+        assert answer.status_code in (404, 422) and not error["message"].startswith(
+            f"{error['field']}:"), error
+    assert answers[-1].json()["detail"][0] == {
+        "field": "config.population_size", "type": "int_type",
+        "message": "a value is required here (input should be a valid integer)"}
+
+
 def test_a_deleted_newest_runs_id_is_never_given_to_another_run(database_url):
     """Links, compare URLs and notes cite runs by id: SQLite would hand the largest id out
     again once its row was gone (issue 31)."""

@@ -173,6 +173,21 @@ def test_a_bad_value_in_the_form_shows_the_fields_error(browser):
     assert [e for e in browser.errors if "422" not in e] == []
 
 
+def test_a_cleared_field_is_refused_at_the_field_not_filled_from_the_preset(browser, system):
+    """Clearing "Population size" used to start a run with the preset's 64 (issue 31)."""
+    before = system.api.get("/runs", params={"limit": 1}).json()["total"]
+    page = browser.open("#/new")
+    page.select_option("#preset", "cartpole-quick")
+    page.fill("[data-field='config.population_size'] input", "")
+    page.click("#submit-run")
+    error = _field_error(page, "config.population_size")
+    error.wait_for()
+    assert "a value is required here" in error.inner_text()
+    assert page.url.endswith("#/new")
+    assert system.api.get("/runs", params={"limit": 1}).json()["total"] == before
+    assert [e for e in browser.errors if "422" not in e] == []
+
+
 def test_the_form_warns_before_submitting_a_hypernetwork_that_compresses_nothing(browser):
     page = browser.open("#/new")
     page.select_option("#preset", "cartpole-quick")

@@ -473,6 +473,10 @@ def config_errors(exc: ValidationError) -> list[dict[str, str]]:
         message = error["msg"]
         if error["type"] == "value_error":
             message = message.removeprefix("Value error, ")  # pydantic's, not ours
+        if error.get("input", ...) is None and error["type"].endswith("_type"):
+            # A null where a value must be: a field left empty (the form sends null so that
+            # an empty field is refused, not filled with the preset's value).
+            message = f"a value is required here ({message[0].lower()}{message[1:]})"
         named = _NAMED.match(message) if error["type"] == "value_error" else None
         if named:
             named_path = named.group(1).split(".")
