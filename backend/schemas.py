@@ -100,6 +100,18 @@ class RunPublic(BaseModel):
     def compression(self) -> float:
         return self.policy_params / self.genome_size if self.genome_size else 0.0
 
+    @computed_field(description="How much of the training budget is spent, 0 to 1: the "
+                    "larger of generations ÷ max_generations and frames ÷ max_frames (the run "
+                    "ends at the first reached); 1 once completed.")
+    @property
+    def budget_done(self) -> float:
+        if self.status == "completed":
+            return 1.0
+        spent = [self.generations_done / max(1, int(self.config.get("max_generations") or 1))]
+        if self.config.get("max_frames"):
+            spent.append(self.frames_total / int(self.config["max_frames"]))
+        return min(1.0, max(spent))
+
     @computed_field(description="HNE: the space each generated chunk lies in (its dimension "
                     "and, for the linear form, the rank bound) beside the compression; null "
                     "for the direct encoding.")
@@ -165,6 +177,14 @@ class RunProgressPublic(BaseModel):
     frames: int
     frames_per_s: float
     playing: list[ChunkPlayingPublic]
+    phase_eta_s: float | None = Field(
+        None, description="About how many seconds the phase has left: its episodes still to "
+        "play at the frames per episode and the frames/s seen so far; null before an episode "
+        "of it has ended.")
+    run_eta_s: float | None = Field(
+        None, description="About how many seconds until the training budget ends "
+        "(max_generations, or max_frames first; the final test not counted), at the pace of "
+        "the latest generations (in generation 0, of this phase); null while unknown.")
 
 
 class RunCreated(RunPublic):

@@ -3,6 +3,8 @@ measured on the stored generations of the same env."""
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 from sqlalchemy import func, select
 from sqlalchemy.orm import Session
 
@@ -10,6 +12,7 @@ from worker.evolution.config import RunConfig
 from worker.evolution.cost import CostEstimate, estimate
 
 from ..models import Generation, Run
+from ..status import RunStatus
 
 SPEED_GENERATIONS = 200  # the latest stored generations of an env that its speed is read from
 
@@ -26,6 +29,12 @@ def measured_speed(session: Session, env_id: str) -> float | None:
     return float(frames) / float(wall) if frames and wall else None
 
 
-def cost_estimate(session: Session, config: RunConfig, workers: int) -> CostEstimate:
-    """The run's expected cost, timed by this installation's measured speed for its env."""
-    return estimate(config, measured_speed(session, config.env.id), max(1, workers))
+def cost_estimate(session: Session, config: RunConfig, workers: int, *, repeats: int = 1,
+                  exclude: Sequence[int] = ()) -> CostEstimate:
+    """The run's expected cost, timed by this installation's measured speed for its env and
+    its share of the workers beside the runs already active (``exclude``: the runs of this
+    request, already stored, counted through ``repeats`` instead)."""
+    active = session.scalar(select(func.count()).select_from(Run).where(
+        Run.status.in_([RunStatus.QUEUED, RunStatus.RUNNING]), Run.id.not_in(list(exclude))))
+    return estimate(config, measured_speed(session, config.env.id), max(1, workers),
+                    sharing_runs=int(active or 0) + repeats - 1)

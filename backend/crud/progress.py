@@ -15,7 +15,7 @@ from worker.evolution.reports import GenerationReport, TestReport
 from ..exceptions import (
     NotFoundError,
 )
-from ..models import ChunkResult, Generation, Run
+from ..models import ChunkResult, Generation, Run, utcnow
 from ..status import RunStatus
 from .results import add_generation, add_test
 from .runs import get_run, set_status, transition
@@ -160,7 +160,7 @@ def phase_progress(session: Session, run_id: int, playing: list[dict[str, Any]]
     if run.status not in (RunStatus.QUEUED, RunStatus.RUNNING) or phase in (None, "done"):
         return {"generation": None, "phase": None, "chunks": None, "chunks_stored": 0,
                 "episodes": None, "episodes_done": 0, "frames": 0, "frames_per_s": 0.0,
-                "playing": []}
+                "playing": [], "phase_eta_s": None, "run_eta_s": None}
     stored = stored_chunks(session, run_id, generation, phase)
     now = sorted((entry for entry in playing
                   if (entry["generation"], entry["phase"]) == (generation, phase)
@@ -169,7 +169,7 @@ def phase_progress(session: Session, run_id: int, playing: list[dict[str, Any]]
                                               "frames")},
                "frames_per_s": entry["frames"] / entry["wall_s"] if entry["wall_s"] else 0.0}
               for entry in now]
-    return {
+    found = {
         "generation": generation, "phase": phase,
         "chunks": now[0]["chunks"] if now else None, "chunks_stored": len(stored),
         "episodes": now[0]["phase_episodes"] if now else None,
@@ -179,3 +179,50 @@ def phase_progress(session: Session, run_id: int, playing: list[dict[str, Any]]
         "frames_per_s": sum(c["frames_per_s"] for c in chunks),
         "playing": chunks,
     }
+    found["phase_eta_s"] = _phase_eta(found)
+    found["run_eta_s"] = _run_eta(session, run, found)
+    return found
+
+
+ETA_GENERATIONS = 6  # the latest generations whose pace times the rest of a run
+
+
+def _phase_eta(p: dict[str, Any]) -> float | None:
+    """Seconds left in the phase: its episodes still to play, at the frames per finished
+    episode seen so far, at the playing chunks' frames/s; None before an episode ends."""
+    if not p["episodes"] or not p["episodes_done"] or p["frames_per_s"] <= 0:
+        return None
+    left = max(0, p["episodes"] - p["episodes_done"])
+    return left * (p["frames"] / p["episodes_done"]) / p["frames_per_s"]
+
+
+def _run_eta(session: Session, run: Run, p: dict[str, Any]) -> float | None:
+    """Seconds until the run's training budget ends (max_generations, or max_frames first;
+    the final test is not counted): at the pace of its latest generations, or while it has
+    fewer than two, at the phase's own pace as if each generation were this one. Only a
+    display: nothing depends on the clocks it reads."""
+    config = run.config or {}
+    generations_left = max(0, int(config.get("max_generations", 0)) - run.generations_done)
+    max_frames = config.get("max_frames")
+    frames_left = None if max_frames is None else max(0, int(max_frames) - run.frames_total)
+    recent = session.execute(select(Generation.created_at, Generation.frames_total)
+                             .where(Generation.run_id == run.id)
+                             .order_by(Generation.index.desc()).limit(ETA_GENERATIONS)).all()
+    if len(recent) >= 2:
+        seconds = (recent[0][0] - recent[-1][0]).total_seconds()
+        frames = recent[0][1] - recent[-1][1]
+        if seconds <= 0 or frames <= 0:
+            return None
+        per_generation, per_frame = seconds / (len(recent) - 1), seconds / frames
+        since = max(0.0, (utcnow() - recent[0][0]).total_seconds())
+    else:
+        phase_eta = _phase_eta(p)
+        if phase_eta is None or p["phase"] != "evaluate":
+            return None
+        phase_frames = p["frames"] * p["episodes"] / p["episodes_done"]
+        per_frame = 1.0 / p["frames_per_s"]
+        per_generation, since = phase_frames * per_frame, phase_frames * per_frame - phase_eta
+    left = [generations_left * per_generation]
+    if frames_left is not None:
+        left.append(frames_left * per_frame)
+    return max(_phase_eta(p) or 0.0, min(left) - since)

@@ -81,7 +81,7 @@ def check_run(session: Session, body: RunCreate, settings: Settings, workers: in
     _check_limits(config, settings, body.repeats)
     admit(config.numerics, "config.numerics")
     genome_size, policy_params = parameter_counts(config)
-    cost = cost_estimate(session, config, workers)
+    cost = cost_estimate(session, config, workers, repeats=body.repeats)
     return RunCheckPublic(config=config, runs=body.repeats, genome_size=genome_size,
                           policy_params=policy_params, compression=policy_params / genome_size,
                           chunk_space=chunk_space(config), estimate=cost,

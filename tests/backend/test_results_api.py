@@ -388,7 +388,14 @@ def test_the_cost_estimate_is_timed_by_the_speed_measured_on_stored_runs(databas
         _, reports = _run_with_results(client, tiny_config())
         after = client.post("/api/v1/runs-check", json=body).json()["estimate"]
         created = client.post("/api/v1/runs", json=body).json()
+        shared = client.post("/api/v1/runs-check", json={**body, "repeats": 3}).json()[
+            "estimate"]
     assert before["frames_per_second"] is None and before["total_wall_s"] is None
+    # The run just created and this request's two other seeds share the one worker.
+    assert shared["sharing_runs"] == after["sharing_runs"] + 1 + 2
+    assert created["estimate"]["sharing_runs"] == after["sharing_runs"]
+    assert shared["generation_wall_s"] == pytest.approx(
+        after["generation_wall_s"] * (shared["sharing_runs"] + 1) / (after["sharing_runs"] + 1))
     frames = sum(r.frames_generation for r in reports)
     wall = sum(r.evaluation_wall_s + r.validation_wall_s for r in reports)
     assert after["frames_per_second"] == pytest.approx(frames / wall)

@@ -82,6 +82,9 @@ def test_the_estimate_counts_each_phases_episodes():
     assert cost.basis.startswith("rough") and cost.generation_wall_s is None
     timed = estimate(config, frames_per_second=1000.0, workers=2)
     assert timed.generation_wall_s == pytest.approx(cost.generation_frames / 2000)
+    # Beside 3 other active runs, this one gets a quarter of the 2 workers.
+    shared = estimate(config, frames_per_second=1000.0, workers=2, sharing_runs=3)
+    assert shared.generation_wall_s == pytest.approx(cost.generation_frames / 500)
 
 
 def test_the_estimate_warns_of_validation_above_half_and_of_a_budget_short_of_a_generation():

@@ -149,6 +149,15 @@ def test_the_run_page_says_how_far_the_generation_playing_now_is(browser, system
                            "chunks stored · [1-9][\\d,]* frames\\/s on 1 chunk/.test("
                            "document.getElementById('run-progress')?.textContent)",
                            timeout=90_000)
+    # Once an episode has ended: how long the phase and the run have left, and the frames
+    # being played (frames_total counts only stored generations: it would show 0).
+    page.wait_for_function("() => / · about [\\d.]+ (s|min|h|d) left in this generation's "
+                           "evaluation$/.test(document.getElementById('run-progress')"
+                           ".textContent) && /^Budget 0% spent · about [\\d.]+ (s|min|h|d) of "
+                           "training to go$/.test(document.getElementById('run-budget')"
+                           ".textContent) && / \\+ [\\d.]+[kMB]? playing$/.test("
+                           "document.getElementById('card-frames').textContent)",
+                           timeout=90_000)
     browser.screenshot("run-progress")
     system.api.post(f"/runs/{run['id']}/cancel")
     page.wait_for_function("() => document.getElementById('run-progress').textContent === ''",

@@ -5,6 +5,8 @@ from __future__ import annotations
 import json
 import time
 
+import pytest
+
 from fastapi.testclient import TestClient
 from redis import Redis
 
@@ -46,6 +48,9 @@ def test_progress_joins_stored_chunks_and_what_workers_playing_the_others_said(t
             now = client.get(url).json()  # the second report came too soon: not written
             assert (now["chunks"], now["episodes"], now["episodes_done"]) == (2, 8, 4 + 3)
             assert now["frames"] == stored["frames"] + 300 and now["frames_per_s"] == 600.0
+            # 1 episode to go, at the frames per finished episode so far, at 600 frames/s.
+            assert now["phase_eta_s"] == pytest.approx(1 * (now["frames"] / 7) / 600.0)
+            assert now["run_eta_s"] > now["phase_eta_s"]  # generation 1 is still to come
             assert now["playing"] == [{"chunk": 1, "worker": "w-1", "episodes_done": 3,
                                        "episodes": 4, "frames": 300, "frames_per_s": 600.0}]
             chunk_progress.clear(connection, run["id"], 0, "evaluate", 1)

@@ -51,6 +51,9 @@ class CostEstimate(BaseModel):
     frames_per_second: float | None = Field(
         None, description="Measured frames per second per worker, when known.")
     workers: int | None = Field(None, description="Workers the wall times assume.")
+    sharing_runs: int = Field(0, description="Other runs already queued or running (and this "
+                              "request's other seeds) that share those workers: the wall "
+                              "times give this run an equal share, workers ÷ (sharing + 1).")
     generation_wall_s: float | None = None
     total_wall_s: float | None = Field(None, description="Test episodes included.")
     warnings: list[str] = Field(default_factory=list)
@@ -71,8 +74,11 @@ def episode_frames(config: RunConfig) -> tuple[float, float, str]:
 
 
 def estimate(config: RunConfig, frames_per_second: float | None = None,
-             workers: int | None = None) -> CostEstimate:
-    """The cost of ``config``'s generations (their generation-0 episode lengths)."""
+             workers: int | None = None, sharing_runs: int = 0) -> CostEstimate:
+    """The cost of ``config``'s generations (their generation-0 episode lengths). The queue
+    interleaves the active runs' chunks, so ``sharing_runs`` other active runs leave this one
+    about an equal share of the workers (a run alone was estimated at 61 s that took 387 s
+    beside 7 others)."""
     c, e = config.validation_split
     train, validation, basis = episode_frames(config)
     evaluation = config.population_size * config.episodes_per_individual
@@ -94,8 +100,10 @@ def estimate(config: RunConfig, frames_per_second: float | None = None,
         total_frames=generation * generations)
     if frames_per_second and workers:
         found.frames_per_second, found.workers = frames_per_second, workers
-        found.generation_wall_s = generation / (frames_per_second * workers)
-        found.total_wall_s = (found.total_frames + test.frames) / (frames_per_second * workers)
+        found.sharing_runs = sharing_runs
+        speed = frames_per_second * workers / (sharing_runs + 1)
+        found.generation_wall_s = generation / speed
+        found.total_wall_s = (found.total_frames + test.frames) / speed
     found.warnings = _warnings(config, found)
     return found
 

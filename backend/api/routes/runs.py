@@ -38,7 +38,8 @@ def create_run(body: RunCreate, session: SessionDep, settings: SettingsDep) -> R
         queue.enqueue_start(settings, run.id, run.config.get("numerics"))
     first = RunPublic.model_validate(runs[0])
     cost = crud.cost_estimate(session, crud.stored_config(runs[0]),
-                              queue.live_workers(settings))
+                              queue.live_workers(settings), repeats=len(runs),
+                              exclude=[r.id for r in runs])
     return RunCreated(**first.model_dump(), siblings=[r.id for r in runs], estimate=cost)
 
 

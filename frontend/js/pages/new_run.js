@@ -20,7 +20,9 @@ function costTable(cost) {
         row("test (once, at the end)", cost.test, ""))),
     h("p", {}, `Budget: ${cost.generations.toLocaleString()} generation(s), about ${fmtFrames(cost.total_frames)} training frames. `
       + (cost.frames_per_second ? `At the ${fmtNumber(cost.frames_per_second, 0)} frames/s per worker measured here for this env `
-        + `and ${cost.workers} worker(s): about ${wall(cost.generation_wall_s)} per generation, ${wall(cost.total_wall_s)} in all.`
+        + `and ${cost.workers} worker(s)`
+        + (cost.sharing_runs ? `, shared with ${cost.sharing_runs} other active run(s) (an equal share each)` : "")
+        + `: about ${wall(cost.generation_wall_s)} per generation, ${wall(cost.total_wall_s)} in all.`
         : "Wall time: no run of this env has been measured here yet.")),
     h("small", {}, `Episode lengths ${cost.basis}; later generations of survival tasks play longer episodes.`));
 }

@@ -3,15 +3,22 @@
 // the API's (contract).
 import { api, contract, runListEvents } from "../api.js";
 import { sparklinePath } from "../charts.js";
-import { clear, errorBox, fmtAge, fmtCompression, fmtFrames, fmtNumber, h, statusBadge } from "../dom.js";
+import { clear, errorBox, fmtAge, fmtCompression, fmtDuration, fmtFrames, fmtNumber, h, statusBadge } from "../dom.js";
 
 const FILTERS = ["q", "status", "env", "algorithm", "encoding", "group", "tag"];
 const PAGE = 100; // rows a page shows unless the URL says (?limit=, at most the API's 500)
 const COLUMNS = [
   ["", null], ["id", "id"], ["name", "name"], ["status", "status"], ["env", "env"],
   ["method", null], ["group", null], ["best elite", "best_score"], ["frames", "frames_total"],
-  ["gens", null], ["curve", null], ["age", "created_at"],
+  ["gens", null], ["budget", null], ["duration", null], ["curve", null], ["age", "created_at"],
 ];
+
+// How long a run has played: from its start to its end, or to now while it is active.
+function duration(run) {
+  if (!run.started_at) return "–";
+  const end = run.finished_at ? Date.parse(run.finished_at) : Date.now();
+  return fmtDuration(Math.max(0, (end - Date.parse(run.started_at)) / 1000));
+}
 const SPARK_POINTS = 40;
 const RELOAD_MS = 500; // how long a reload waits for more updates to arrive with it
 
@@ -119,6 +126,10 @@ export async function runsPage(view, params) {
       h("td", { class: "num" }, fmtNumber(run.best_score)),
       h("td", { class: "num" }, fmtFrames(run.frames_total)),
       h("td", { class: "num" }, run.generations_done),
+      h("td", { class: "num budget", title: "training budget spent (generations or frames, whichever ends the run)" },
+        h("span", { class: "bar", style: `--done: ${Math.round(100 * run.budget_done)}%` }),
+        `${Math.floor(100 * run.budget_done)}%`),
+      h("td", { class: "num", title: run.started_at ? `started ${run.started_at}` : "not started" }, duration(run)),
       spark,
       h("td", { class: "num", title: run.created_at }, fmtAge(run.created_at)));
     sparkline(run, spark);

@@ -3,7 +3,7 @@
 // a stall notice when the run stores nothing for longer than its work should take (judged by
 // the API from the database and the queue: GET /queue, "runs").
 import { api, contract, urls } from "../../api.js";
-import { clear, errorBox, fmtAge, fmtCompression, fmtFrames, fmtNumber, h, statusBadge } from "../../dom.js";
+import { clear, errorBox, fmtAge, fmtCompression, fmtDuration, fmtFrames, fmtNumber, h, statusBadge } from "../../dom.js";
 
 const STALL_CHECK_MS = 10000;
 const PROGRESS_MS = 2000; // workers say how far their chunks are about once a second
@@ -17,7 +17,17 @@ export function progressText(p) {
     : `${p.chunks_stored} of ${p.chunks} chunks stored`;
   const speed = p.playing.length ? ` · ${Math.round(p.frames_per_s).toLocaleString()} frames/s`
     + ` on ${p.playing.length} chunk${p.playing.length > 1 ? "s" : ""}` : " · waiting for a worker";
-  return `Generation ${p.generation} · ${p.phase}: ${episodes} · ${chunks}${speed}`;
+  const left = p.phase_eta_s === null || p.phase_eta_s === undefined ? ""
+    : ` · about ${fmtDuration(p.phase_eta_s)} left in this ${p.phase === "evaluate" ? "generation's evaluation" : "phase"}`;
+  return `Generation ${p.generation} · ${p.phase}: ${episodes} · ${chunks}${speed}${left}`;
+}
+
+// "Budget 42% · about 2.5 h to go (training)": from the run and its progress, if known.
+export function budgetText(run, p) {
+  const spent = `Budget ${Math.floor(100 * run.budget_done)}% spent`;
+  const eta = p && p.run_eta_s !== null && p.run_eta_s !== undefined
+    ? ` · about ${fmtDuration(p.run_eta_s)} of training to go` : "";
+  return `${spent}${eta}`;
 }
 
 function card(title, value, id) {
@@ -33,6 +43,7 @@ export function headSection(state, onRun) {
   const message = h("div", { class: "form-message" });
   const stallBox = h("div", { id: "run-stall" });
   const progressBox = h("p", { id: "run-progress", class: "muted" });
+  const budgetBox = h("p", { id: "run-budget", class: "muted" });
   const warningsBox = h("div", { class: "warning", id: "run-warnings" });
   const title = h("span", { id: "run-name" });
   const tagsBox = h("p", { id: "run-page-tags" });
@@ -78,6 +89,7 @@ export function headSection(state, onRun) {
     cards.best.lastChild.textContent = fmtNumber(current.best_score);
     cards.test.lastChild.textContent = fmtNumber(current.test_score);
     if (progressTimer === null && contract.active.includes(current.status)) checkProgress();
+    if (!contract.active.includes(current.status)) budgetBox.textContent = budgetText(current, null);
     warningsBox.replaceChildren(...current.warnings.map((w) => h("p", {}, w)));
     warningsBox.hidden = !current.warnings.length;
   }
@@ -133,9 +145,19 @@ export function headSection(state, onRun) {
   async function checkProgress() {
     clearTimeout(progressTimer);
     progressTimer = null;
-    if (!contract.active.includes(state.run.status)) { progressBox.replaceChildren(); return; }
+    if (!contract.active.includes(state.run.status)) {
+      progressBox.replaceChildren();
+      budgetBox.textContent = budgetText(state.run, null);
+      return;
+    }
     try {
-      progressBox.textContent = progressText(await api.runProgress(state.runId));
+      const p = await api.runProgress(state.runId);
+      progressBox.textContent = progressText(p);
+      budgetBox.textContent = budgetText(state.run, p);
+      // Frames still playing are not in frames_total until their generation is stored:
+      // the first Atari generation would otherwise show 0 for hours.
+      cards.frames.lastChild.textContent = fmtFrames(state.run.frames_total)
+        + (p.phase && p.frames ? ` + ${fmtFrames(p.frames)} playing` : "");
     } catch { /* the next check tries again */ }
     progressTimer = setTimeout(checkProgress, PROGRESS_MS);
   }
@@ -153,6 +175,7 @@ export function headSection(state, onRun) {
     notesBox,
     message,
     progressBox,
+    budgetBox,
     stallBox,
     run.error ? h("details", { class: "error", open: true }, h("summary", {}, "The run failed"), h("pre", {}, run.error)) : "",
     h("div", { class: "cards" }, cards.gens, cards.frames, cards.best, cards.test,
