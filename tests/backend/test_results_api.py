@@ -127,12 +127,39 @@ def test_the_readmes_lines_play_a_downloaded_elite_in_plain_torch_as_it_was_reco
     path = tmp_path / "elite.safetensors"
     path.write_bytes(raw)
     code = _readme_snippet("play-elite")
-    assert 'path, seed = "run-1-gen-29.safetensors", 12345' in code
-    for seed, recorded in zip(document.validation.seeds, document.validation.returns,
-                              strict=True):
-        scope: dict = {}
-        exec(code.replace('"run-1-gen-29.safetensors", 12345', f'"{path}", {seed}'), scope)
-        assert scope["total"] == recorded, (seed, scope["total"], recorded)
+    assert 'path = "run-1-gen-29.safetensors"' in code
+    scope: dict = {}
+    exec(code.replace('"run-1-gen-29.safetensors"', f'"{path}"'), scope)
+    assert [recorded for _, recorded in scope["played"]] == document.validation.returns
+    assert all(total == recorded for total, recorded in scope["played"]), scope["played"]
+    assert len(scope["played"]) == len(document.validation.seeds) > 0
+
+
+def _metadata(raw: bytes) -> dict:
+    import struct
+
+    size = struct.unpack("<Q", raw[:8])[0]
+    return json.loads(raw[8:8 + size])["__metadata__"]
+
+
+def test_the_latest_elites_weights_and_document_download_under_file_names(database_url):
+    """``…/elites/latest/weights.safetensors`` answered 422 while ``…/elites/latest`` worked,
+    and the document had no file name for ``curl -OJ`` (issue 31)."""
+    with make_client(database_url) as client:
+        run_id, _ = _run_with_results(client, tiny_config(max_generations=2))
+        latest = client.get(f"/api/v1/runs/{run_id}/elites/latest/weights.safetensors")
+        one = client.get(f"/api/v1/runs/{run_id}/elites/1/weights.safetensors")
+        document = client.get(f"/api/v1/runs/{run_id}/elites/latest")
+    assert latest.status_code == 200
+    # The same tensors and metadata (safetensors writes its metadata in a hash map's order).
+    tensors = [load(r.content) for r in (latest, one)]
+    assert tensors[0].keys() == tensors[1].keys()
+    assert all(torch.equal(tensors[0][k], tensors[1][k]) for k in tensors[0])
+    assert _metadata(latest.content) == _metadata(one.content)
+    assert json.loads(_metadata(one.content)["validation_returns"]) == load_elite(
+        document.text).validation.returns
+    assert document.headers["content-disposition"] == (
+        f'attachment; filename="run-{run_id}-gen-1-elite.json"')
 
 
 def test_downloaded_weights_are_the_decoded_policy_in_pytorchs_layout(database_url):
