@@ -28,6 +28,7 @@ class HNEClient:
     def __init__(self, base_url: str | None = None, token: str | None = None,
                  transport: httpx.BaseTransport | None = None) -> None:
         url = (base_url or os.environ.get("HNE_API_URL") or DEFAULT_API_URL).rstrip("/")
+        self.url = url  # what an error names when the API cannot be reached
         token = token if token is not None else os.environ.get("HNE_API_TOKEN")
         headers = {"Authorization": f"Bearer {token}"} if token else {}
         self._http = httpx.Client(base_url=f"{url}/api/v1", headers=headers,

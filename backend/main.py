@@ -13,6 +13,7 @@ from fastapi.responses import JSONResponse
 from starlette.exceptions import HTTPException as StarletteHTTPException
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
+from worker.evolution.config import entry_message
 from worker.evolution.exceptions import EvolutionError
 
 from . import api_docs
@@ -33,9 +34,26 @@ def _location(loc: tuple | list) -> str:
     return ".".join(parts) or "body"
 
 
-def _errors(errors: list[dict]) -> list[dict]:
-    return [{"field": _location(e.get("loc", ())), "message": e.get("msg", "invalid"),
-             "type": e.get("type", "")} for e in errors]
+def _errors(errors: list[dict], content_type: str = "application/json") -> list[dict]:
+    return [_error(e, content_type) for e in errors]
+
+
+def _error(e: dict, content_type: str) -> dict:
+    """One of pydantic's request errors in the API's shape, said so that a person can act."""
+    loc, message, kind = list(e.get("loc", ())), e.get("msg", "invalid"), e.get("type", "")
+    if kind == "json_invalid":  # pydantic's loc is (body, character offset): not a field
+        reason = (e.get("ctx") or {}).get("error")
+        where = loc[-1] if loc and isinstance(loc[-1], int) else None
+        return {"field": "body", "type": kind, "message": "malformed JSON"
+                + (f" at character {where}" if where is not None else "")
+                + (f": {reason}" if reason else "")}
+    field = _location(loc)
+    if field == "body" and kind in ("model_attributes_type", "dict_type") \
+            and "json" not in content_type:
+        message += (f" (the body was sent as {content_type or 'no Content-Type'}: send JSON "
+                    "with Content-Type: application/json)")
+    parts = [str(p) for p in loc]
+    return {"field": field, "message": entry_message(parts, message), "type": kind}
 
 
 # Where an HTTP error of Starlette's or FastAPI's own (not ours) is, by its status code.
@@ -160,8 +178,10 @@ def create_app(settings: Settings | None = None) -> FastAPI:
                             content={"detail": _http_errors(exc)})
 
     @app.exception_handler(RequestValidationError)
-    async def _invalid_request(_request: Request, exc: RequestValidationError) -> JSONResponse:
-        return JSONResponse(status_code=422, content={"detail": _errors(list(exc.errors()))})
+    async def _invalid_request(request: Request, exc: RequestValidationError) -> JSONResponse:
+        content_type = request.headers.get("content-type", "")
+        return JSONResponse(status_code=422, content={"detail": _errors(list(exc.errors()),
+                                                                        content_type)})
 
     @app.exception_handler(ConfigValidationError)
     async def _invalid_config(_request: Request, exc: ConfigValidationError) -> JSONResponse:

@@ -135,6 +135,13 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:
+        # `hne runs list | head -1`: the reader stopped reading, which is no error of ours.
+        # Python's recipe (docs: "Note on SIGPIPE"): point stdout at devnull so that the
+        # interpreter's own flush at exit does not fail again.
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return 0
 
 
 def _describe_cost(config) -> str:

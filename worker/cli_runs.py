@@ -23,13 +23,17 @@ def runs_verb(args: argparse.Namespace) -> int:
 
     from backend.client import ClientError, HNEClient
 
+    client = HNEClient(args.api)
     try:
-        with HNEClient(args.api) as client:
+        with client:
             return _run_action(client, args)
     except ClientError as exc:
         return fail(str(exc))
+    except BrokenPipeError:
+        raise  # the reader of our output went away (`| head`): main() ends quietly
     except (OSError, httpx.HTTPError) as exc:
-        return fail(f"cannot reach the API: {exc}")
+        return fail(f"cannot reach the API at {client.url} ({exc}); is `hne serve` or "
+                    "`hne up` running there? (--api or HNE_API_URL name another)")
 
 
 def _submit(client, args: argparse.Namespace) -> int:

@@ -86,11 +86,20 @@ def test_runs_verbs_report_api_errors_with_the_field(server):
     assert unauthorised.returncode == 2 and "Authorization" in unauthorised.stderr
     missing = _hne(base, "runs", "show", "999")
     assert missing.returncode == 2 and "HTTP 404" in missing.stderr
+    # `hne runs list | head -1`: a reader that stops reading is no error (it printed a
+    # broken-pipe traceback and exited 2). Here the reader is gone before the first line.
+    env = {**os.environ, "HNE_API_URL": base, "HNE_API_TOKEN": TOKEN}
+    listing = subprocess.Popen([*HNE, "runs", "list"], stdout=subprocess.PIPE,
+                               stderr=subprocess.PIPE, env=env)
+    listing.stdout.close()
+    _, stderr = listing.communicate(timeout=120)
+    assert (listing.returncode, stderr.decode()) == (0, "")
 
 
 def test_runs_verbs_say_when_the_api_is_unreachable():
-    done = _hne(f"http://127.0.0.1:{free_port()}", "runs", "list")
-    assert done.returncode == 2 and "cannot reach the API" in done.stderr
+    url = f"http://127.0.0.1:{free_port()}"
+    done = _hne(url, "runs", "list")
+    assert done.returncode == 2 and f"cannot reach the API at {url} " in done.stderr
 
 
 def test_client_raises_client_errors_naming_fields(server):

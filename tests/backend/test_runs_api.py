@@ -138,6 +138,23 @@ def test_an_error_message_never_repeats_the_field_it_is_at(database_url):
         "message": "a value is required here (input should be a valid integer)"}
 
 
+def test_malformed_bodies_get_errors_that_say_what_to_fix(database_url):
+    """Malformed JSON was reported at field "25" (a character offset); a body without a
+    content type got no hint; a list entry's error did not say which entry (issue 31)."""
+    with make_client(database_url) as client:
+        broken = client.post("/api/v1/runs", content=b'{"config": {"sigma": 0.1,}}',
+                             headers={"Content-Type": "application/json"}).json()["detail"]
+        untyped = client.post("/api/v1/runs", content=b'{"name": "x"}').json()["detail"]
+        entry = client.post("/api/v1/runs", json={"config": {"policy": {
+            "hidden_sizes": [64, 0]}}}).json()["detail"]
+    assert broken == [{"field": "body", "type": "json_invalid", "message": "malformed JSON at "
+                       "character 25: Expecting property name enclosed in double quotes"}]
+    assert untyped[0]["field"] == "body" and "Content-Type: application/json" in untyped[0][
+        "message"]
+    assert entry[0]["field"] == "config.policy.hidden_sizes.1"
+    assert entry[0]["message"].startswith("entry 2 of hidden_sizes: ")
+
+
 def test_a_deleted_newest_runs_id_is_never_given_to_another_run(database_url):
     """Links, compare URLs and notes cite runs by id: SQLite would hand the largest id out
     again once its row was gone (issue 31)."""

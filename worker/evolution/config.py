@@ -483,8 +483,17 @@ def config_errors(exc: ValidationError) -> list[dict[str, str]]:
             if path[-len(named_path):] != named_path:  # else it names the field it is at
                 path = [*path, *named_path]
             message = named.group(2)
-        found.append({"field": ".".join(path), "message": message, "type": error["type"]})
+        found.append({"field": ".".join(path), "message": entry_message(path, message),
+                      "type": error["type"]})
     return found
+
+
+def entry_message(path: list[str], message: str) -> str:
+    """A list entry's error says which entry: a form shows it beside the whole list's field
+    ("hidden_sizes"), and "64, 0" has two numbers."""
+    if len(path) >= 2 and path[-1].isdigit():
+        return f"entry {int(path[-1]) + 1} of {path[-2]}: {message}"
+    return message
 
 
 def deep_merge(base: dict, overrides: dict) -> dict:
