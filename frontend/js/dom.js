@@ -65,8 +65,28 @@ export function errorBox(error) {
   return h("div", { class: "error", role: "alert" }, error && error.message ? error.message : String(error));
 }
 
-// Draw a figure into a container; later draws of the same container replace it.
-export function plot(el, figure) {
-  return window.Plotly.react(el, figure.data, figure.layout,
-    { responsive: true, displaylogo: false });
+const NARROW_PX = 600; // below this a card's toolbar goes down its side, off the title
+const LEGEND_GAP_PX = 8;
+
+// Draw a figure into a container; later draws of the same container replace it. A legend
+// taller than the room the figure left it (many traces, a phone's width) grew out of its card
+// over the next one: the figure is made taller by what it lacks (remembered per container,
+// so that a live redraw does not shrink it back). On a narrow card Plotly's toolbar, which
+// sits over the title, stands vertically at the right instead.
+export async function plot(el, figure) {
+  const extra = Number(el.dataset.legendExtra || 0);
+  const layout = { ...figure.layout };
+  if (extra) layout.height = (layout.height || el.clientHeight || 340) + extra;
+  if (el.clientWidth && el.clientWidth < NARROW_PX) layout.modebar = { orientation: "v", ...(layout.modebar || {}) };
+  const drawn = await window.Plotly.react(el, figure.data, layout, { responsive: true, displaylogo: false });
+  const svg = el.querySelector(".main-svg");
+  const legend = el.querySelector(".legend");
+  if (svg && legend) {
+    const over = legend.getBoundingClientRect().bottom - svg.getBoundingClientRect().bottom;
+    if (over > 0.5) {
+      el.dataset.legendExtra = String(extra + Math.ceil(over) + LEGEND_GAP_PX);
+      await window.Plotly.relayout(el, { height: el._fullLayout.height + Math.ceil(over) + LEGEND_GAP_PX });
+    }
+  }
+  return drawn;
 }

@@ -466,6 +466,40 @@ def test_a_clone_says_it_repeats_its_run_and_compare_counts_the_pair_once(
     browser.assert_no_console_errors()
 
 
+SPILLS = """() => {
+  const inside = (a, b) => a.top >= b.top - 1 && a.bottom <= b.bottom + 1;
+  const meets = (a, b) => a.width && b.width && a.left < b.right && b.left < a.right
+    && a.top < b.bottom && b.top < a.bottom;
+  const found = [];
+  for (const chart of document.querySelectorAll('.js-plotly-plot')) {
+    const box = chart.getBoundingClientRect();
+    const legend = chart.querySelector('.legend');
+    if (legend && !inside(legend.getBoundingClientRect(), box)) found.push(`${chart.id}: legend`);
+    const title = chart.querySelector('.gtitle');
+    const bar = chart.querySelector('.modebar');
+    if (title && bar && meets(title.getBoundingClientRect(), bar.getBoundingClientRect()))
+      found.push(`${chart.id}: toolbar over the title`);
+  }
+  return found; }"""
+
+
+def test_no_legend_leaves_its_card_and_no_toolbar_covers_a_title(browser, finished_runs):
+    """Legends spilled over the next card ("Frames per generation" over "Parameters"), and on
+    a phone Plotly's toolbar sat on chart titles (issue 31)."""
+    page = browser.page
+    for size in (None, PHONE):
+        if size:
+            page.set_viewport_size(size)
+        for route, ready in ((f"#/runs/{finished_runs[0]}", "#frames-split .legend"),
+                             ("#/compare?groups=dne,hne", "#compare-chart .legend")):
+            browser.open(route)
+            page.wait_for_selector(ready)
+            page.wait_for_timeout(500)  # a legend's refit is one relayout after the draw
+            page.hover(".js-plotly-plot >> nth=0")  # the toolbar shows on hover
+            assert page.evaluate(SPILLS) == [], (route, size)
+    browser.assert_no_console_errors()
+
+
 def test_the_api_docs_render_with_every_request_kept_on_this_server(browser, system):
     """/docs and /redoc were blank offline: their scripts came from a CDN (issue 31). Any
     request off this server is refused here, as an offline machine would."""
