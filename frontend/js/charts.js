@@ -43,13 +43,29 @@ export function xOf(generation, mode, start) {
 // above ~10, and one mapping for every run, so a curve grown by extendTraces keeps its scale.
 export const symlog = (y) => (y === null || y === undefined ? y : Math.sign(y) * Math.log10(1 + Math.abs(y)));
 const STEPS = [0, 1, 2, 3, 4, 5, 6, 7].flatMap((k) => [1, 2, 5].map((m) => m * 10 ** k));
-const SYMLOG_TICKS = [...STEPS.map((v) => -v).reverse(), 0, ...STEPS];
 const tickText = (v) => (Math.abs(v) < 1e4 ? String(v) : v.toExponential(0).replace("+", ""));
 
-function valueAxis(title, logY) {
+const POWERS = STEPS.filter((v) => v > 0 && Math.log10(v) % 1 === 0);
+export const SYMLOG_DENSE_SPAN = 2.5; // signed-log units (decades) an axis may span with 1-2-5 ticks
+export const SYMLOG_DECADE_SPAN = 5; // beyond this, ±1 goes too (it sat on 0)
+
+// Ticks that stay apart: near 0 the 1-2-5 steps are 0.18 signed-log units apart, which
+// overlapped once the returns spanned a few decades; such an axis gets one tick a decade,
+// and a wider one drops ±1 as well. From the values drawn (raw returns), so a curve's axis
+// is chosen once per full draw.
+export function symlogTicks(values) {
+  const ys = values.filter(Number.isFinite).map(symlog);
+  const span = ys.length ? Math.max(0, ...ys) - Math.min(0, ...ys) : 0;
+  const steps = span > SYMLOG_DECADE_SPAN ? POWERS.filter((v) => v >= 10)
+    : span > SYMLOG_DENSE_SPAN ? POWERS : STEPS.filter((v) => v > 0);
+  const ticks = [...steps.map((v) => -v).reverse(), 0, ...steps];
+  return { tickvals: ticks.map(symlog), ticktext: ticks.map(tickText) };
+}
+
+function valueAxis(title, logY, traces = []) {
   if (!logY) return { title: { text: title } };
-  return { title: { text: `${title} (signed log)` }, type: "linear",
-    tickvals: SYMLOG_TICKS.map(symlog), ticktext: SYMLOG_TICKS.map(tickText) };
+  const values = traces.flatMap((t) => t.y || []);
+  return { title: { text: `${title} (signed log)` }, type: "linear", ...symlogTicks(values) };
 }
 
 // The traces on that scale: y mapped, the raw value kept for the hover.
@@ -91,8 +107,7 @@ export function learningCurve(generations, { x = "frames", logY = false, start =
   const line = (name, ys, color, extra = {}) => ({
     type: "scatter", mode: "lines", name, x: xs, y: ys, line: { color, width: 1.5 }, ...extra,
   });
-  return {
-    data: onScale(smoothed([
+  const raw = smoothed([
       line("elite + std", elite.map((m, i) => m + std[i]), "rgba(0,0,0,0)",
         { showlegend: false, hoverinfo: "skip" }),
       line("elite ± std", elite.map((m, i) => m - std[i]), "rgba(0,0,0,0)",
@@ -102,10 +117,12 @@ export function learningCurve(generations, { x = "frames", logY = false, start =
       line("population median", generations.map((g) => g.fitness_median), COLORS[3],
         { line: { color: COLORS[3], width: 1.5, dash: "dot" } }),
       line("elite (validation mean)", elite, COLORS[0], { line: { color: COLORS[0], width: 3 } }),
-    ], smoothing), logY),
+    ], smoothing);
+  return {
+    data: onScale(raw, logY),
     layout: baseLayout("Reward", {
       xaxis: xAxis(x, generations.length),
-      yaxis: valueAxis(smoothTitle("episode return", smoothing), logY),
+      yaxis: valueAxis(smoothTitle("episode return", smoothing), logY, raw),
     }),
   };
 }
@@ -128,16 +145,17 @@ export function fitnessFan(generations, { x = "generations", start = 0, logY = f
     { type: "scatter", mode: "lines", x: xs, y: q(lo), line: { width: 0 }, fill: "tonexty",
       fillcolor: rgba(COLORS[2], alpha), name, hoverinfo: "skip" },
   ];
-  return {
-    data: onScale(smoothed([
+  const raw = smoothed([
       ...band("min", "max", "min–max", 0.12),
       ...band("q05", "q95", "5–95%", 0.22),
       ...band("q25", "q75", "25–75%", 0.35),
       { type: "scatter", mode: "lines", x: xs, y: q("median"), name: "median",
         line: { color: COLORS[2], width: 2 } },
-    ], smoothing), logY),
+    ], smoothing);
+  return {
+    data: onScale(raw, logY),
     layout: baseLayout("Population fitness spread", {
-      xaxis: xAxis(x, generations.length), yaxis: valueAxis(smoothTitle("fitness", smoothing), logY),
+      xaxis: xAxis(x, generations.length), yaxis: valueAxis(smoothTitle("fitness", smoothing), logY, raw),
     }),
   };
 }

@@ -36,6 +36,8 @@ async () => {
     signedAxis: [signed.layout.yaxis.type, signed.layout.yaxis.title.text,
       signed.layout.yaxis.ticktext.includes("-1000")],
     signedExtCustom: signedExt.update.customdata[charts.ELITE_TRACE],
+    ticks: [[-9, 9], [-100, 50], [-999, 300]].map((ys) => charts.symlogTicks(ys).ticktext
+      .filter((t) => ["-1000", "-100", "-10", "-2", "-1", "0", "1", "2", "5", "10"].includes(t)).join(" ")),
     signedFanMedian: signedFan.data[6].y.map((v) => Number(v.toFixed(6))),
     signedFanAxis: signedFan.layout.yaxis.title.text,
     plainExtKeys: Object.keys(ext.update),

@@ -599,6 +599,10 @@ def test_chart_builders_are_pure_data_to_figure_functions(browser):
     assert result["signedRaw"] == [-1000, -550, -100]
     assert result["signedAxis"] == ["linear", "episode return (signed log)", True]
     assert result["signedExtCustom"] == [-100] and result["plainExtKeys"] == ["x", "y"]
+    # Signed-log ticks stay apart: 1-2-5 steps on a narrow axis, decades on a wider one,
+    # and no ±1 beside 0 on the widest (they overlapped near 0, issue 31).
+    assert result["ticks"] == ["-1000 -100 -10 -2 -1 0 1 2 5 10", "-1000 -100 -10 -1 0 1 10",
+                               "-1000 -100 -10 0 10"]
     assert result["signedFanMedian"] == [-3.0] * 3
     assert result["signedFanAxis"] == "fitness (signed log)"
     # A performance profile: one step line per group, the fraction of runs above each tau.
