@@ -59,6 +59,9 @@ def test_a_run_submitted_through_the_form_gains_points_live(browser, system):
                            "'#histogram-generation option').length >= 2", timeout=120_000)
     assert page.evaluate("() => document.getElementById('weights-over-time').data[2].x.length"
                          ) >= 2
+    # The histogram's generation follows the live run (it stayed at generation 0).
+    assert page.evaluate("() => { const s = document.getElementById('histogram-generation');"
+                         " return s.value === s.options[s.options.length - 1].value; }")
     assert system.api.get(f"/runs/{run_id}").json()["name"] == "from the form"
     assert page.locator("#run-page-tags .chip").all_inner_texts() == ["quick", "form"]
     assert page.inner_text("#run-page-notes") == "submitted by the browser test"
@@ -96,6 +99,16 @@ def test_runs_are_searched_paged_edited_and_deleted_with_a_confirmation(browser,
     assert page.inner_text("#run-page-notes") == "notes written on the run page"
     stored = system.api.get(f"/runs/{ids[0]}").json()
     assert (stored["name"], stored["tags"]) == ("renamed in the page", ["kept", "edited"])
+
+    # A refused edit says why beside its field, not in a banner (issue 31).
+    page.click("#edit")
+    page.fill("#run-edit-form [name=group]", "g" * 201)
+    page.click("#run-edit-save")
+    refused = page.locator("#run-edit-form .field[data-field='group'] .field-error")
+    refused.wait_for()
+    assert "at most 200 characters" in refused.inner_text()
+    browser.errors[:] = [e for e in browser.errors if "422" not in e]  # the expected answer
+    page.click("#run-edit-form button[type=button]")  # Cancel
 
     page.once("dialog", lambda dialog: dialog.dismiss())  # "Cancel": nothing is deleted
     page.click("#delete")

@@ -3,6 +3,7 @@
 // a stall notice when the run stores nothing for longer than its work should take (judged by
 // the API from the database and the queue: GET /queue, "runs").
 import { api, contract, urls } from "../../api.js";
+import { showErrors } from "../../form.js";
 import { clear, errorBox, fmtAge, fmtCompression, fmtDuration, fmtFrames, fmtNumber, h, statusBadge } from "../../dom.js";
 
 const STALL_CHECK_MS = 10000;
@@ -52,7 +53,7 @@ export function headSection(state, onRun) {
   const cards = {
     gens: card("generations", run.generations_done, "card-gens"),
     frames: card("frames", fmtFrames(run.frames_total), "card-frames"),
-    best: card("best elite", fmtNumber(run.best_score), "card-best"),
+    best: card("best elite · latest", "", "card-best"),
     test: card("test score", fmtNumber(run.test_score), "card-test"),
   };
   const act = (label, call, id) => h("button", { type: "button", id, onclick: async () => {
@@ -86,7 +87,12 @@ export function headSection(state, onRun) {
     notesBox.hidden = !current.notes;
     cards.gens.lastChild.textContent = current.generations_done;
     cards.frames.lastChild.textContent = fmtFrames(current.frames_total);
-    cards.best.lastChild.textContent = fmtNumber(current.best_score);
+    // The best generation's elite is not what replay and "latest" download play: the
+    // latest generation's is. Both are shown, so that the two can be told apart.
+    cards.best.lastChild.textContent = `${fmtNumber(current.best_score)} · ${fmtNumber(current.last_score)}`;
+    cards.best.title = "Best: the highest validation mean of any generation's elite. Latest: the "
+      + "last generation's elite, which Replay and the latest download use (each generation's "
+      + "elite downloads from the elites table).";
     cards.test.lastChild.textContent = fmtNumber(current.test_score);
     if (progressTimer === null && contract.active.includes(current.status)) checkProgress();
     if (!contract.active.includes(current.status)) budgetBox.textContent = budgetText(current, null);
@@ -98,7 +104,8 @@ export function headSection(state, onRun) {
   function openEdit() {
     const current = state.run;
     const field = (label, name, value, multiline = false) => h("label", { class: "field", dataset: { field: name } },
-      label, multiline ? h("textarea", { name, rows: 3 }, value) : h("input", { name, value }));
+      label, multiline ? h("textarea", { name, rows: 3 }, value) : h("input", { name, value }),
+      h("small", { class: "field-error", role: "alert" }));
     const form = h("form", { id: "run-edit-form", onsubmit: async (e) => {
       e.preventDefault();
       const values = Object.fromEntries(new FormData(form).entries());
@@ -108,7 +115,11 @@ export function headSection(state, onRun) {
       try {
         onRun(await api.updateRun(state.runId, changes));
         editBox.replaceChildren();
-      } catch (error) { message.append(errorBox(error)); }
+      } catch (error) {
+        // Beside the field it names (as the new-run form does); the rest in the banner.
+        const rest = error.detail ? showErrors(form, error.detail) : [error];
+        if (rest.length) message.append(errorBox(rest.map((d) => (d.field ? `${d.field}: ${d.message}` : String(d.message || d))).join("; ")));
+      }
     } },
     field("name ", "name", current.name), field("group ", "group", current.group || ""),
     field("tags (comma-separated) ", "tags", current.tags.join(", ")),

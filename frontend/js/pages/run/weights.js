@@ -34,10 +34,13 @@ export function weightsSection(state) {
     const withStats = [...new Set(stats.map((s) => s.generation))].sort((a, b) => a - b);
     const keepLayer = layerSelect.value;
     const keepGen = genSelect.value;
+    // The picker follows a live run while it shows the newest generation (or nothing yet);
+    // a generation the user picked stays.
+    const wasNewest = !keepGen || genSelect.selectedIndex === genSelect.options.length - 1;
     clear(layerSelect).append(...layers.map((l) => h("option", { value: l }, l.replace(/^policy:/, ""))));
     clear(genSelect).append(...withStats.map((g) => h("option", { value: g }, g)));
     layerSelect.value = layers.includes(keepLayer) ? keepLayer : layers[0];
-    genSelect.value = keepGen && withStats.includes(Number(keepGen)) ? keepGen
+    genSelect.value = !wasNewest && withStats.includes(Number(keepGen)) ? keepGen
       : String(withStats[withStats.length - 1]);
     note.textContent = "The histogram overlays the direct encoding's initial distribution of the same layer "
       + "(DNE init) on the weights this run's elite has at that generation.";
