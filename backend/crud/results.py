@@ -87,8 +87,12 @@ def _generation_dict(row: Mapping[str, Any], fields: Sequence[str]) -> dict[str,
 def list_generations(session: Session, run_id: int, *, since: int | None = None,
                      fields: Sequence[str] | None = None, max_points: int | None = None
                      ) -> tuple[list[dict[str, Any]], int, bool]:
-    """Generations after ``since``, optionally only some fields, evenly thinned to at most
-    ``max_points`` rows (always keeping the last)."""
+    """Generations after ``since``, optionally only some fields, thinned to at most
+    ``max_points`` rows without losing a spike: the generations fall into buckets of equal
+    width, and each bucket keeps its generations with the lowest and the highest elite
+    validation mean and its last (the first and last generations always stay). Thinning
+    evenly (every k-th) could drop the generation where the elite jumped; W&B draws min/max
+    buckets for the same reason (TensorBoard keeps a reservoir sample)."""
     get_run(session, run_id)
     chosen = list(fields) if fields else [f for f in GENERATION_FIELDS if f != "fitness"]
     unknown = [f for f in chosen if f not in GENERATION_FIELDS]
@@ -106,13 +110,36 @@ def list_generations(session: Session, run_id: int, *, since: int | None = None,
     downsampled = max_points is not None and total > max_points
     if downsampled:
         assert max_points is not None
-        step = math.ceil(total / max_points)
-        last = session.scalar(select(func.max(Generation.index)).where(*where))
         first = session.scalar(select(func.min(Generation.index)).where(*where))
-        query = query.where(or_((Generation.index - first) % step == 0,
-                                Generation.index == last))
+        query = query.where(Generation.index.in_(_bucket_extremes(where, first, total,
+                                                                  max_points)))
     rows = session.execute(query.order_by(Generation.index)).mappings().all()
     return [_generation_dict(r, chosen) for r in rows], total, downsampled
+
+
+ROWS_PER_BUCKET = 3  # its lowest and highest elite, and its last generation
+
+
+def _bucket_extremes(where: list, first: int, total: int, max_points: int):
+    """The indices a thinned page keeps (a subquery): per bucket of ``step`` consecutive
+    generations the lowest and highest elite validation mean (the earliest on ties) and the
+    bucket's last, plus the very first. ``step`` makes the buckets few enough that the rows
+    kept never exceed ``max_points``."""
+    buckets = max(1, (max_points - 1) // ROWS_PER_BUCKET)
+    step = math.ceil(total / buckets)
+    bucket = (Generation.index - first) // step
+    score = Generation.elite_validation_mean
+    ranked = select(
+        Generation.index.label("index"),
+        func.row_number().over(partition_by=bucket, order_by=(score.asc(), Generation.index)
+                               ).label("low"),
+        func.row_number().over(partition_by=bucket, order_by=(score.desc(), Generation.index)
+                               ).label("high"),
+        func.max(Generation.index).over(partition_by=bucket).label("end"),
+    ).where(*where).subquery()
+    return select(ranked.c.index).where(or_(ranked.c.low == 1, ranked.c.high == 1,
+                                            ranked.c.index == ranked.c.end,
+                                            ranked.c.index == first))
 
 
 def list_elites(session: Session, run_id: int) -> Sequence[Elite]:

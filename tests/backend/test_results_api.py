@@ -61,7 +61,25 @@ def test_long_runs_are_downsampled_keeping_the_first_and_last(database_url):
         body = client.get(f"/api/v1/runs/{run_id}/generations?max_points=4").json()
     assert body["downsampled"] and body["total"] == 9
     indices = [g["index"] for g in body["items"]]
-    assert indices[0] == 0 and indices[-1] == 8 and len(indices) <= 5
+    assert indices[0] == 0 and indices[-1] == 8 and len(indices) <= 4
+
+
+def test_a_thinned_curve_keeps_every_buckets_lowest_and_highest_elite(database_url):
+    """Thinning every k-th generation could drop the one where the elite jumped (issue 31):
+    each bucket keeps its extremes and its last generation."""
+    with make_client(database_url) as client:
+        run_id, _ = _run_with_results(client, tiny_config(max_generations=12))
+        every = client.get(f"/api/v1/runs/{run_id}/generations").json()["items"]
+        thin = client.get(f"/api/v1/runs/{run_id}/generations?max_points=7").json()
+    scores = {g["index"]: g["elite_validation_mean"] for g in every}
+    kept = [g["index"] for g in thin["items"]]
+    assert thin["downsampled"] and len(kept) <= 7 and kept == sorted(kept)
+    # 7 points: 2 buckets of 6 generations, each keeping its lowest, highest and last.
+    for bucket in (range(0, 6), range(6, 12)):
+        low = min(bucket, key=lambda i: (scores[i], i))
+        high = min(bucket, key=lambda i: (-scores[i], i))
+        assert {low, high, bucket[-1]} <= set(kept), (bucket, kept, scores)
+    assert kept[0] == 0 and kept[-1] == 11
 
 
 def test_unknown_generation_field_names_the_field(database_url):
