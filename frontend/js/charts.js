@@ -310,11 +310,22 @@ export function weightHistogram(stat, reference = null, generation = null) {
 }
 
 // The compare endpoint's curves: per group, mean and its 95% CI band against frames.
-export function compareBands(result) {
+// `runs`, optional: each compared run's own curve ({run, group, frames, scores}), drawn thin
+// in its group's colour under the bands (as W&B and TensorBoard overlay runs), as steps: at
+// those frames the known elite is the last finished generation's.
+export function compareBands(result, runs = null) {
   const frames = result.curves.frames;
   const data = [];
-  Object.entries(result.curves.groups).forEach(([name, group], i) => {
-    const color = COLORS[i % COLORS.length];
+  const colorOf = Object.fromEntries(Object.keys(result.curves.groups)
+    .map((name, i) => [name, COLORS[i % COLORS.length]]));
+  for (const curve of runs || []) {
+    const color = colorOf[curve.group] || COLORS[COLORS.length - 1];
+    data.push({ type: "scatter", mode: "lines", x: curve.frames, y: curve.scores, name: `#${curve.run}`,
+      legendgroup: curve.group, showlegend: false, opacity: 0.5, line: { color, width: 1, shape: "hv" },
+      hovertemplate: `#${curve.run} (${curve.group}): %{y:.4g}<extra></extra>` });
+  }
+  Object.entries(result.curves.groups).forEach(([name, group]) => {
+    const color = colorOf[name];
     data.push(
       { type: "scatter", mode: "lines", x: frames, y: group.ci_high, line: { width: 0 },
         showlegend: false, hoverinfo: "skip", name: `${name} CI high`, legendgroup: name },
@@ -329,7 +340,7 @@ export function compareBands(result) {
   const method = result.curves.ci_method === "t" ? "t-interval" : result.curves.ci_method;
   return {
     data,
-    layout: baseLayout(`Elite score, mean and ${level}% CI (${method})`, {
+    layout: baseLayout(`Elite score, mean and ${level}% CI (${method})${runs ? ", and each run" : ""}`, {
       height: 420, xaxis: { title: { text: "frames" } },
       yaxis: { title: { text: "elite validation mean" } },
     }),

@@ -392,6 +392,33 @@ def test_compare_draws_bands_for_three_runs_in_two_groups(browser, finished_runs
     browser.assert_no_console_errors()
 
 
+def test_compare_overlays_each_run_diffs_their_configs_and_exports_figure_and_data(
+        browser, finished_runs):
+    """What MLflow / W&B users reach for (issue 31): every run's own curve under its group's
+    band, the config fields in which the runs differ, and the comparison as files."""
+    page = browser.open("#/compare?groups=dne,hne&each=1")
+    page.wait_for_function("() => document.getElementById('compare-chart')?.dataset.runs === '3'")
+    traces = page.evaluate("() => document.getElementById('compare-chart').data.map("
+                           "t => [t.name, t.line.shape || '', t.opacity ?? 1])")
+    assert sorted(t[0] for t in traces[:3]) == sorted(f"#{i}" for i in finished_runs)
+    assert all(t[1:] == ["hv", 0.5] for t in traces[:3]) and len(traces) == 3 + 6
+    browser.screenshot("compare-overlay")
+    page.wait_for_selector("#config-diff table.config-diff")
+    fields = page.locator("#config-diff tbody th").all_inner_texts()
+    assert {"encoding", "seed"} <= set(fields) and "population_size" not in fields
+    page.locator("#config-diff").screenshot(path=str(SCREENSHOTS / "config-diff.png"))
+    files = {}
+    for button in ("#export-csv", "#export-json", "#export-png", "#export-svg"):
+        with page.expect_download() as info:
+            page.click(button)
+        files[button] = Path(info.value.path()).read_bytes()
+    rows = files["#export-csv"].decode().splitlines()
+    assert rows[0].startswith("group,run,seed,score") and len(rows) == 1 + 3
+    assert set(json.loads(files["#export-json"])["groups"]) == {"dne", "hne"}
+    assert files["#export-png"].startswith(b"\x89PNG") and b"<svg" in files["#export-svg"][:200]
+    browser.assert_no_console_errors()
+
+
 def _shown_p(p: float | None) -> str:
     """A p-value as the compare page prints it."""
     return "–" if p is None else f"{p:.4f}" if p >= 1e-4 else f"{p:.2e}".replace("e-0", "e-")

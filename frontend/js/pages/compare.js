@@ -8,6 +8,7 @@
 import { api } from "../api.js";
 import { compareBands } from "../charts.js";
 import { clear, errorBox, h, plot } from "../dom.js";
+import { configDiff } from "../config_diff.js";
 import { aggregateSections, finalScoreSections } from "./compare_stats.js";
 
 const list = (value) => (value || "").split(",").map((s) => s.trim()).filter(Boolean);
@@ -16,7 +17,9 @@ const positive = (value) => (Number(value) > 0 ? Number(value) : null);
 // The URL parameters of each request field that is not a list, with its default.
 const SCALARS = { test: ["test", "welch"], by: ["by", "group"], margin: ["margin", null],
   margin_unit: ["unit", "points"], reference: ["ref", null], plan_effect: ["plan", null],
-  at_frames: ["at", null] };
+  at_frames: ["at", null], each: ["each", null] };
+const PAGE_ONLY = ["each"]; // URL state the page reads and the API does not
+const RUN_CURVE_POINTS = 500; // per overlaid run (its lowest, highest and last per bucket)
 
 function hashOf(state) {
   const params = new URLSearchParams();
@@ -39,6 +42,7 @@ function stateOf(params) {
     reference: params.get("ref") || null,
     plan_effect: positive(params.get("plan")),
     at_frames: positive(params.get("at")) && Math.round(positive(params.get("at"))),
+    each: params.get("each") === "1" ? "1" : null,
   };
 }
 
@@ -60,6 +64,7 @@ export async function comparePage(view, params) {
     reference: h("input", { id: "compare-reference", type: "text", value: state.reference ?? "", placeholder: "group (for %)" }),
     plan_effect: h("input", { id: "compare-plan", type: "number", min: "0", step: "any", value: state.plan_effect ?? "", placeholder: "score points" }),
     at_frames: h("input", { id: "compare-at", type: "number", min: "1", step: "1", value: state.at_frames ?? "", placeholder: "fewest used" }),
+    each: h("input", { id: "compare-each", type: "checkbox", checked: state.each === "1" }),
   };
   const pick = h("form", { class: "filters", onsubmit: (e) => {
     e.preventDefault();
@@ -69,11 +74,13 @@ export async function comparePage(view, params) {
       test: inputs.test.value, by: inputs.by.value, margin: positive(inputs.margin.value),
       margin_unit: inputs.margin_unit.value, reference: inputs.reference.value.trim() || null,
       plan_effect: positive(inputs.plan_effect.value), at_frames: positive(inputs.at_frames.value),
+      each: inputs.each.checked ? "1" : null,
     });
   } },
   h("div", {}, h("strong", {}, "Groups: "), groupBoxes.length ? groupBoxes : h("span", { class: "muted" }, "no groups yet")),
   h("label", {}, "Runs ", inputs.runs), " ", h("label", {}, "Test ", inputs.test), " ",
   h("label", {}, "Group by ", inputs.by), " ",
+  h("label", { title: "Draw every run's own curve under its group's band" }, inputs.each, " each run"), " ",
   h("div", {}, h("label", { title: "Claim parity only if a TOST rejects a difference this large" }, "Equivalence margin ", inputs.margin), " ",
     inputs.margin_unit, " ", inputs.reference, " ",
     h("label", { title: "Seeds per group a t-test needs to detect this difference at 80% power" }, "Plan for an effect of ", inputs.plan_effect), " ",
@@ -89,7 +96,7 @@ export async function comparePage(view, params) {
     return null;
   }
   share.append("Shareable link: ", h("a", { href: location.href, id: "share-link" }, location.href));
-  const body = Object.fromEntries(Object.entries(state).filter(([, v]) => v !== null));
+  const body = Object.fromEntries(Object.entries(state).filter(([k, v]) => v !== null && !PAGE_ONLY.includes(k)));
   let result;
   try {
     result = await api.compare(body);
@@ -97,19 +104,73 @@ export async function comparePage(view, params) {
     chart.replaceChildren(errorBox(error));
     return null;
   }
+  const members = Object.entries(result.groups).flatMap(([group, ids]) => ids.map((id) => ({ id, group })));
   if (result.curves) {
-    plot(chart, compareBands(result));
+    const runs = state.each ? await runCurves(members) : null;
+    await plot(chart, compareBands(result, runs));
     chart.dataset.groups = String(Object.keys(result.curves.groups).length);
+    chart.dataset.runs = String(runs ? runs.length : 0);
   } else {
     chart.replaceChildren(h("p", { class: "muted", id: "no-curves" },
       `No common curve: ${result.curves_note}. The final scores below are still compared.`));
   }
-  const members = h("p", { class: "muted" }, Object.entries(result.groups).map(([name, ids]) =>
+  const memberList = h("p", { class: "muted" }, Object.entries(result.groups).map(([name, ids]) =>
     h("span", { class: "member" }, `${name}: `, ids.map((id, i) => [i ? ", " : "", h("a", { href: `#/runs/${id}` }, `#${id}`)]), "  ")));
-  clear(tables).append(members);
+  clear(tables).append(memberList, exportBar(chart, result));
   if (result.repeats_note) {  // runs of one config and seed are one sample, not two
     tables.append(h("p", { class: "warning", id: "repeats" }, `Repeats left out: ${result.repeats_note}.`));
   }
   tables.append(...finalScoreSections(result.final_scores), ...aggregateSections(result.aggregates));
+  tables.append(await configSection(members));
   return null;
+}
+
+// Each compared run's own curve (its frames and elite validation means).
+async function runCurves(members) {
+  return Promise.all(members.map(async ({ id, group }) => {
+    const page = await api.generations(id, { fields: ["frames_total", "elite_validation_mean"], maxPoints: RUN_CURVE_POINTS });
+    return { run: id, group, frames: page.items.map((g) => g.frames_total), scores: page.items.map((g) => g.elite_validation_mean) };
+  }));
+}
+
+// The config fields in which the compared runs differ (the seed among them, where seeds vary).
+async function configSection(members) {
+  const runs = await Promise.all(members.map(async ({ id, group }) => ({ ...(await api.getRun(id)), group })));
+  const diff = configDiff(runs);
+  const head = h("tr", {}, h("th", {}, "field"), runs.map((r) => h("th", {}, h("a", { href: `#/runs/${r.id}` }, `#${r.id}`), h("br"), h("small", { class: "muted" }, r.group))));
+  const rows = diff.fields.map(([field, values]) => h("tr", {}, h("th", {}, field),
+    values.map((v, i) => h("td", { class: i && v !== values[0] ? "differs" : "" }, v))));
+  return h("section", { id: "config-diff" }, h("h2", {}, "Config differences"),
+    h("p", { class: "muted" }, diff.fields.length
+      ? `${diff.fields.length} field(s) differ between these ${runs.length} runs; ${diff.same} are the same in all.`
+      : `The ${runs.length} runs' configs are the same in all ${diff.same} fields.`),
+    diff.fields.length ? h("div", { class: "table-scroll" }, h("table", { class: "config-diff" }, h("thead", {}, head), h("tbody", {}, rows))) : "");
+}
+
+function download(name, type, text) {
+  const link = h("a", { href: URL.createObjectURL(new Blob([text], { type })), download: name });
+  document.body.append(link);
+  link.click();
+  link.remove();
+  setTimeout(() => URL.revokeObjectURL(link.href), 10_000);
+}
+
+// The comparison for a paper: the figure (PNG, SVG: Plotly's own export) and the data (the
+// API's answer as JSON; every run's score at the common budget as CSV, one row a seed).
+function exportBar(chart, result) {
+  const image = (format) => () => window.Plotly.downloadImage(chart, { format, filename: "comparison", width: 1000, height: 560 });
+  const csv = () => {
+    const rows = [["group", "run", "seed", "score", "frames", "final_frames", "test_score", "unequal"]];
+    for (const [group, entries] of Object.entries((result.final_scores || {}).runs || {})) {
+      for (const e of entries) rows.push([group, e.run, e.seed, e.score, e.frames, e.final_frames, e.test_score ?? "", e.unequal]);
+    }
+    const quote = (v) => (/[",\n]/.test(String(v)) ? `"${String(v).replace(/"/g, '""')}"` : String(v));
+    download("comparison-scores.csv", "text/csv", rows.map((r) => r.map(quote).join(",")).join("\n") + "\n");
+  };
+  const json = () => download("comparison.json", "application/json", JSON.stringify(result, null, 2));
+  const button = (label, id, onclick, disabled = false) => h("button", { type: "button", id, onclick, disabled }, label);
+  return h("p", { class: "export", id: "compare-export" }, "Export: ",
+    button("figure (PNG)", "export-png", image("png"), !result.curves), " ",
+    button("figure (SVG)", "export-svg", image("svg"), !result.curves), " ",
+    button("scores (CSV)", "export-csv", csv), " ", button("all (JSON)", "export-json", json));
 }
