@@ -17,6 +17,7 @@ from sqlalchemy import (
     String,
     Text,
     UniqueConstraint,
+    false,
 )
 from sqlalchemy.orm import DeclarativeBase, Mapped, mapped_column, relationship
 from sqlalchemy.types import TypeDecorator
@@ -98,6 +99,9 @@ class Run(Base):
     # The run a clone repeats (the same config and seed): the same sample, not another one.
     repeat_of: Mapped[int | None] = mapped_column(
         ForeignKey("runs.id", ondelete="SET NULL", name="fk_runs_repeat_of"))
+    # Out of the runs list's way (it shows archived runs only when asked), never deleted.
+    archived: Mapped[bool] = mapped_column(Boolean, default=False, server_default=false(),
+                                           index=True)
 
     generations: Mapped[list[Generation]] = relationship(
         back_populates="run", cascade="all, delete-orphan", passive_deletes=True)

@@ -51,6 +51,9 @@ class RunUpdate(_Body):
     tags: list[str] | None = Field(None, max_length=TAGS_MAX)
     notes: str | None = Field(None, max_length=10_000)
     group: str | None = Field(None, max_length=NAME_MAX)
+    archived: bool | None = Field(None, description="Archive the run (the runs list then "
+                                  "shows it only when asked) or bring it back; its results "
+                                  "stay.")
 
 
 class RunPublic(BaseModel):
@@ -85,6 +88,8 @@ class RunPublic(BaseModel):
     genome_size: int
     policy_params: int
     pause_requested: bool = False
+    archived: bool = Field(False, description="Out of the runs list's default view; never "
+                           "deleted.")
     repeat_of: int | None = Field(
         None, description="The run this one repeats, the same config and seed (a clone): its "
         "results are that run's again, and compare counts them once.")

@@ -116,6 +116,8 @@ def build_parser() -> argparse.ArgumentParser:
     for key in ("status", "env", "algorithm", "encoding", "group", "tag"):
         listing.add_argument(f"--{key}")
     listing.add_argument("--limit", type=int, default=50)
+    listing.add_argument("--archived", choices=("false", "true", "any"),
+                         help="archived runs: hidden (false, the default), only, or any")
     for action in ("show", "cancel", "pause", "resume", "clone"):
         actions.add_parser(action, help=f"{action} a run").add_argument("id", type=int)
     download = actions.add_parser("download", help="download an elite (for hne replay)")

@@ -52,7 +52,7 @@ def _submit(client, args: argparse.Namespace) -> int:
 def _list(client, args: argparse.Namespace) -> int:
     page = client.runs(status=args.status, env=args.env, algorithm=args.algorithm,
                        encoding=args.encoding, group=args.group, tag=args.tag, q=args.q,
-                       limit=args.limit)
+                       archived=args.archived, limit=args.limit)
     for run in page["items"]:
         best = "-" if run["best_score"] is None else f"{run['best_score']:.1f}"
         print(f"{run['id']:>6} {run['status']:10s} {run['algorithm']}/{run['encoding']:7s}"

@@ -138,9 +138,13 @@ def run_status(session: Session, run_id: int) -> str | None:
 def list_runs(session: Session, *, status: str | None = None, env: str | None = None,
               algorithm: str | None = None, encoding: str | None = None,
               group: str | None = None, tag: str | None = None, q: str | None = None,
-              sort: str = "id", order: str = "desc", limit: int = 50, offset: int = 0
-              ) -> tuple[Sequence[Run], int]:
+              archived: bool | None = False, sort: str = "id", order: str = "desc",
+              limit: int = 50, offset: int = 0) -> tuple[Sequence[Run], int]:
+    """A page of runs; ``archived``: False hides archived runs (the default view), True
+    lists only them, None both."""
     query = select(Run)
+    if archived is not None:
+        query = query.where(Run.archived.is_(archived))
     # Searches by part of the text, in any case: a name, or an env ("frostbite" finds
     # ALE/Frostbite-v5). LIKE's own wildcards in the text are matched as themselves.
     for column, text in ((Run.name, q), (Run.env_id, env)):

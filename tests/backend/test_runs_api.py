@@ -167,6 +167,22 @@ def test_a_deleted_newest_runs_id_is_never_given_to_another_run(database_url):
         assert client.get(f"/api/v1/runs/{newest}").status_code == 404
 
 
+def test_an_archived_run_leaves_the_default_list_and_keeps_everything_else(database_url):
+    with make_client(database_url) as client:
+        kept, archived = (client.post("/api/v1/runs", json={"name": n, "group": "arch"}
+                                      ).json()["id"] for n in ("kept", "archived"))
+        assert client.patch(f"/api/v1/runs/{archived}", json={"archived": True}
+                            ).json()["archived"] is True
+        listed = {view: [r["id"] for r in client.get("/api/v1/runs", params={
+            "group": "arch", **({"archived": view} if view else {})}).json()["items"]]
+            for view in (None, "true", "any")}
+        shown = client.get(f"/api/v1/runs/{archived}").json()
+        bad = client.get("/api/v1/runs", params={"archived": "maybe"})
+    assert listed == {None: [kept], "true": [archived], "any": [archived, kept]}
+    assert shown["archived"] is True and shown["name"] == "archived"
+    assert bad.status_code == 422 and _fields(bad) == ["archived"]
+
+
 def test_run_control_follows_the_state_machine(database_url):
     with make_client(database_url) as client:
         run_id = client.post("/api/v1/runs", json={}).json()["id"]

@@ -152,6 +152,59 @@ def test_live_updates_keep_the_runs_pages_order_size_and_total(browser, system):
     browser.assert_no_console_errors()
 
 
+def test_selected_runs_are_tagged_archived_and_deleted_together(browser, system):
+    """Bulk actions, archive instead of delete, a column chooser and saved views (issue 31)."""
+    group = "bulk-actions"
+    ids = system.create_run(preset="cartpole-quick", group=group, repeats=3,
+                            config=QUICK)["siblings"]
+    for run_id in ids:
+        system.api.post(f"/runs/{run_id}/cancel")
+    page = browser.open(f"#/runs?group={group}")
+    page.wait_for_function("() => document.getElementById('runs-summary')?.textContent"
+                           " === '1–3 of 3 runs'")
+    for run_id in ids[:2]:
+        page.check(f"[aria-label='select run {run_id}']")
+    assert page.inner_text("#bulk-count") == "2 selected"
+    page.once("dialog", lambda dialog: dialog.accept("picked"))
+    page.click("#bulk-tag")
+    page.wait_for_function("() => document.getElementById('bulk-message').textContent"
+                           " === 'tagged “picked”: 2 runs.'")
+    assert [system.api.get(f"/runs/{i}").json()["tags"] for i in ids] == [
+        ["picked"], ["picked"], []]
+    browser.screenshot("bulk-actions")
+    for run_id in ids[:2]:
+        page.check(f"[aria-label='select run {run_id}']")
+    page.click("#bulk-archive")
+    page.wait_for_function("() => document.getElementById('runs-summary').textContent"
+                           " === '1–1 of 1 runs'", timeout=30_000)
+    assert system.api.get(f"/runs/{ids[0]}").json()["archived"] is True
+
+    page = browser.open(f"#/runs?group={group}&archived=true")
+    page.wait_for_function("() => document.getElementById('runs-summary')?.textContent"
+                           " === '1–2 of 2 runs'")
+    assert page.locator("table.runs .badge.archived").count() == 2
+    page.check("#select-page")
+    asked = []
+    page.once("dialog", lambda dialog: (asked.append(dialog.message), dialog.accept()))
+    page.click("#bulk-delete")
+    page.wait_for_function("() => document.getElementById('bulk-message').textContent"
+                           " === 'deleted: 2 runs.'")
+    assert "Delete 2 run(s)" in asked[0] and "Archive keeps them" in asked[0]
+    assert [system.api.get(f"/runs/{i}").status_code for i in ids] == [404, 404, 200]
+
+    page.click("#column-chooser summary")
+    page.uncheck("#column-chooser [data-column='curve']")
+    hidden = page.evaluate("() => getComputedStyle(document.querySelectorAll("
+                           "'table.runs thead th')[12]).display")
+    assert hidden == "none"
+    page.once("dialog", lambda dialog: dialog.accept("archived bulk"))
+    page.click("#save-view")
+    view = page.locator("#saved-views a", has_text="archived bulk")
+    assert view.get_attribute("href") == f"#/runs?group={group}&archived=true"
+    page.check("#column-chooser [data-column='curve']")  # this browser's choice, put back
+    browser.assert_no_console_errors()
+
+
 def test_the_run_page_says_how_far_the_generation_playing_now_is(browser, system):
     # One long Atari chunk (8 Frostbite episodes, 2 at a time): seconds before it is stored.
     run = system.create_run(config={"env": {"id": "ALE/Frostbite-v5", "max_episode_frames": 8000},

@@ -64,13 +64,18 @@ def list_runs(
     tag: str | None = Query(None, max_length=64),
     q: str | None = Query(None, max_length=200, description="Runs whose name contains this "
                           "text, in any case."),
+    archived: Literal["false", "true", "any"] = Query(
+        "false", description="false: runs not archived (the default view); true: only the "
+        "archived; any: both."),
     sort: RunSortKey = "id",
     order: Literal["asc", "desc"] = "desc",
     limit: int = Query(50, ge=1, le=MAX_PAGE),
     offset: int = Query(0, ge=0, le=MAX_ID),
 ) -> RunList:
     items, total = crud.list_runs(session, status=status, env=env, algorithm=algorithm,
-                                  encoding=encoding, group=group, tag=tag, q=q, sort=sort,
+                                  encoding=encoding, group=group, tag=tag, q=q,
+                                  archived={"false": False, "true": True, "any": None}[
+                                      archived], sort=sort,
                                   order=order, limit=limit, offset=offset)
     return RunList(items=[RunPublic.model_validate(r) for r in items], total=total,
                    limit=limit, offset=offset)

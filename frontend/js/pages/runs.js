@@ -4,8 +4,9 @@
 import { api, contract, runListEvents } from "../api.js";
 import { sparklinePath } from "../charts.js";
 import { clear, errorBox, fmtAge, fmtCompression, fmtDuration, fmtFrames, fmtNumber, h, statusBadge } from "../dom.js";
+import { bulkBar, columnChooser, savedViews } from "./runs_tools.js";
 
-const FILTERS = ["q", "status", "env", "algorithm", "encoding", "group", "tag"];
+const FILTERS = ["q", "status", "env", "algorithm", "encoding", "group", "tag", "archived"];
 const PAGE = 100; // rows a page shows unless the URL says (?limit=, at most the API's 500)
 const COLUMNS = [
   ["", null], ["id", "id"], ["name", "name"], ["status", "status"], ["env", "env"],
@@ -54,13 +55,28 @@ export async function runsPage(view, params) {
     ["", ...contract.encodings].map((s) => h("option", { value: s, selected: params.get("encoding") === s }, s || "any")))),
   h("label", {}, "group ", h("input", { name: "group", value: params.get("group") || "", size: 12 })),
   h("label", {}, "tag ", h("input", { name: "tag", value: params.get("tag") || "", size: 10 })),
+  h("label", {}, "archived ", h("select", { name: "archived", id: "archived-filter" },
+    [["", "hidden"], ["true", "only"], ["any", "shown too"]].map(([v, t]) => h("option", { value: v, selected: (params.get("archived") || "") === v }, t)))),
   h("button", { type: "submit" }, "Filter"));
 
-  const compareButton = h("button", { type: "button", disabled: true, id: "compare-selected", onclick: () => {
-    location.hash = `#/compare?runs=${[...selected].join(",")}`;
-  } }, "Compare selected");
+  const bulk = bulkBar(selected, { archivedView: params.get("archived") === "true", done: () => {
+    selected.clear();
+    tbody.querySelectorAll("input[type=checkbox]").forEach((box) => { box.checked = false; });
+    allBox.checked = false;
+    bulk.refresh();
+    reloadSoon();
+  } });
+  const allBox = h("input", { type: "checkbox", id: "select-page", "aria-label": "select every run on this page", onchange: (e) => {
+    for (const [id, tr] of rows) {
+      const box = tr.querySelector("input[type=checkbox]");
+      box.checked = e.target.checked;
+      if (e.target.checked) selected.add(id); else selected.delete(id);
+    }
+    bulk.refresh();
+  } });
   const tbody = h("tbody");
-  const header = h("tr", {}, COLUMNS.map(([label, key]) => {
+  const header = h("tr", {}, COLUMNS.map(([label, key], i) => {
+    if (i === 0) return h("th", {}, allBox);
     if (!key || !contract.sort_keys.includes(key)) return h("th", {}, label);
     const active = key === sort;
     const next = new URLSearchParams(params);
@@ -79,8 +95,10 @@ export async function runsPage(view, params) {
   const pager = h("p", { class: "pager" }, summary);
   view.append(h("section", {},
     h("div", { class: "page-head" }, h("h1", {}, "Runs"),
-      h("div", {}, compareButton, " ", h("a", { class: "button", href: "#/new" }, "New run"))),
-    filterBar, h("table", { class: "runs" }, h("thead", {}, header), tbody), pager));
+      h("div", {}, h("a", { class: "button", href: "#/new" }, "New run"))),
+    filterBar, h("div", { class: "list-tools" }, savedViews(location.hash || "#/runs"),
+      columnChooser(COLUMNS.map(([label]) => label || "select"))),
+    bulk.element, h("table", { class: "runs" }, h("thead", {}, header), tbody), pager));
 
   const query = { sort, order, limit, offset };
   for (const name of FILTERS) if (params.get(name)) query[name] = params.get(name);
@@ -111,14 +129,15 @@ export async function runsPage(view, params) {
     const check = h("input", { type: "checkbox", "aria-label": `select run ${run.id}`, checked: selected.has(run.id),
       onchange: (e) => {
         if (e.target.checked) selected.add(run.id); else selected.delete(run.id);
-        compareButton.disabled = selected.size < 1;
+        bulk.refresh();
       } });
     const spark = h("td", { class: "spark-cell" });
     const tr = h("tr", { dataset: { runId: run.id, status: run.status } },
       h("td", {}, check),
       h("td", {}, h("a", { href: `#/runs/${run.id}` }, run.id)),
       h("td", {}, h("a", { href: `#/runs/${run.id}` }, run.name)),
-      h("td", {}, statusBadge(run.pause_requested && run.status === "running" ? "pausing" : run.status)),
+      h("td", {}, statusBadge(run.pause_requested && run.status === "running" ? "pausing" : run.status),
+        run.archived ? [" ", h("span", { class: "badge archived" }, "archived")] : ""),
       h("td", {}, run.env_id),
       h("td", { title: "policy parameters ÷ genome parameters" },
         `${run.algorithm.toUpperCase()} · ${run.encoding === "hyper" ? `HNE ${fmtCompression(run)}` : "DNE"}`),
@@ -194,10 +213,12 @@ export async function runsPage(view, params) {
 
   const matches = (run) => FILTERS.every((name) => {
     const want = query[name];
+    if (name === "archived" && !want) return !run.archived; // the default view hides them
     if (!want) return true;
     // As the API filters: q and env by part of the text in any case, the others exactly.
     if (name === "q") return run.name.toLowerCase().includes(want.toLowerCase());
     if (name === "env") return run.env_id.toLowerCase().includes(want.toLowerCase());
+    if (name === "archived") return want === "any" || run.archived === (want === "true");
     const have = { status: run.status, algorithm: run.algorithm, encoding: run.encoding,
       group: run.group, tag: null }[name];
     return name === "tag" ? (run.tags || []).includes(want) : have === want;
