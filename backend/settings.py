@@ -46,6 +46,10 @@ class Settings(BaseSettings):
         DEFAULT_MAX_STREAMS, ge=1, validation_alias="HNE_MAX_STREAMS",
         description="Live streams (Server-Sent Events) one API process keeps open at once; "
         "one more is answered 503 with Retry-After, and the dashboard polls instead.")
+    webhook_url: str | None = Field(
+        None, validation_alias="HNE_WEBHOOK_URL",
+        description="When set, a JSON POST here as each run ends (completed, failed or "
+        "cancelled): backend/webhooks.py. Workers and the API need the same value.")
     migrate_on_start: bool = Field(True, validation_alias="HNE_MIGRATE_ON_START")
     eval_lanes: int | None = Field(
         None, ge=1, le=2, validation_alias="HNE_EVAL_LANES",

@@ -83,11 +83,11 @@ class LoggedProcess(subprocess.Popen):
         return self.log.read_text(errors="replace") if self.log.exists() else ""
 
 
-def start_worker(redis_url: str, database_url: str, name: str, *flags: str, log: Path
-                 ) -> LoggedProcess:
+def start_worker(redis_url: str, database_url: str, name: str, *flags: str, log: Path,
+                 **env: str) -> LoggedProcess:
     """``hne worker --name name *flags`` (``--numerics bf16``, say) on this Redis and database,
-    its output appended to ``log``."""
-    env = {**os.environ, "REDIS_URL": redis_url, "DATABASE_URL": database_url}
+    its output appended to ``log``; ``env``: more of its environment (HNE_WEBHOOK_URL, say)."""
+    env = {**os.environ, "REDIS_URL": redis_url, "DATABASE_URL": database_url, **env}
     return LoggedProcess([*HNE, "worker", "--name", name, *flags], log, env=env)
 
 

@@ -22,7 +22,7 @@ from typing import Any
 
 from sqlalchemy.orm import Session, sessionmaker
 
-from backend import crud
+from backend import crud, webhooks
 from backend.exceptions import NotFoundError
 from backend.status import ACTIVE, RunStatus
 from worker import chunk_progress
@@ -151,6 +151,7 @@ def gather(run_id: int, generation: int, phase: str) -> str:
     if not advanced:
         return "duplicate dropped"
     if new_state.done:
+        _announce_end(ctx, run_id)
         return "done"
     try:
         return enqueue_phase(run_id)
@@ -236,6 +237,17 @@ def _fail(ctx: WorkerContext, run_id: int, where: str) -> None:
         if run.status in ACTIVE:
             crud.set_status(session, run_id, RunStatus.FAILED,
                             error=f"{where}:\n{traceback.format_exc()}")
+            webhooks.announce_end(ctx.settings, run)
+
+
+def _announce_end(ctx: WorkerContext, run_id: int) -> None:
+    """The webhook, once the run's last phase is stored (never fails the gather)."""
+    with ctx.sessions() as session:
+        try:
+            run = crud.get_run(session, run_id)
+        except NotFoundError:
+            return
+        webhooks.announce_end(ctx.settings, run)
 
 
 

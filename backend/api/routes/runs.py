@@ -8,7 +8,7 @@ from fastapi import APIRouter, Query, Response, status
 
 from worker.evolution.registry import ALGORITHM_NAMES, ENCODINGS
 
-from ... import crud, queue
+from ... import crud, queue, webhooks
 from ...deps import MAX_ID, ReadAccess, RunId, SessionDep, SettingsDep, WriteAccess
 from ...schemas import (
     RunCheckPublic,
@@ -111,6 +111,7 @@ def delete_run(run_id: RunId, session: SessionDep) -> Response:
 def cancel_run(run_id: RunId, session: SessionDep, settings: SettingsDep) -> RunPublic:
     run = crud.set_status(session, run_id, RunStatus.CANCELLED)
     queue.drop_jobs(settings, run_id)
+    webhooks.announce_end(settings, run)
     return RunPublic.model_validate(run)
 
 
