@@ -231,6 +231,32 @@ def test_the_run_page_says_how_far_the_generation_playing_now_is(browser, system
     browser.assert_no_console_errors()
 
 
+RECORD_NOTIFICATIONS = """(() => {
+  window.__notifications = [];
+  const Real = window.Notification;
+  if (!Real) return;
+  window.Notification = class extends Real {
+    constructor(title, options) { super(title, options); window.__notifications.push([title, options.body]); }
+  };
+})()"""
+
+
+def test_the_run_page_notifies_when_the_run_ends(browser, system):
+    """A browser notification when a watched run ends (issue 31; scripts: the webhook)."""
+    page = browser.page
+    page.context.grant_permissions(["notifications"])
+    page.add_init_script(RECORD_NOTIFICATIONS)
+    run = system.create_run(preset="cartpole-quick", config={**QUICK, "max_generations": 400})
+    browser.open(f"#/runs/{run['id']}")
+    page.click("#notify")
+    page.wait_for_selector("#notify[disabled]")
+    system.api.post(f"/runs/{run['id']}/cancel")
+    page.wait_for_function("() => window.__notifications.length === 1", timeout=30_000)
+    title, body = page.evaluate("() => window.__notifications[0]")
+    assert title == f"Run #{run['id']} cancelled" and body.startswith(run["name"])
+    browser.assert_no_console_errors()
+
+
 def test_a_bad_value_in_the_form_shows_the_fields_error(browser):
     page = browser.open("#/new")
     page.wait_for_selector("[data-field='config.sigma'] input")

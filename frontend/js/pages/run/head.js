@@ -65,6 +65,17 @@ export function headSection(state, onRun) {
     } catch (error) { message.append(errorBox(error)); }
   } }, label);
 
+  const notify = { wanted: false, sent: false };
+  async function askToNotify() {
+    const answer = Notification.permission === "granted" ? "granted" : await Notification.requestPermission();
+    if (answer !== "granted") {
+      message.replaceChildren(errorBox("This browser refused notifications for this page (its site settings can allow them)."));
+      return;
+    }
+    notify.wanted = true;
+    draw();
+  }
+
   function draw() {
     const current = state.run;
     const id = state.runId;
@@ -78,7 +89,17 @@ export function headSection(state, onRun) {
       h("button", { type: "button", id: "edit", onclick: () => openEdit() }, "Edit"),
       h("button", { type: "button", id: "delete", onclick: () => remove() }, "Delete"),
       h("a", { class: "button", href: `#/new?from=${id}` }, "Edit as new"),
-      h("a", { class: "button", href: urls.csv(id), download: `run-${id}-generations.csv` }, "CSV"));
+      h("a", { class: "button", href: urls.csv(id), download: `run-${id}-generations.csv` }, "CSV"),
+      contract.active.includes(current.status) && "Notification" in window
+        ? h("button", { type: "button", id: "notify", disabled: notify.wanted, onclick: askToNotify },
+          notify.wanted ? "Will notify" : "Notify me when it ends") : "");
+    if (notify.wanted && !notify.sent && contract.finished.includes(current.status)) {
+      notify.sent = true;
+      // A browser notification, while this page is open (scripts: HNE_WEBHOOK_URL).
+      new Notification(`Run #${id} ${current.status}`, {
+        body: `${current.name}: best ${fmtNumber(current.best_score)}, latest ${fmtNumber(current.last_score)}`
+          + (current.test_score !== null ? `, test ${fmtNumber(current.test_score)}` : ""), tag: `hne-run-${id}` });
+    }
     title.textContent = `${current.name} `;
     tagsBox.replaceChildren(...current.tags.map((t) =>
       h("a", { class: "chip", href: `#/runs?tag=${encodeURIComponent(t)}` }, t)));
