@@ -56,7 +56,7 @@ class Run(Base):
     __tablename__ = "runs"
     # A run's id never names another run, even after it is deleted: SQLite would otherwise
     # hand the largest id out again (migration 0012); Postgres's sequence never does.
-    __table_args__ = {"sqlite_autoincrement": True}
+    __table_args__: ClassVar[dict] = {"sqlite_autoincrement": True}
 
     id: Mapped[int] = mapped_column(Integer, primary_key=True)
     name: Mapped[str] = mapped_column(String(200))

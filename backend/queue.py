@@ -7,6 +7,7 @@ workers' reconciler enqueues it as soon as one runs, so the API never fails on i
 from __future__ import annotations
 
 import importlib
+import json
 import logging
 from collections.abc import Callable
 from typing import Any
@@ -33,6 +34,16 @@ def alive_key(worker_name: str) -> str:
     """Set by each worker incarnation's heartbeat thread with a short TTL: gone soon after a
     kill, and never renewed by a restarted process (it is another incarnation, another name)."""
     return f"{JOB_PREFIX}:alive:{worker_name}"
+
+
+METRICS_KEEP = 360  # a worker's system samples kept: an hour at one each 10 s
+METRICS_TTL_S = 2 * 3600  # a dead worker's samples go after this
+METRICS_SHOWN = 90  # the samples GET /queue gives per worker (the last 15 minutes)
+
+
+def metrics_key(worker_name: str) -> str:
+    """A capped list of the worker's system samples, JSON each (worker/system_metrics.py)."""
+    return f"{JOB_PREFIX}:metrics:{worker_name}"
 
 
 def taken_key(job_id: str) -> str:
@@ -240,6 +251,8 @@ def status(settings: Settings) -> dict:
                 "run_id": job_run_id(job.id) if job else None,
                 "last_heartbeat": beat or rq_beat,
                 "alive": beat is not None,
+                "metrics": [json.loads(m) for m in connection.lrange(
+                    metrics_key(worker.name), -METRICS_SHOWN, -1)],
             })
         failed_ids = [job_id for q in queues.values()
                       for job_id in FailedJobRegistry(queue=q).get_job_ids()]

@@ -84,7 +84,7 @@ def main() -> None:
             engine = create_engine(url)
             with Session(engine) as session:
                 even_s, even = _median(lambda: _even(session, size))  # noqa: B023
-                bucket_s, page = _median(lambda: [g["index"] for g in list_generations(  # noqa: B023
+                bucket_s, page = _median(lambda: [g["index"] for g in list_generations(
                     session, 1, fields=FIELDS, max_points=POINTS)[0]])
             engine.dispose()
             rows.append([f"{size:,}", "even (every k-th)", len(even), f"{even_s * 1e3:,.0f}",

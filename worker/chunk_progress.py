@@ -18,6 +18,7 @@ from redis import Redis
 from redis.exceptions import RedisError
 
 from backend.queue import PROGRESS_TTL_S, progress_key
+from worker import system_metrics
 from worker.evolution.evaluation import EvaluationProgress
 
 REPORT_EVERY_S = 1.0
@@ -33,9 +34,12 @@ def reporter(connection: Redis, run_id: int, generation: int, phase: str, chunk:
              ) -> Callable[[EvaluationProgress], None]:
     """An ``on_progress`` for one chunk's evaluation; it writes at most once a second."""
     last = 0.0
+    played = 0
 
     def report(progress: EvaluationProgress) -> None:
-        nonlocal last
+        nonlocal last, played
+        system_metrics.count_frames(progress.frames - played)  # the Workers page's frames/s
+        played = progress.frames
         now = time.time()
         if now - last < REPORT_EVERY_S:
             return

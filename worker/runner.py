@@ -31,6 +31,7 @@ from rq import SimpleWorker, worker_registration
 
 from backend.queue import alive_key, queue_name
 from backend.settings import Settings
+from worker import system_metrics
 
 WORKER_TTL_S = 15
 ALIVE_TTL_S = 6
@@ -113,6 +114,7 @@ class HNEWorker(SimpleWorker):
     def _beat(self) -> None:
         parent = os.environ.get(PARENT_ENV)
         failing = False
+        sampler = system_metrics.Sampler(self.connection, self.name)
         while True:
             if parent is not None and os.getppid() != int(parent):
                 # The supervisor (`hne up`) is gone: leave now. Work in flight is lost, and
@@ -120,6 +122,7 @@ class HNEWorker(SimpleWorker):
                 os._exit(0)
             try:
                 self.beat_once()
+                sampler.maybe_sample()
                 if failing:
                     log.warning("heartbeat restored")
                 failing = False

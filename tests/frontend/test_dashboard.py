@@ -236,7 +236,10 @@ RECORD_NOTIFICATIONS = """(() => {
   const Real = window.Notification;
   if (!Real) return;
   window.Notification = class extends Real {
-    constructor(title, options) { super(title, options); window.__notifications.push([title, options.body]); }
+    constructor(title, options) {
+      super(title, options);
+      window.__notifications.push([title, options.body]);
+    }
   };
 })()"""
 
@@ -680,11 +683,18 @@ def test_every_page_fits_a_390_px_phone_without_scrolling_sideways(browser, fini
 
 def test_the_workers_page_shows_the_worker_and_the_queue(browser, system):
     page = browser.open("#/workers")
-    page.wait_for_selector("table.workers tbody td")
-    assert "yes" in page.inner_text("table.workers")
+    # A worker row saying it is alive (the page refreshes; a worker registers at its start).
+    page.wait_for_function("() => [...document.querySelectorAll('table.workers tbody tr')]"
+                           ".some(r => r.children[7]?.textContent === 'yes')", timeout=60_000)
     assert "hne" in page.inner_text("table.workers")  # the queue it reads
     assert page.locator("table.queues tbody tr").count() == 2  # portable runs' and bf16 runs'
     assert "hne-bf16" in page.inner_text("table.queues")
+    # System metrics over time, a sample each 10 s from the worker's heartbeat thread.
+    page.wait_for_function("() => /^\\d+% /.test(document.querySelector("
+                           "\"table.workers td[data-metric='cpu_percent']\")?.textContent)",
+                           timeout=30_000)
+    memory = page.inner_text("table.workers td[data-metric='rss_mb']").strip()
+    assert memory.endswith("MB") and float(memory.split()[0].replace(",", "")) > 50
     browser.screenshot("workers")
     browser.assert_no_console_errors()
 

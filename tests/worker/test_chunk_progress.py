@@ -6,7 +6,6 @@ import json
 import time
 
 import pytest
-
 from fastapi.testclient import TestClient
 from redis import Redis
 

@@ -26,7 +26,7 @@ def listener():
     received: list[dict] = []
 
     class Hook(BaseHTTPRequestHandler):
-        def do_POST(self):  # noqa: N802 - http.server's name
+        def do_POST(self):
             length = int(self.headers.get("Content-Length", 0))
             received.append(json.loads(self.rfile.read(length)))
             self.send_response(204)

@@ -1,8 +1,26 @@
 // Workers: who is working on what, queue lengths, and failed jobs with their tracebacks.
 import { api } from "../api.js";
-import { clear, errorBox, fmtAge, h } from "../dom.js";
+import { sparklinePath } from "../charts.js";
+import { clear, errorBox, fmtAge, fmtNumber, h } from "../dom.js";
 
 const REFRESH_MS = 2000;
+// A worker's system samples (GET /queue: its last 15 minutes), each as its latest value and a
+// sparkline: CPU (100% = one core), resident memory, and the frames its chunks played.
+const METRICS = [["cpu_percent", "CPU", (v) => `${fmtNumber(v, 0)}%`], ["rss_mb", "memory", (v) => `${fmtNumber(v, 0)} MB`],
+  ["frames_per_s", "frames/s", (v) => fmtNumber(v, 0)]];
+
+function metricCell(samples, key, format) {
+  if (!samples.length) return h("td", { class: "muted" }, "–");
+  const values = samples.map((m) => m[key]);
+  const svg = document.createElementNS("http://www.w3.org/2000/svg", "svg");
+  svg.setAttribute("viewBox", "0 -1 60 16");
+  svg.setAttribute("class", "spark");
+  const line = document.createElementNS("http://www.w3.org/2000/svg", "path");
+  line.setAttribute("d", sparklinePath(values, 60, 14));
+  svg.append(line);
+  return h("td", { class: "num metric", dataset: { metric: key }, title: `the last ${samples.length} samples, one each 10 s` },
+    format(values[values.length - 1]), " ", svg);
+}
 
 export async function workersPage(view) {
   const body = h("div", { id: "queue" });
@@ -25,13 +43,14 @@ export async function workersPage(view) {
     body.append(
       h("h2", {}, `Workers (${status.workers.length})`),
       h("table", { class: "workers" },
-        h("thead", {}, h("tr", {}, ["name", "host", "pid", "queue", "state", "current job", "last heartbeat", "alive"].map((t) => h("th", {}, t)))),
+        h("thead", {}, h("tr", {}, ["name", "host", "pid", "queue", "state", "current job", "last heartbeat", "alive", ...METRICS.map(([, label]) => label)].map((t) => h("th", {}, t)))),
         h("tbody", {}, status.workers.length ? status.workers.map((w) => h("tr", {},
           h("td", {}, w.name), h("td", {}, w.hostname), h("td", { class: "num" }, w.pid),
           h("td", {}, (w.queues || []).join(", ") || "–"), h("td", {}, w.state),
           h("td", {}, w.current_job ? (w.run_id ? h("a", { href: `#/runs/${w.run_id}` }, w.current_job) : w.current_job) : "–"), h("td", { title: w.last_heartbeat || "" }, w.last_heartbeat ? `${fmtAge(w.last_heartbeat)} ago` : "–"),
-          h("td", {}, w.alive ? "yes" : "no")))
-          : h("tr", {}, h("td", { colspan: 8, class: "muted" }, "No worker is registered: start one with `hne worker`."))),
+          h("td", {}, w.alive ? "yes" : "no"),
+          METRICS.map(([key, , format]) => metricCell(w.metrics || [], key, format))))
+          : h("tr", {}, h("td", { colspan: 8 + METRICS.length, class: "muted" }, "No worker is registered: start one with `hne worker`."))),
       ),
       h("h2", {}, `Active runs (${(status.runs || []).length})`),
       h("table", { class: "active-runs" },
