@@ -46,6 +46,29 @@ def metrics_key(worker_name: str) -> str:
     return f"{JOB_PREFIX}:metrics:{worker_name}"
 
 
+RUN_LOG_KEEP = 2000  # a run's newest log lines kept (worker/run_log.py)
+RUN_LOG_TTL_S = 7 * 24 * 3600
+
+
+def run_log_key(run_id: int) -> str:
+    """A capped list of the run's log lines, JSON each (worker/run_log.py)."""
+    return f"{JOB_PREFIX}:log:{run_id}"
+
+
+def run_log(settings: Settings, run_id: int, limit: int) -> list[dict[str, Any]]:
+    """The run's newest ``limit`` log lines, oldest first; none without a reachable Redis."""
+    if not settings.redis_url:
+        return []
+    from redis.exceptions import RedisError
+
+    try:
+        lines = _queue(settings).connection.lrange(run_log_key(run_id), -limit, -1)
+    except RedisError as exc:
+        log.warning("could not read the log of run %s: %s", run_id, exc)
+        return []
+    return [json.loads(line) for line in lines]
+
+
 def taken_key(job_id: str) -> str:
     """When a reconciler first saw a job taken off the queue but not yet started."""
     return f"{JOB_PREFIX}:taken:{job_id}"

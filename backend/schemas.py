@@ -192,6 +192,15 @@ class RunProgressPublic(BaseModel):
         "the latest generations (in generation 0, of this phase); null while unknown.")
 
 
+class RunLogLine(BaseModel):
+    """One line of a run's log (worker/run_log.py)."""
+
+    at: float = Field(description="When, in seconds since the epoch (the worker's clock).")
+    worker: str
+    level: Literal["info", "warning", "error"]
+    text: str
+
+
 class RunCreated(RunPublic):
     siblings: list[int] = Field(description="Ids of all runs created by this request.")
     estimate: CostEstimate = Field(description="Expected episodes, frames and wall time per "

@@ -23,6 +23,7 @@ from backend.queue import (
     taken_key,
 )
 from backend.status import ACTIVE
+from worker import run_log
 from worker.context import WorkerContext, context
 from worker.evolution.config import RunConfig
 from worker.evolution.registry import build_algorithm
@@ -181,7 +182,11 @@ def reconcile() -> list[str]:
             if new:
                 actions.append(f"run {run_id}: start enqueued")
         else:
-            actions.append(f"run {run_id}: {enqueue_phase(run_id)}")
+            outcome = enqueue_phase(run_id)
+            actions.append(f"run {run_id}: {outcome}")
+            if outcome.startswith("enqueued"):  # work was missing: the run's log says so
+                run_log.note(ctx.connection, run_id, ctx.name, f"reconciler: {outcome}",
+                             level="warning")
     with ctx.sessions() as session:
         waiting = crud.queued_replays(session, older_than_s=REPLAY_GRACE_S)
     for replay_id, numerics in waiting:

@@ -25,7 +25,7 @@ from sqlalchemy.orm import Session, sessionmaker
 from backend import crud, webhooks
 from backend.exceptions import NotFoundError
 from backend.status import ACTIVE, RunStatus
-from worker import chunk_progress
+from worker import chunk_progress, run_log
 from worker.context import (
     EVALUATION_FIELDS,
     PHASES_KEPT,
@@ -95,6 +95,8 @@ def start_run(run_id: int) -> str:
     else:
         with ctx.sessions() as session:
             crud.init_state(session, run_id, stored)
+    run_log.note(ctx.connection, run_id, ctx.name, "started" if stored is None
+                 else "resumed from its stored state")
     return enqueue_phase(run_id)
 
 
@@ -127,6 +129,11 @@ def evaluate_chunk(run_id: int, generation: int, phase: str, chunk: int) -> str:
                                   wall_s=result.wall_s, decode_s=result.decode_s,
                                   worker=ctx.name)
     chunk_progress.clear(ctx.connection, run_id, generation, phase, chunk)
+    run_log.note(ctx.connection, run_id, ctx.name,
+                 f"generation {generation} {phase}: chunk {chunk + 1} of {len(parts)} "
+                 + (f"stored, {sum(len(r) for r in result.returns)} episodes, "
+                    f"{result.frames:,} frames in {result.wall_s:.1f} s" if stored
+                    else "played again and dropped (stored already)"))
     return "stored" if stored else "duplicate dropped"
 
 
@@ -146,10 +153,11 @@ def gather(run_id: int, generation: int, phase: str) -> str:
         EvaluationResult(returns=c.returns, frames=c.frames, steps=c.steps, wall_s=c.wall_s,
                          decode_s=c.decode_s, lengths=c.lengths)
         for c in (chunks[k] for k in range(n_chunks))])
-    new_state, _, advanced = tell_and_store(ctx.sessions, ctx.evaluator(config), run_id,
-                                            algorithm, state, task, result)
+    new_state, report, advanced = tell_and_store(ctx.sessions, ctx.evaluator(config), run_id,
+                                                 algorithm, state, task, result)
     if not advanced:
         return "duplicate dropped"
+    run_log.note(ctx.connection, run_id, ctx.name, _told(generation, phase, report))
     if new_state.done:
         _announce_end(ctx, run_id)
         return "done"
@@ -237,7 +245,18 @@ def _fail(ctx: WorkerContext, run_id: int, where: str) -> None:
         if run.status in ACTIVE:
             crud.set_status(session, run_id, RunStatus.FAILED,
                             error=f"{where}:\n{traceback.format_exc()}")
+            run_log.note(ctx.connection, run_id, ctx.name, f"failed in {where}: "
+                         f"{traceback.format_exc().strip().splitlines()[-1]}", level="error")
             webhooks.announce_end(ctx.settings, run)
+
+
+def _told(generation: int, phase: str, report: GenerationReport | TestReport | None) -> str:
+    if isinstance(report, GenerationReport):
+        return (f"generation {generation} stored: elite validation mean "
+                f"{report.elite_validation_mean:.4g}, {report.frames_total:,} frames so far")
+    if isinstance(report, TestReport):
+        return f"final test stored: mean {report.test_mean:.4g}"
+    return f"generation {generation} {phase} told"
 
 
 def _announce_end(ctx: WorkerContext, run_id: int) -> None:

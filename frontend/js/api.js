@@ -73,6 +73,7 @@ export const api = {
   listRuns: (params) => get("/runs", params),
   getRun: (id) => get(`/runs/${id}`),
   runProgress: (id) => get(`/runs/${id}/progress`),
+  runLog: (id, limit) => get(`/runs/${id}/log`, { limit }),
   createRun: (body) => post("/runs", body),
   checkRun: (body) => post("/runs-check", body),
   cancelRun: (id) => post(`/runs/${id}/cancel`),

@@ -59,6 +59,10 @@ def test_a_run_submitted_through_the_form_gains_points_live(browser, system):
                            "'#histogram-generation option').length >= 2", timeout=120_000)
     assert page.evaluate("() => document.getElementById('weights-over-time').data[2].x.length"
                          ) >= 2
+    # The run's log grows with it: the worker's lines, one per chunk and phase.
+    page.wait_for_function("() => [...document.querySelectorAll('#run-log-lines li')]"
+                           ".some(li => li.textContent.includes('stored: elite validation'))",
+                           timeout=30_000)
     # The histogram's generation follows the live run (it stayed at generation 0).
     assert page.evaluate("() => { const s = document.getElementById('histogram-generation');"
                          " return s.value === s.options[s.options.length - 1].value; }")

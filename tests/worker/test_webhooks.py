@@ -1,5 +1,6 @@
 """HNE_WEBHOOK_URL: one JSON POST as each run ends, from the process that ended it (a real
-worker for a completed run, the API for a cancelled one), to a real HTTP listener."""
+worker for a completed run, the API for a cancelled one), to a real HTTP listener; and the
+run's log those workers write."""
 
 from __future__ import annotations
 
@@ -58,6 +59,8 @@ def test_a_run_that_completes_or_is_cancelled_is_announced_once(tmp_path, listen
                 client.post(f"/api/v1/runs/{stopped}/cancel")
                 wait_for(lambda: any(r["run"]["id"] == stopped for r in received), timeout=30)
                 stored = client.get(f"/api/v1/runs/{done}").json()
+                # The run's log says what the worker did, a line each (worker/run_log.py).
+                lines = client.get(f"/api/v1/runs/{done}/log").json()
             finally:
                 stop(worker)
     by_run = {r["run"]["id"]: r for r in received}
@@ -66,6 +69,12 @@ def test_a_run_that_completes_or_is_cancelled_is_announced_once(tmp_path, listen
     assert by_run[done]["run"]["test_score"] == stored["test_score"] is not None
     assert by_run[done]["path"] == f"/api/v1/runs/{done}"
     assert by_run[stopped]["status"] == "cancelled"
+    texts = [line["text"] for line in lines]
+    assert texts[0] == "started"
+    assert {line["worker"].split("-")[0] for line in lines} == {"w1"}  # its incarnation's name
+    assert any(t.startswith("generation 0 evaluate: chunk 1 of") for t in texts)
+    assert any(t.startswith("generation 1 stored: elite validation mean") for t in texts)
+    assert texts[-1].startswith("final test stored: mean")
 
 
 def test_a_hook_that_is_down_costs_a_warning_not_the_run(caplog):

@@ -15,6 +15,7 @@ from ...schemas import (
     RunCreate,
     RunCreated,
     RunList,
+    RunLogLine,
     RunProgressPublic,
     RunPublic,
     RunSortKey,
@@ -84,6 +85,17 @@ def list_runs(
 @router.get("/{run_id}", response_model=RunPublic, dependencies=[ReadAccess])
 def get_run(run_id: RunId, session: SessionDep) -> RunPublic:
     return RunPublic.model_validate(crud.get_run(session, run_id))
+
+
+@router.get("/{run_id}/log", response_model=list[RunLogLine], dependencies=[ReadAccess])
+def run_log(run_id: RunId, session: SessionDep, settings: SettingsDep,
+            limit: int = Query(200, ge=1, le=queue.RUN_LOG_KEEP,
+                               description="The newest lines to give (oldest first).")
+            ) -> list[RunLogLine]:
+    """What the workers did with the run, a line each (kept in Redis: recent, a courtesy; the
+    database holds the results)."""
+    crud.get_run(session, run_id)
+    return [RunLogLine.model_validate(line) for line in queue.run_log(settings, run_id, limit)]
 
 
 @router.get("/{run_id}/progress", response_model=RunProgressPublic, dependencies=[ReadAccess])

@@ -8,6 +8,7 @@ import { h } from "../dom.js";
 import { chartsSection } from "./run/charts.js";
 import { elitesSection } from "./run/elites.js";
 import { headSection } from "./run/head.js";
+import { logSection } from "./run/log.js";
 import { probeSection } from "./run/probe.js";
 import { weightsSection } from "./run/weights.js";
 
@@ -38,8 +39,9 @@ export async function runPage(view, runId) {
   const charts = chartsSection(state, page);
   const weights = weightsSection(state);
   const elites = elitesSection(state);
+  const runLog = logSection(state);
   view.append(head.element, probe.element, charts.element, weights.element, elites.element,
-    configSection(run));
+    runLog.element, configSection(run));
   function setRun(changed) {
     state.run = changed;
     head.draw();
@@ -76,13 +78,13 @@ export async function runPage(view, runId) {
   const close = contract.finished.includes(run.status) ? () => {} : runEvents(runId, last, {
     generation: (g) => { pending.push(g); frame ??= requestAnimationFrame(flush); refreshRun(); },
     status: () => refreshRun(),
-    end: () => { refreshRun(); elites.load(); },
+    end: () => { refreshRun(); elites.load(); setTimeout(runLog.load, RUN_REFRESH_MS * 2); },
   });
 
-  await Promise.all([elites.load(), weights.load()]);
+  await Promise.all([elites.load(), weights.load(), runLog.load()]);
   head.checkStall();
   return () => {
-    close(); head.close(); clearTimeout(refreshTimer); clearTimeout(resultsTimer);
+    close(); head.close(); runLog.close(); clearTimeout(refreshTimer); clearTimeout(resultsTimer);
     if (frame) cancelAnimationFrame(frame);
   };
 }
