@@ -169,13 +169,13 @@ def test_selected_runs_are_tagged_archived_and_deleted_together(browser, system)
     for run_id in ids[:2]:
         page.check(f"[aria-label='select run {run_id}']")
     assert page.inner_text("#bulk-count") == "2 selected"
+    browser.screenshot("bulk-actions")
     page.once("dialog", lambda dialog: dialog.accept("picked"))
     page.click("#bulk-tag")
     page.wait_for_function("() => document.getElementById('bulk-message').textContent"
                            " === 'tagged “picked”: 2 runs.'")
     assert [system.api.get(f"/runs/{i}").json()["tags"] for i in ids] == [
         ["picked"], ["picked"], []]
-    browser.screenshot("bulk-actions")
     for run_id in ids[:2]:
         page.check(f"[aria-label='select run {run_id}']")
     page.click("#bulk-archive")
