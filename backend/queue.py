@@ -36,39 +36,6 @@ def alive_key(worker_name: str) -> str:
     return f"{JOB_PREFIX}:alive:{worker_name}"
 
 
-METRICS_KEEP = 360  # a worker's system samples kept: an hour at one each 10 s
-METRICS_TTL_S = 2 * 3600  # a dead worker's samples go after this
-METRICS_SHOWN = 90  # the samples GET /queue gives per worker (the last 15 minutes)
-
-
-def metrics_key(worker_name: str) -> str:
-    """A capped list of the worker's system samples, JSON each (worker/system_metrics.py)."""
-    return f"{JOB_PREFIX}:metrics:{worker_name}"
-
-
-RUN_LOG_KEEP = 2000  # a run's newest log lines kept (worker/run_log.py)
-RUN_LOG_TTL_S = 7 * 24 * 3600
-
-
-def run_log_key(run_id: int) -> str:
-    """A capped list of the run's log lines, JSON each (worker/run_log.py)."""
-    return f"{JOB_PREFIX}:log:{run_id}"
-
-
-def run_log(settings: Settings, run_id: int, limit: int) -> list[dict[str, Any]]:
-    """The run's newest ``limit`` log lines, oldest first; none without a reachable Redis."""
-    if not settings.redis_url:
-        return []
-    from redis.exceptions import RedisError
-
-    try:
-        lines = _queue(settings).connection.lrange(run_log_key(run_id), -limit, -1)
-    except RedisError as exc:
-        log.warning("could not read the log of run %s: %s", run_id, exc)
-        return []
-    return [json.loads(line) for line in lines]
-
-
 def taken_key(job_id: str) -> str:
     """When a reconciler first saw a job taken off the queue but not yet started."""
     return f"{JOB_PREFIX}:taken:{job_id}"
@@ -90,7 +57,6 @@ def chunks_playing(settings: Settings, run_id: int) -> list[dict[str, Any]]:
     queue, or when Redis does not answer: progress is a courtesy, the database the truth)."""
     if not settings.redis_url:
         return []
-    import json
     import time
 
     from redis.exceptions import RedisError
@@ -118,6 +84,11 @@ def _queue(settings: Settings, name: str = QUEUE_NAME):
     from rq import Queue
 
     return Queue(name, connection=Redis.from_url(settings.redis_url))
+
+
+def connection(settings: Settings):
+    """The queue's Redis connection (``settings.redis_url`` must be set)."""
+    return _queue(settings).connection
 
 
 def _enqueue(settings: Settings, task: str, args: tuple, job_id: str, numerics: str | None,
@@ -259,6 +230,8 @@ def status(settings: Settings) -> dict:
     from rq.job import Job
     from rq.registry import DeferredJobRegistry, FailedJobRegistry, StartedJobRegistry
 
+    from . import telemetry  # it reads this module's prefix and connections
+
     try:
         queues = {name: _queue(settings, name) for name in QUEUE_NAMES}
         connection = queues[QUEUE_NAME].connection
@@ -274,8 +247,7 @@ def status(settings: Settings) -> dict:
                 "run_id": job_run_id(job.id) if job else None,
                 "last_heartbeat": beat or rq_beat,
                 "alive": beat is not None,
-                "metrics": [json.loads(m) for m in connection.lrange(
-                    metrics_key(worker.name), -METRICS_SHOWN, -1)],
+                "metrics": telemetry.worker_metrics(connection, worker.name),
             })
         failed_ids = [job_id for q in queues.values()
                       for job_id in FailedJobRegistry(queue=q).get_job_ids()]

@@ -31,7 +31,7 @@ def test_a_module_over_300_lines_says_why_in_its_docstring():
 # one module); these literals would be such a contract written twice. Job names: the API's
 # (backend/queue.py) and the worker's own (worker/reconciling.py), each defined once there.
 WRITTEN_ONCE = {"2**31 - 1": ["backend/schemas.py"],
-                "7 * 24 * 3600": ["worker/reconciling.py"],
+                "7 * 24 * 3600": ["backend/telemetry.py"],
                 '"worker.tasks.': ["backend/queue.py", "worker/reconciling.py"]}
 
 

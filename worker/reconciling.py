@@ -23,6 +23,7 @@ from backend.queue import (
     taken_key,
 )
 from backend.status import ACTIVE
+from backend.telemetry import SHOWN_FOR_S
 from worker import run_log
 from worker.context import WorkerContext, context
 from worker.evolution.config import RunConfig
@@ -32,7 +33,7 @@ CHUNK_TASK = "worker.tasks.evaluate_chunk"
 GATHER_TASK = "worker.tasks.gather"
 JOB_TIMEOUT_S = 24 * 3600  # Atari chunks can take long; lost ones are found by heartbeats
 RESULT_TTL_S = 600
-FAILURE_TTL_S = 7 * 24 * 3600  # a failed job's traceback stays on the queue page a week
+FAILURE_TTL_S = SHOWN_FOR_S  # a failed job's traceback stays on the queue page a week
 WAITING = {JobStatus.DEFERRED, JobStatus.SCHEDULED}  # released by RQ, not taken by a worker
 REPLAY_GRACE_S = 5  # a replay queued this long without a live job was lost with Redis
 # A worker takes a job by moving it from the queue to RQ's intermediate list, then marks it

@@ -1,7 +1,8 @@
 """A run's log for the run page: what the workers did with it, a line each (started on which
 worker, each chunk stored with its episodes, frames and seconds, each phase told, a failure,
-the reconciler's re-enqueues). Kept in a capped Redis list (``backend.queue.run_log_key``; the
-newest ``RUN_LOG_KEEP`` lines, a week) and read by ``GET /runs/{id}/log``.
+the reconciler's re-enqueues). Kept in a capped Redis list
+(``backend.telemetry.run_log_key``; the newest ``RUN_LOG_KEEP`` lines, a week) and read by
+``GET /runs/{id}/log``.
 
 A courtesy like the chunks' progress: a line that cannot be written is dropped, a flushed Redis
 loses the log, and nothing reads it back to decide anything; the database holds the results.
@@ -16,7 +17,7 @@ import time
 from redis import Redis
 from redis.exceptions import RedisError
 
-from backend.queue import RUN_LOG_KEEP, RUN_LOG_TTL_S, run_log_key
+from backend.telemetry import RUN_LOG_KEEP, RUN_LOG_TTL_S, run_log_key
 
 log = logging.getLogger("hne.run_log")
 

@@ -1,7 +1,7 @@
 """A worker's system metrics over time, for the Workers page: its process's CPU use, resident
 memory and the frames its chunks played, sampled every ``SAMPLE_EVERY_S`` by the heartbeat
-thread into a capped Redis list (``backend.queue.metrics_key``; the last hour). A display
-only: losing it (a flushed Redis) loses nothing, and no decision reads it.
+thread into a capped Redis list (``backend.telemetry.metrics_key``; the last hour). A
+display only: losing it (a flushed Redis) loses nothing, and no decision reads it.
 
 CPU is the process's CPU seconds per wall second (100% = one core busy), from
 ``time.process_time``; memory is the resident set from ``/proc/self/statm`` (Linux), else the
@@ -19,7 +19,7 @@ import time
 
 from redis import Redis
 
-from backend.queue import METRICS_KEEP, METRICS_TTL_S, metrics_key
+from backend.telemetry import METRICS_KEEP, METRICS_TTL_S, metrics_key
 
 SAMPLE_EVERY_S = 10.0
 

@@ -7,7 +7,7 @@ import time
 
 from redis import Redis
 
-from backend.queue import METRICS_KEEP, metrics_key
+from backend.telemetry import METRICS_KEEP, metrics_key
 from harness.processes import redis_server
 from worker import system_metrics
 

@@ -8,7 +8,7 @@ from fastapi import APIRouter, Query, Response, status
 
 from worker.evolution.registry import ALGORITHM_NAMES, ENCODINGS
 
-from ... import crud, queue, webhooks
+from ... import crud, queue, telemetry, webhooks
 from ...deps import MAX_ID, ReadAccess, RunId, SessionDep, SettingsDep, WriteAccess
 from ...schemas import (
     RunCheckPublic,
@@ -89,13 +89,14 @@ def get_run(run_id: RunId, session: SessionDep) -> RunPublic:
 
 @router.get("/{run_id}/log", response_model=list[RunLogLine], dependencies=[ReadAccess])
 def run_log(run_id: RunId, session: SessionDep, settings: SettingsDep,
-            limit: int = Query(200, ge=1, le=queue.RUN_LOG_KEEP,
+            limit: int = Query(200, ge=1, le=telemetry.RUN_LOG_KEEP,
                                description="The newest lines to give (oldest first).")
             ) -> list[RunLogLine]:
     """What the workers did with the run, a line each (kept in Redis: recent, a courtesy; the
     database holds the results)."""
     crud.get_run(session, run_id)
-    return [RunLogLine.model_validate(line) for line in queue.run_log(settings, run_id, limit)]
+    return [RunLogLine.model_validate(line)
+            for line in telemetry.run_log(settings, run_id, limit)]
 
 
 @router.get("/{run_id}/progress", response_model=RunProgressPublic, dependencies=[ReadAccess])
