@@ -366,6 +366,9 @@ class ContractsPublic(BaseModel):
     replay_statuses: list[str] = Field(description="Every replay status.")
     replay_finished: list[str] = Field(description="Statuses a replay never leaves.")
     sort_keys: list[str] = Field(description="What GET /runs sorts by (its sort parameter).")
+    sort_fields: dict[str, str] = Field(description="For each sort key, the run field (of "
+                                        "RunPublic) it orders by: what a live list compares "
+                                        "to know a row may have moved.")
     curve_fields: list[str] = Field(description="The generation fields the run stream sends.")
     generation_fields: list[str] = Field(description="Every generation field (its fields "
                                          "parameter).")

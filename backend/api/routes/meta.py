@@ -89,6 +89,7 @@ def contracts() -> ContractsPublic:
         replay_statuses=list(ReplayStatus),
         replay_finished=[s for s in ReplayStatus if s in REPLAY_FINISHED],
         sort_keys=list(get_args(RunSortKey)), curve_fields=list(CURVE_FIELDS),
+        sort_fields={key: column.key for key, column in crud.SORTABLE.items()},
         generation_fields=list(GENERATION_FIELDS),
         algorithms=[AlgorithmPublic(name=s.name, title=s.title, label=s.label,
                                     description=s.description, section=s.section,

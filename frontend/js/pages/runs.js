@@ -155,9 +155,6 @@ export async function runsPage(view, params) {
     return tr;
   }
 
-  // The run field each sort key orders by: an update that moves it may move the row.
-  const SORT_FIELD = { id: "id", name: "name", status: "status", env: "env_id", best_score: "best_score",
-    frames_total: "frames_total", created_at: "created_at" };
   const shown = new Map(); // run id -> the run its row shows
   function show(run) {
     const tr = rowOf(run);
@@ -180,7 +177,7 @@ export async function runsPage(view, params) {
   }
   function put(run) {
     const before = shown.get(run.id);
-    const field = SORT_FIELD[sort] || "id";
+    const field = contract.sort_fields[sort] || "id"; // an update that moves it may move the row
     if (before && matches(run) && before[field] === run[field]) {
       const old = rows.get(run.id);
       old.replaceWith(show(run));
