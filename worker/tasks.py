@@ -22,7 +22,7 @@ from typing import Any
 
 from sqlalchemy.orm import Session, sessionmaker
 
-from backend import crud, webhooks
+from backend import crud, queue, webhooks
 from backend.exceptions import NotFoundError
 from backend.status import ACTIVE, RunStatus
 from worker import chunk_progress, run_log
@@ -247,6 +247,9 @@ def _fail(ctx: WorkerContext, run_id: int, where: str) -> None:
                             error=f"{where}:\n{traceback.format_exc()}")
             run_log.note(ctx.connection, run_id, ctx.name, f"failed in {where}: "
                          f"{traceback.format_exc().strip().splitlines()[-1]}", level="error")
+            # Its other chunks would play for nothing, and its gather, waiting on this failed
+            # job, would stay deferred for ever.
+            queue.drop_jobs(ctx.settings, run_id)
             webhooks.announce_end(ctx.settings, run)
 
 

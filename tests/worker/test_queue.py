@@ -259,6 +259,34 @@ def test_a_run_that_fails_is_marked_failed_with_its_traceback(system):
     assert "Traceback" in failed["error"] and "max_episode_frames" in failed["error"]
 
 
+def _waiting_jobs(redis_url: str, run_id: int) -> list[str]:
+    """The run's jobs on the queue or deferred on others."""
+    queue = Queue("hne", connection=Redis.from_url(redis_url))
+    return [j for j in [*queue.get_job_ids(), *queue.deferred_job_registry.get_job_ids()]
+            if j.startswith(f"hne-{run_id}-")]
+
+
+def test_a_run_failing_mid_generation_or_deleted_leaves_no_job_waiting(system):
+    """A failed chunk left the run's other chunks queued and its gather deferred for ever;
+    so did a deleted run's (issue 31: the Workers page said "deferred 1")."""
+    client, add_worker, redis_url = system
+    add_worker("w1")
+    failing, deleted = (client.post("/api/v1/runs", json={"config": {
+        **SLOW, "max_generations": 50}}).json()["id"] for _ in range(2))
+    wait_for(lambda: _generations(client, failing) >= 1, every=0.05)
+    with client.app.state.sessions() as session:  # its next chunk cannot decode its config
+        from backend.models import Run
+
+        run = session.get(Run, failing)
+        run.config = {**run.config, "env": {**run.config["env"], "max_episode_frames": 0}}
+        session.commit()
+    wait_for(lambda: client.get(f"/api/v1/runs/{failing}").json()["status"] == "failed",
+             timeout=60)
+    assert _waiting_jobs(redis_url, failing) == []
+    assert client.delete(f"/api/v1/runs/{deleted}").status_code == 204
+    assert _waiting_jobs(redis_url, deleted) == []
+
+
 def test_killing_and_restarting_the_api_mid_run_costs_nothing(tmp_path):
     database_url = f"sqlite:///{tmp_path / 'hne.db'}"
     with redis_server(tmp_path) as redis_url:

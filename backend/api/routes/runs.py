@@ -114,8 +114,9 @@ def update_run(run_id: RunId, body: RunUpdate, session: SessionDep) -> RunPublic
 
 
 @router.delete("/{run_id}", status_code=status.HTTP_204_NO_CONTENT, dependencies=[WriteAccess])
-def delete_run(run_id: RunId, session: SessionDep) -> Response:
+def delete_run(run_id: RunId, session: SessionDep, settings: SettingsDep) -> Response:
     crud.delete_run(session, run_id)
+    queue.drop_jobs(settings, run_id)  # as for a cancel: no job of it waits on for ever
     return Response(status_code=status.HTTP_204_NO_CONTENT)
 
 
