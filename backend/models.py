@@ -55,7 +55,9 @@ class Base(DeclarativeBase):
 class Run(Base):
     __tablename__ = "runs"
     # A run's id never names another run, even after it is deleted: SQLite would otherwise
-    # hand the largest id out again (migration 0012); Postgres's sequence never does.
+    # hand the largest id out again (migration 0012); Postgres's sequence never does. A later
+    # migration that rebuilds this table on SQLite (a batch) must pass
+    # table_kwargs={"sqlite_autoincrement": True}: a rebuild from reflection drops it.
     __table_args__: ClassVar[dict] = {"sqlite_autoincrement": True}
 
     id: Mapped[int] = mapped_column(Integer, primary_key=True)

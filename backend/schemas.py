@@ -7,7 +7,7 @@ from __future__ import annotations
 from datetime import datetime
 from typing import Annotated, Any, Literal
 
-from pydantic import AliasChoices, BaseModel, ConfigDict, Field, computed_field
+from pydantic import AliasChoices, BaseModel, ConfigDict, Field, StrictBool, computed_field
 
 from backend.comparison import DEFAULT_TEST, Test
 from worker.evolution.config import RunConfig
@@ -51,7 +51,8 @@ class RunUpdate(_Body):
     tags: list[str] | None = Field(None, max_length=TAGS_MAX)
     notes: str | None = Field(None, max_length=10_000)
     group: str | None = Field(None, max_length=NAME_MAX)
-    archived: bool | None = Field(None, description="Archive the run (the runs list then "
+    # Strict: 0 or "yes" is no answer to "archive it?" (pydantic's lax mode would take them).
+    archived: StrictBool | None = Field(None, description="Archive the run (the runs list then "
                                   "shows it only when asked) or bring it back; its results "
                                   "stay.")
 

@@ -20,13 +20,15 @@ depends_on: str | Sequence[str] | None = None
 
 
 def upgrade() -> None:
-    with op.batch_alter_table('runs') as batch:
-        batch.add_column(sa.Column('archived', sa.Boolean(), nullable=False,
-                                   server_default=sa.false()))
-        batch.create_index(batch.f('ix_runs_archived'), ['archived'], unique=False)
+    # Plain ALTERs, not a batch: on SQLite a batch may rebuild the table from its reflection,
+    # which does not carry 0012's AUTOINCREMENT (run ids would be reused again). SQLite adds a
+    # NOT NULL column with a constant default in place.
+    op.add_column('runs', sa.Column('archived', sa.Boolean(), nullable=False,
+                                    server_default=sa.false()))
+    op.create_index(op.f('ix_runs_archived'), 'runs', ['archived'], unique=False)
 
 
 def downgrade() -> None:
-    with op.batch_alter_table('runs') as batch:
-        batch.drop_index(batch.f('ix_runs_archived'))
+    op.drop_index(op.f('ix_runs_archived'), table_name='runs')
+    with op.batch_alter_table('runs', table_kwargs={'sqlite_autoincrement': True}) as batch:
         batch.drop_column('archived')
