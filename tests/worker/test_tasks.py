@@ -8,6 +8,7 @@ import pytest
 from fastapi.testclient import TestClient
 from redis import Redis
 from rq.job import Job, JobStatus
+from sqlalchemy import text
 
 from backend import crud
 from backend.main import create_app
@@ -49,8 +50,14 @@ def test_a_new_run_reusing_a_deleted_runs_id_is_not_served_the_old_runs_phase(tm
             old_returns = _first_chunk(ctx, old["id"])  # the worker now holds its phase
             assert client.delete(f"/api/v1/runs/{old['id']}").status_code == 204
             new = client.post("/api/v1/runs", json={"config": {**CONFIG, "seed": 2}}).json()
-            assert new["id"] == old["id"]  # SQLite hands the id out again
-            new_returns = _first_chunk(ctx, new["id"])
+            # Ids are never handed out twice now (migration 0012), but a database upgraded
+            # after it had reused one, or restored from a backup, still holds such a run:
+            # give the new run the deleted one's id, as SQLite did before.
+            with client.app.state.sessions() as session:
+                session.execute(text("UPDATE runs SET id = :old WHERE id = :new"),
+                                {"old": old["id"], "new": new["id"]})
+                session.commit()
+            new_returns = _first_chunk(ctx, old["id"])
     assert new_returns == _expected_first_chunk(new["config"]) != old_returns
 
 
