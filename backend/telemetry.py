@@ -36,6 +36,17 @@ def run_log_key(run_id: int) -> str:
     return f"{JOB_PREFIX}:log:{run_id}"
 
 
+def push_capped(connection: Redis, key: str, entry: dict[str, Any], keep: int,
+                ttl_s: int) -> None:
+    """Append ``entry`` (as JSON) to the list at ``key``, keep its newest ``keep`` and let it
+    expire ``ttl_s`` after this write: how both writers keep what they write bounded."""
+    with connection.pipeline() as pipeline:
+        pipeline.rpush(key, json.dumps(entry))
+        pipeline.ltrim(key, -keep, -1)
+        pipeline.expire(key, ttl_s)
+        pipeline.execute()
+
+
 def worker_metrics(connection: Redis, worker_name: str) -> list[dict[str, Any]]:
     """The worker's newest ``METRICS_SHOWN`` samples, oldest first."""
     return [json.loads(m) for m in connection.lrange(metrics_key(worker_name),

@@ -10,14 +10,13 @@ loses the log, and nothing reads it back to decide anything; the database holds 
 
 from __future__ import annotations
 
-import json
 import logging
 import time
 
 from redis import Redis
 from redis.exceptions import RedisError
 
-from backend.telemetry import RUN_LOG_KEEP, RUN_LOG_TTL_S, run_log_key
+from backend.telemetry import RUN_LOG_KEEP, RUN_LOG_TTL_S, push_capped, run_log_key
 
 log = logging.getLogger("hne.run_log")
 
@@ -26,12 +25,8 @@ def note(connection: Redis | None, run_id: int, worker: str, text: str,
          level: str = "info") -> None:
     if connection is None:
         return
-    line = json.dumps({"at": time.time(), "worker": worker, "level": level, "text": text})
+    line = {"at": time.time(), "worker": worker, "level": level, "text": text}
     try:
-        with connection.pipeline() as pipeline:
-            pipeline.rpush(run_log_key(run_id), line)
-            pipeline.ltrim(run_log_key(run_id), -RUN_LOG_KEEP, -1)
-            pipeline.expire(run_log_key(run_id), RUN_LOG_TTL_S)
-            pipeline.execute()
+        push_capped(connection, run_log_key(run_id), line, RUN_LOG_KEEP, RUN_LOG_TTL_S)
     except RedisError as exc:
         log.debug("run %s's log line not written: %s", run_id, exc)

@@ -11,7 +11,6 @@ next sample."""
 
 from __future__ import annotations
 
-import json
 import os
 import resource
 import threading
@@ -19,7 +18,7 @@ import time
 
 from redis import Redis
 
-from backend.telemetry import METRICS_KEEP, METRICS_TTL_S, metrics_key
+from backend.telemetry import METRICS_KEEP, METRICS_TTL_S, metrics_key, push_capped
 
 SAMPLE_EVERY_S = 10.0
 
@@ -65,10 +64,6 @@ class Sampler:
                   "rss_mb": round(_rss_mb(), 1),
                   "frames_per_s": round((frames - self.frames) / wall, 1)}
         self.wall, self.cpu, self.frames = now, cpu, frames
-        key = metrics_key(self.worker)
-        with self.connection.pipeline() as pipeline:
-            pipeline.rpush(key, json.dumps(sample))
-            pipeline.ltrim(key, -METRICS_KEEP, -1)
-            pipeline.expire(key, METRICS_TTL_S)
-            pipeline.execute()
+        push_capped(self.connection, metrics_key(self.worker), sample, METRICS_KEEP,
+                    METRICS_TTL_S)
         return sample

@@ -180,7 +180,7 @@ def phase_progress(session: Session, run_id: int, playing: list[dict[str, Any]]
         "playing": chunks,
     }
     found["phase_eta_s"] = _phase_eta(found)
-    found["run_eta_s"] = _run_eta(session, run, found)
+    found["run_eta_s"] = _run_eta(session, run, found, found["phase_eta_s"])
     return found
 
 
@@ -196,7 +196,8 @@ def _phase_eta(p: dict[str, Any]) -> float | None:
     return left * (p["frames"] / p["episodes_done"]) / p["frames_per_s"]
 
 
-def _run_eta(session: Session, run: Run, p: dict[str, Any]) -> float | None:
+def _run_eta(session: Session, run: Run, p: dict[str, Any], phase_eta: float | None
+             ) -> float | None:
     """Seconds until the run's training budget ends (max_generations, or max_frames first;
     the final test is not counted): at the pace of its latest generations, or while it has
     fewer than two, at the phase's own pace as if each generation were this one. Only a
@@ -216,7 +217,6 @@ def _run_eta(session: Session, run: Run, p: dict[str, Any]) -> float | None:
         per_generation, per_frame = seconds / (len(recent) - 1), seconds / frames
         since = max(0.0, (utcnow() - recent[0][0]).total_seconds())
     else:
-        phase_eta = _phase_eta(p)
         if phase_eta is None or p["phase"] != "evaluate":
             return None
         phase_frames = p["frames"] * p["episodes"] / p["episodes_done"]
@@ -225,4 +225,4 @@ def _run_eta(session: Session, run: Run, p: dict[str, Any]) -> float | None:
     left = [generations_left * per_generation]
     if frames_left is not None:
         left.append(frames_left * per_frame)
-    return max(_phase_eta(p) or 0.0, min(left) - since)
+    return max(phase_eta or 0.0, min(left) - since)

@@ -57,6 +57,17 @@ export function fmtAge(iso) {
   return fmtDuration(Math.max(0, (Date.now() - Date.parse(iso)) / 1000));
 }
 
+// A sparkline: an SVG path ("d", from charts.sparklinePath) in a box of width × height.
+export function sparkSvg(path, width, height) {
+  const svg = document.createElementNS("http://www.w3.org/2000/svg", "svg");
+  svg.setAttribute("viewBox", `0 -1 ${width} ${height}`);
+  svg.setAttribute("class", "spark");
+  const line = document.createElementNS("http://www.w3.org/2000/svg", "path");
+  line.setAttribute("d", path);
+  svg.append(line);
+  return svg;
+}
+
 export function statusBadge(status) {
   return h("span", { class: `badge status-${status}` }, status);
 }

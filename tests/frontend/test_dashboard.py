@@ -5,10 +5,12 @@ ends by checking that the page logged no console error."""
 
 from __future__ import annotations
 
+import contextlib
 import json
 from pathlib import Path
 
 import pytest
+from playwright.sync_api import TimeoutError as PlaywrightTimeout
 
 from harness.system import SCREENSHOTS
 from worker.evolution.elite_file import load_elite
@@ -620,8 +622,11 @@ def test_no_legend_leaves_its_card_and_no_toolbar_covers_a_title(browser, finish
                              ("#/compare?groups=dne,hne", "#compare-chart .legend")):
             browser.open(route)
             page.wait_for_selector(ready)
-            page.wait_for_timeout(500)  # a legend's refit is one relayout after the draw
             page.hover(".js-plotly-plot >> nth=0")  # the toolbar shows on hover
+            # A legend's refit is one relayout after its draw: wait for the page to settle
+            # with nothing out of place, and say what still is if it never does.
+            with contextlib.suppress(PlaywrightTimeout):
+                page.wait_for_function(f"() => ({SPILLS})().length === 0", timeout=10_000)
             assert page.evaluate(SPILLS) == [], (route, size)
     browser.assert_no_console_errors()
 

@@ -3,7 +3,7 @@
 // the API's (contract).
 import { api, contract, runListEvents } from "../api.js";
 import { sparklinePath } from "../charts.js";
-import { clear, errorBox, fmtAge, fmtCompression, fmtDuration, fmtFrames, fmtNumber, h, statusBadge } from "../dom.js";
+import { clear, errorBox, fmtAge, fmtCompression, fmtDuration, fmtFrames, fmtNumber, h, sparkSvg, statusBadge } from "../dom.js";
 import { bulkBar, columnChooser, savedViews } from "./runs_tools.js";
 
 const FILTERS = ["q", "status", "env", "algorithm", "encoding", "group", "tag", "archived"];
@@ -104,15 +104,7 @@ export async function runsPage(view, params) {
   for (const name of FILTERS) if (params.get(name)) query[name] = params.get(name);
 
   const paths = new Map(); // run id -> the sparkline drawn last (rows are re-made on updates)
-  function drawSpark(cell, path) {
-    const svg = document.createElementNS("http://www.w3.org/2000/svg", "svg");
-    svg.setAttribute("viewBox", "0 -1 100 24");
-    svg.setAttribute("class", "spark");
-    const line = document.createElementNS("http://www.w3.org/2000/svg", "path");
-    line.setAttribute("d", path);
-    svg.append(line);
-    clear(cell).append(svg);
-  }
+  const drawSpark = (cell, path) => clear(cell).append(sparkSvg(path, 100, 24));
   async function sparkline(run, cell) {
     if (paths.has(run.id)) drawSpark(cell, paths.get(run.id));
     if (sparkDone.get(run.id) === run.generations_done || run.generations_done < 2) return;

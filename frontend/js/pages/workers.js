@@ -1,7 +1,7 @@
 // Workers: who is working on what, queue lengths, and failed jobs with their tracebacks.
 import { api } from "../api.js";
 import { sparklinePath } from "../charts.js";
-import { clear, errorBox, fmtAge, fmtNumber, h } from "../dom.js";
+import { clear, errorBox, fmtAge, fmtNumber, h, sparkSvg } from "../dom.js";
 
 const REFRESH_MS = 2000;
 // A worker's system samples (GET /queue: its last 15 minutes), each as its latest value and a
@@ -12,12 +12,7 @@ const METRICS = [["cpu_percent", "CPU", (v) => `${fmtNumber(v, 0)}%`], ["rss_mb"
 function metricCell(samples, key, format) {
   if (!samples.length) return h("td", { class: "muted" }, "–");
   const values = samples.map((m) => m[key]);
-  const svg = document.createElementNS("http://www.w3.org/2000/svg", "svg");
-  svg.setAttribute("viewBox", "0 -1 60 16");
-  svg.setAttribute("class", "spark");
-  const line = document.createElementNS("http://www.w3.org/2000/svg", "path");
-  line.setAttribute("d", sparklinePath(values, 60, 14));
-  svg.append(line);
+  const svg = sparkSvg(sparklinePath(values, 60, 14), 60, 16);
   return h("td", { class: "num metric", dataset: { metric: key }, title: `the last ${samples.length} samples, one each 10 s` },
     format(values[values.length - 1]), " ", svg);
 }
