@@ -951,7 +951,11 @@ PARITY = [
     Study("Frostbite 2M parity (preregistered)", _frostbite_2m(2_000_000), 3,
           1000.0, PARITY_WORDS + " Secondary and descriptive (3 seeds). " + FROSTBITE_2M_NOTE,
           methods={"GA-DNE": METHODS["DNE"], "GA-HNE-policy": PARITY_METHODS["HNE-policy"]},
-          also=300.0, margin_percent=20.0,
+          # The plan made this part descriptive ("3 seeds test nothing at this spread"): no
+          # margin, so no equivalence verdict. The code first had the exploratory 20% here, and
+          # the section read "equivalent" (TOST p 0.0117 at ±47.9); removed after the runs, as
+          # for part 2, to follow the plan. Nothing about a run or a score changes.
+          also=300.0, margin_percent=None,
           waves=[(["GA-DNE", "GA-HNE-policy"], [seed]) for seed in range(3)],
           robustness=True, published=FROSTBITE),
 ]
