@@ -158,7 +158,10 @@ export function runListEvents(handlers) {
     if (closed) return;
     timer = setTimeout(() => { handlers.refresh?.(); poll(); }, POLL_MS * 2);
   };
+  // 'ready' comes once the stream follows every change: whatever changed before it (after a
+  // page read the list, before the stream was open) only a read after it can show.
   const closeStream = eventStream("/runs-events", {
+    ready: (data) => handlers.ready?.(data),
     run: (data) => handlers.run?.(data),
     deleted: (data) => handlers.deleted?.(data),
   }, poll);

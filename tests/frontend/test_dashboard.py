@@ -12,6 +12,7 @@ from pathlib import Path
 import pytest
 from playwright.sync_api import TimeoutError as PlaywrightTimeout
 
+from harness.processes import wait_for
 from harness.system import SCREENSHOTS
 from worker.evolution.elite_file import load_elite
 
@@ -138,11 +139,19 @@ def test_live_updates_keep_the_runs_pages_order_size_and_total(browser, system):
     for i, run_id in enumerate(ids):
         system.api.post(f"/runs/{run_id}/cancel")
         system.api.patch(f"/runs/{run_id}", json={"name": f"order {'bcde'[i]}"})
+    # The list stream is held until after a rename: a change between the page's first read
+    # and the stream's start must still reach the page (CI once lost one there).
+    held = []
+    browser.page.route("**/runs-events*",
+                       lambda route: route.continue_() if held else held.append(route))
     page = browser.open(f"#/runs?group={group}&sort=name&order=asc&limit=2")
     names = "() => [...document.querySelectorAll('table.runs tbody tr')].map(r => " \
             "r.children[2].textContent).join(',')"
     page.wait_for_function(f"({names})() === 'order b,order c'")
+    wait_for(lambda: page.wait_for_timeout(50) or held, timeout=30,  # the wait lets Playwright
+             what="the page to open its list stream")               # call the route handler
     system.api.patch(f"/runs/{ids[3]}", json={"name": "order a"})  # from page 2 to the top
+    held[0].continue_()
     page.wait_for_function(f"({names})() === 'order a,order b'", timeout=30_000)
     system.api.patch(f"/runs/{ids[0]}", json={"name": "order z"})  # off this page
     page.wait_for_function(f"({names})() === 'order a,order c'", timeout=30_000)

@@ -215,6 +215,7 @@ export async function runsPage(view, params) {
   return runListEvents({
     run: put,
     deleted: reloadSoon, // the page refills and the total drops, wherever the run stood
+    ready: reloadSoon, // a change between the first read and the stream's start is not lost
     refresh: load,
   });
 }
