@@ -44,12 +44,23 @@ GOAL = 0.75  # new engine ÷ random actions through the same vector env
 RAW = Path(__file__).resolve().parents[1] / "docs" / "results" / "atari-eval.json"
 
 
-def config_for(slots: int, steps: int, backend: str, numerics: str) -> RunConfig:
+def config_for(slots: int, steps: int, backend: str, numerics: str,
+               hne_forward: str | None = None) -> RunConfig:
+    """The engine's config; ``hne_forward``: an HNE run (the default linear H of Table 2's
+    sizes) with that ``hyper.forward``."""
+    hne = {} if hne_forward is None else {"encoding": "hyper",
+                                          "hyper": {"forward": hne_forward}}
     return RunConfig.model_validate({
         "env": {"id": "ALE/Frostbite-v5", "max_episode_frames": steps * 4,
                 "sticky_actions": True, "backend": backend},
         "numerics": numerics, "population_size": slots, "truncation": 1,
-        "elite_candidates": 1, "eval_slots": slots, "sigma": 0.005})
+        "elite_candidates": 1, "eval_slots": slots, "sigma": 0.005, **hne})
+
+
+def _genomes(config: RunConfig, n: int) -> list[Genome]:
+    """Children of ``n`` lineages, each one mutation from its cached parent (as in a GA)."""
+    targets = ("H", "z") if config.encoding == "hyper" else ("theta",)
+    return [Genome(i).mutate(1000 + i, 0.005, targets[i % len(targets)]) for i in range(n)]
 
 
 def random_gymnasium(config: RunConfig, slots: int, steps: int) -> float:
@@ -114,24 +125,33 @@ def step_costs(config: RunConfig, backend: str, numerics: str, slots: int) -> di
     emulate = _timed(lambda: pool.step(everyone, rng.integers(0, 18, slots)), 100) / slots
     start = _timed(lambda: pool.start(0, int(rng.integers(1 << 30))), 5)
     pool.close()
-    arch = Evaluator(config, cache_bytes=0).architecture
-    batch = PolicyBatch(arch, slots, torch.device("cpu"), numerics=numerics)
-    for row in range(slots):
-        batch.set_row(row, torch.randn(arch.num_params) * 0.01)
+    evaluator = Evaluator(config, cache_bytes=0)
+    arch = evaluator.architecture
+    batch = evaluator.policy_batch(slots)
+    for row, params in enumerate(evaluator.decoder.forward_params(_genomes(config, slots))):
+        batch.set_row(row, params)
     screens = rng.integers(0, 255, (slots, *arch.observation_shape), dtype=np.uint8)
     forward = _timed(lambda: batch.act(screens), 20) / slots
     return {"emulate_ms": emulate * 1e3, "forward_ms": forward * 1e3, "start_ms": start * 1e3}
 
 
-def engine(config: RunConfig, slots: int) -> tuple[float, int]:
+def engine(config: RunConfig, slots: int, with_decode: bool = False
+           ) -> tuple[float, int] | tuple[float, int, float]:
+    """Frames/s of ``Evaluator.evaluate`` on ``2 * slots`` genomes, decoding excluded; with
+    ``with_decode`` also frames/s counting it (the genomes' parents are in the decode cache,
+    so it is a child's: one mutation and, for HNE, the generation from H and z)."""
     evaluator = Evaluator(config)
-    genomes = [Genome(i).mutate(1000 + i, 0.005, "theta") for i in range(2 * slots)]
+    genomes = _genomes(config, 2 * slots)
     seeds = [[100 + i] for i in range(2 * slots)]
-    evaluator.decoder.policy_params(genomes)  # into the decode cache: not what is measured
+    for genome in genomes:  # the parents into the decode cache, as a GA's are
+        evaluator.decoder.decode(genome.parent)
     evaluator.prepare(len(seeds))  # nor is building the env pools (a worker keeps them)
     result = evaluator.evaluate(genomes, seeds)
     evaluator.close()
-    return result.frames / (result.wall_s - result.decode_s), result.frames
+    rate = result.frames / (result.wall_s - result.decode_s)
+    if with_decode:
+        return rate, result.frames, result.frames / result.wall_s
+    return rate, result.frames
 
 
 def action_agreement(config: RunConfig, slots: int, steps: int = 60) -> float:
@@ -200,7 +220,13 @@ def main() -> None:
         "random_vector": random_vector(new, slots, steps),
     }
     figures["engine_old"], frames_old = engine(old, slots)
-    figures["engine_new"], frames_new = engine(new, slots)
+    figures["engine_new"], frames_new, figures["engine_new_decoding"] = engine(
+        new, slots, with_decode=True)
+    for forward in ("materialised", "factored"):
+        hne = config_for(slots, steps, "ale_vector", "fp32", forward)
+        figures[f"hne_{forward}"], figures[f"hne_{forward}_frames"], \
+            figures[f"hne_{forward}_decoding"] = engine(hne, slots, with_decode=True)
+        figures[f"costs_hne_{forward}"] = step_costs(hne, "ale_vector", "fp32", slots)
     figures["costs_old"] = step_costs(old, "gymnasium", "legacy", slots)
     figures["costs_new"] = step_costs(new, "ale_vector", "fp32", slots)
     figures["bf16"] = bf16 = bf16_part(slots, steps)
@@ -234,9 +260,12 @@ def main() -> None:
         body += (f" bf16 ÷ fp32 engine: **{bf16['engine'] / figures['engine_new']:.2f}×**; a "
                  f"bf16 policy picked the fp32 action on {bf16['same_action']:.1%} of "
                  f"{slots} initial nets' screens of random play.")
+    body += "\n\n" + hne_table(figures, frames_new)
     cost_rows = []
     measured = [("as it was (gymnasium, legacy)", figures["costs_old"]),
-                ("new runs (ale_vector, fp32)", figures["costs_new"])]
+                ("new runs (ale_vector, fp32)", figures["costs_new"]),
+                ("HNE, materialised (ale_vector, fp32)", figures["costs_hne_materialised"]),
+                ("HNE, factored (ale_vector, fp32)", figures["costs_hne_factored"])]
     if "refused" not in bf16:
         measured.append(("fast profile (ale_vector, bf16)", bf16["costs"]))
     for name, costs in measured:
@@ -254,6 +283,38 @@ def main() -> None:
     body += table(["engine", "emulation ms", "forward ms", "episode start ms per step",
                    "core-ms per step", "frames/s per core at best"], cost_rows)
     write_section("atari-eval", "Frostbite: batched Nature-DQN evaluation", body)
+
+
+HNE_GOAL = 1.5  # HNE factored ÷ DNE, frames/s of the same engine
+
+
+def hne_table(figures: dict, frames_dne: int) -> str:
+    """DNE against HNE materialised and factored (issue 32), the same engine and env."""
+    dne, dne_decoding = figures["engine_new"], figures["engine_new_decoding"]
+    rows = [["DNE", "—", f"{frames_dne:,}", f"{dne:,.0f}", f"{dne_decoding:,.0f}", "1.00×", ""]]
+    for forward in ("materialised", "factored"):
+        rate, decoding = figures[f"hne_{forward}"], figures[f"hne_{forward}_decoding"]
+        goal = ("yes" if decoding / dne_decoding >= HNE_GOAL else "no") \
+            if forward == "factored" else ""
+        rows.append(["HNE (linear H, z 32 → 128 → 128 → 256)", forward,
+                     f"{figures[f'hne_{forward}_frames']:,}", f"{rate:,.0f}", f"{decoding:,.0f}",
+                     f"**{decoding / dne_decoding:.2f}×**", goal])
+    same = figures["hne_factored_decoding"] / figures["hne_materialised_decoding"]
+    costs = {name: figures[f"costs_{name}"] for name in ("new", "hne_factored")}
+    per_step = {name: c["emulate_ms"] + c["forward_ms"] for name, c in costs.items()}
+    return ("HNE against DNE through the same engine (ale_vector, fp32), frames/s without "
+            "and with each child's decode (its parent cached, as in a GA: for HNE the "
+            "generation from H and z):\n\n" + table(
+                ["encoding", "hyper.forward", "frames played", "frames/s, decode excluded",
+                 "frames/s, decode counted", "÷ DNE (decode counted)",
+                 f"goal ≥ {HNE_GOAL}×"], rows)
+            + f"\n\nFactored ÷ materialised, the same genomes (so nearly the same episodes): "
+            f"**{same:.2f}×**. DNE's nets play other episodes than HNE's (other lengths, so "
+            "another share of each chunk's time in its tail, where few rows are left, and in "
+            "episode starts), so the ÷ DNE column mixes the forward's speed with what the nets "
+            "do. Like for like, from the step costs below (emulation + forward of one row): "
+            f"DNE {per_step['new']:.2f} ms, HNE factored {per_step['hne_factored']:.2f} ms, "
+            f"**{per_step['new'] / per_step['hne_factored']:.2f}×**.")
 
 
 def bf16_row(bf16: dict, random_vector_fps: float, fp32_fps: float) -> list[str]:

@@ -49,6 +49,7 @@ import preregister
 
 from harness.system import chromium, running_system
 from worker.evolution.config import DEFAULT_HYPER_FORM, LEGACY_HYPER
+from worker.evolution.genome import named_digests
 from worker.evolution.presets import get_preset
 
 from _atari_refs import FROSTBITE, FROSTBITE_WORDS, Reference, draw
@@ -819,15 +820,6 @@ def restore_state(directory: Path, state: Path) -> bool:
     return True
 
 
-def _digests(value: object) -> set[str]:
-    """Every checkpoint digest named anywhere in a stored JSON value (a state or a genome)."""
-    if isinstance(value, dict):
-        return {d for v in value.values() for d in _digests(v)}
-    if isinstance(value, list):
-        return {d for v in value for d in _digests(v)}
-    return {value} if isinstance(value, str) and value.startswith("sha256:") else set()
-
-
 def prune(database: Path) -> int:
     """Drop from a copy of a study's database what no report or replay reads: a finished ES
     run's checkpoints that none of its elites is built on (Adam's moments, and the means of
@@ -839,7 +831,7 @@ def prune(database: Path) -> int:
         for run_id in finished:
             kept = {d for (genome,) in db.execute(
                 "SELECT genome FROM elites WHERE run_id = ?", (run_id,))
-                for d in _digests(json.loads(genome))}
+                for d in named_digests(json.loads(genome))}
             stored = [d for (d,) in db.execute(
                 "SELECT digest FROM checkpoints WHERE run_id = ?", (run_id,))]
             gone = [d for d in stored if d not in kept]
@@ -851,14 +843,29 @@ def prune(database: Path) -> int:
     return dropped
 
 
-def save_state(directory: Path, state: Path) -> None:
+STATE_MAX_BYTES = 1 << 30  # a pruned study database past this is refused, not compressed
+
+
+def save_state(directory: Path, state: Path, max_bytes: int = STATE_MAX_BYTES) -> None:
     """The data directory's database, consistent (SQLite's backup), pruned (``prune``) and
-    xz-compressed."""
+    xz-compressed. Past ``max_bytes`` once pruned it is refused with its largest runs named:
+    xz at preset 9 spends minutes of a core per GB, often after a SIGTERM whose sender will
+    not wait, for a state no repository should hold."""
     database = directory / "data" / "hne.db"
     copy = directory / "state-copy.db"
     with sqlite3.connect(database) as source, sqlite3.connect(copy) as target:
         source.backup(target)
     prune(copy)
+    size = copy.stat().st_size
+    if size > max_bytes:
+        with sqlite3.connect(copy) as db:
+            largest = db.execute("SELECT run_id, SUM(size) FROM checkpoints GROUP BY run_id "
+                                 "ORDER BY 2 DESC LIMIT 3").fetchall()
+        copy.unlink()
+        runs = ", ".join(f"run {r} {b / 1e6:,.0f} MB" for r, b in largest) or "none"
+        raise SystemExit(f"study state: {size / 1e6:,.0f} MB once pruned, over the "
+                         f"{max_bytes / 1e6:,.0f} MB a state may be; not saved to {state} "
+                         f"(checkpoints by run: {runs}; the data directory keeps everything)")
     state.parent.mkdir(parents=True, exist_ok=True)
     state.write_bytes(lzma.compress(copy.read_bytes(), preset=9))
     copy.unlink()

@@ -37,7 +37,7 @@ from worker.context import (
 from worker.evolution.ask_tell import Algorithm, AlgorithmState, EvaluationTask
 from worker.evolution.config import RunConfig
 from worker.evolution.evaluation import EvaluationResult, Evaluator
-from worker.evolution.exceptions import EvaluationInterrupted
+from worker.evolution.exceptions import EvaluationInterrupted, MissingCheckpointError
 from worker.evolution.loop import initial_state, with_diagnostics
 from worker.evolution.registry import build_algorithm
 from worker.evolution.reports import GenerationReport, TestReport
@@ -153,8 +153,15 @@ def gather(run_id: int, generation: int, phase: str) -> str:
         EvaluationResult(returns=c.returns, frames=c.frames, steps=c.steps, wall_s=c.wall_s,
                          decode_s=c.decode_s, lengths=c.lengths)
         for c in (chunks[k] for k in range(n_chunks))])
-    new_state, report, advanced = tell_and_store(ctx.sessions, ctx.evaluator(config), run_id,
-                                                 algorithm, state, task, result)
+    try:
+        new_state, report, advanced = tell_and_store(ctx.sessions, ctx.evaluator(config),
+                                                     run_id, algorithm, state, task, result)
+    except MissingCheckpointError:
+        # A duplicate gather that fell far behind: the run moved on, and the Adam moments of
+        # this phase were dropped as no longer needed (crud.prune_checkpoints).
+        if isinstance(_current(ctx, run_id, generation, phase), str):
+            return "stale: the run has moved on (its old moments are dropped)"
+        raise
     if not advanced:
         return "duplicate dropped"
     run_log.note(ctx.connection, run_id, ctx.name, _told(generation, phase, report))

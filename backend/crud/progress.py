@@ -17,6 +17,7 @@ from ..exceptions import (
 )
 from ..models import ChunkResult, Generation, Run, utcnow
 from ..status import RunStatus
+from .checkpoints import prune_checkpoints
 from .results import add_generation, add_test
 from .runs import get_run, set_status, transition
 
@@ -81,6 +82,8 @@ def advance_run(session: Session, run_id: int, generation: int, phase: str,
         session.rollback()
         return False
     run.state = new_state
+    prune_checkpoints(session, run_id, [state, new_state],
+                      report.elite if isinstance(report, GenerationReport) else None)
     if isinstance(report, GenerationReport):
         add_generation(session, run, report, numerics)
     elif isinstance(report, TestReport):

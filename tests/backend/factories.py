@@ -45,20 +45,28 @@ def evolve_reports(config: dict) -> list[GenerationReport]:
             if isinstance(r, GenerationReport)]
 
 
-def evolve_into(sessions: sessionmaker[Session], run_id: int, pace_s: float = 0.0
-                ) -> list[GenerationReport]:
+def evolve_into(sessions: sessionmaker[Session], run_id: int, pace_s: float = 0.0,
+                stored_checkpoints: bool = False) -> list[GenerationReport]:
     """Evolve a stored run to its end in this process, storing every phase through the path
     the queue's gather job takes (``worker.tasks.tell_and_store``); the reports it stored.
 
-    ``pace_s``: a pause before each phase is stored, for tests of live streams."""
+    ``pace_s``: a pause before each phase is stored, for tests of live streams;
+    ``stored_checkpoints``: an ES run's vectors go to the database, as a worker's do."""
     from backend import crud
     from worker.evolution.loop import initial_state
     from worker.tasks import tell_and_store
 
     with sessions() as session:
         config = RunConfig.model_validate(crud.get_run(session, run_id).config)
-    algorithm, evaluator = build_algorithm(config), Evaluator(config)
-    state, probe = initial_state(evaluator, config)
+    checkpoints = None
+    if stored_checkpoints:
+        from worker.checkpoint_store import StoredCheckpoints
+        from worker.evolution.decoding import ParameterCache
+
+        checkpoints = StoredCheckpoints(sessions, ParameterCache(1 << 28), run_id)
+    algorithm = build_algorithm(config, checkpoints=checkpoints)
+    evaluator = Evaluator(config, checkpoints=checkpoints)
+    state, probe = initial_state(evaluator, config, checkpoints)
     with sessions() as session:
         crud.init_state(session, run_id, state.model_dump(mode="json"),
                         initial_policies=probe.model_dump(mode="json"))

@@ -101,18 +101,20 @@ def test_a_saved_state_keeps_only_the_checkpoints_a_finished_runs_elites_are_bui
     database = tmp_path / "hne.db"
     engine = create_engine(f"sqlite:///{database}")
     Base.metadata.create_all(engine)
-    state = {"phase": "evaluate", "mean": "sha256:m1", "adam_m": "sha256:am",
-             "adam_v": "sha256:av"}
+    digest = {name: f"sha256:{c * 64}" for name, c in zip(("m0", "m1", "am", "av"), "01ab",
+                                                          strict=True)}
+    state = {"phase": "evaluate", "mean": digest["m1"], "adam_m": digest["am"],
+             "adam_v": digest["av"]}
     with Session(engine) as session:
         for run_id, status in ((1, "completed"), (2, "running")):
             session.add(Run(id=run_id, name="es", status=status, algorithm="es",
                             encoding="direct", env_id="CartPole-v1", config={}, seed=0,
                             tags=[], notes="", genome_size=1, policy_params=1, state=state))
-            session.add_all(Checkpoint(run_id=run_id, digest=f"sha256:{d}", size=1, data=b"\0")
-                            for d in ("m0", "m1", "am", "av"))
+            session.add_all(Checkpoint(run_id=run_id, digest=d, size=1, data=b"\0")
+                            for d in digest.values())
         session.flush()
         session.add(Elite(run_id=1, generation=0, genome={"format": "hne-genome",
-                                                          "base": "sha256:m0"},
+                                                          "base": digest["m0"]},
                           validation_mean=1.0, validation_std=0.0, validation_seeds=[],
                           validation_returns=[], numerics={}))
         session.commit()
@@ -121,8 +123,24 @@ def test_a_saved_state_keeps_only_the_checkpoints_a_finished_runs_elites_are_bui
     with sqlite3.connect(database) as db:
         kept = db.execute("select run_id, digest from checkpoints order by 1, 2").fetchall()
     # The finished run keeps its elite's base; the running one keeps everything to go on.
-    assert kept == [(1, "sha256:m0"), (2, "sha256:am"), (2, "sha256:av"), (2, "sha256:m0"),
-                    (2, "sha256:m1")]
+    assert kept == [(1, digest["m0"]), *((2, d) for d in sorted(digest.values()))]
+
+
+def test_a_study_state_over_its_size_limit_is_refused_and_names_its_largest_runs(tmp_path):
+    source = tmp_path / "a"
+    (source / "data").mkdir(parents=True)
+    with sqlite3.connect(source / "data" / "hne.db") as db:
+        db.execute("create table runs (id integer primary key, status text)")
+        db.execute("create table elites (run_id integer, genome text)")
+        db.execute("create table checkpoints (run_id integer, digest text, size integer, "
+                   "data blob)")
+        db.execute("insert into runs values (7, 'running')")
+        db.execute("insert into checkpoints values (7, ?, 200000, ?)",
+                   ("sha256:" + "c" * 64, b"\1" * 200_000))
+    state = tmp_path / "state.db.xz"
+    with pytest.raises(SystemExit, match=r"over the 0 MB .* run 7 0 MB"):
+        save_state(source, state, max_bytes=100_000)
+    assert not state.exists() and not (source / "state-copy.db").exists()
 
 
 def test_frames_to_a_threshold_is_the_first_generation_at_or_above_it():

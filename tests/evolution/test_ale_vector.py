@@ -14,6 +14,7 @@ from worker.evolution.ale_vector import AlePool
 from worker.evolution.config import RunConfig, config_errors
 from worker.evolution.elite_file import load_elite
 from worker.evolution.evaluation import Evaluator
+from worker.evolution.policies import CONV_BLOCK
 from worker.evolution.recording import record_episode
 from worker.numerics import cpu_vendor
 
@@ -57,11 +58,11 @@ def test_the_pool_cuts_episodes_at_the_configured_frames():
         pool.close()
 
 
-GENOMES = [make_genome(i, mutations=1, sigma=0.005) for i in range(4)]
-SEEDS = [[100 + i, 200 + i] for i in range(4)]
+GENOMES = [make_genome(i, mutations=1, sigma=0.005) for i in range(5)]
+SEEDS = [[100 + i, 200 + i] for i in range(5)]  # 10 episodes: over a conv block, two lanes
 
 
-@pytest.mark.parametrize(("slots", "lanes"), [(1, 2), (3, 2), (8, 2), (8, 1)])
+@pytest.mark.parametrize(("slots", "lanes"), [(1, 2), (3, 2), (10, 2), (10, 1)])
 def test_an_individual_scores_the_same_alone_as_in_any_chunk_slot_and_lane_count(slots, lanes):
     config = make_atari_config(eval_slots=slots, env={"max_episode_frames": 600})
     assert config.env.resolved_backend == "ale_vector" and config.numerics == "fp32"
@@ -73,6 +74,16 @@ def test_an_individual_scores_the_same_alone_as_in_any_chunk_slot_and_lane_count
     assert together.frames == 4 * sum(sum(lengths) for lengths in together.lengths)
     evaluator.close()
     alone.close()
+
+
+def test_a_job_that_fits_one_conv_block_runs_in_one_lane_and_a_bigger_one_in_two():
+    """Issue 32: a test chunk of a few episodes split in two lanes would pad two blocks."""
+    evaluator = Evaluator(make_atari_config(eval_slots=16))
+    assert evaluator.lane_sizes(CONV_BLOCK) == [CONV_BLOCK]
+    assert evaluator.lane_sizes(3) == [3]
+    assert evaluator.lane_sizes(CONV_BLOCK + 1) == [5, 4]
+    legacy = Evaluator(make_atari_config(eval_slots=16, numerics="legacy"))
+    assert legacy.lane_sizes(3) == [2, 1]  # its bits depend on the split: kept as it was
 
 
 def test_a_replay_recording_of_an_ale_vector_episode_scores_its_evaluated_return():

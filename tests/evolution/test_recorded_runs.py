@@ -3,7 +3,9 @@ frames in every report. This pins the Deep GA and random search across refactors
 (the algorithm registry moved random search out of the GA).
 
 Record again only on purpose (a result-changing change is a new field value, not an edit):
-``python -m tests.evolution.test_recorded_runs`` writes tests/fixtures/recorded_runs.json.
+``python -m tests.evolution.test_recorded_runs`` adds the runs of ``_configs`` the fixture
+(tests/fixtures/recorded_runs.json) lacks, each with the commit and CPU that played it, and
+leaves every recorded one as it was; ``--all`` records every run again.
 """
 
 from __future__ import annotations
@@ -34,6 +36,8 @@ def _configs() -> dict[str, RunConfig]:
         "ga-hyper": make_config(seed=22, encoding="hyper"),
         "rs-direct": make_config(seed=23, algorithm="rs", test_episodes=3),
         "rs-hyper": make_config(seed=24, algorithm="rs", encoding="hyper"),
+        # hyper.forward 'factored', the default of new HNE runs since issue 32.
+        "ga-hyper-factored": make_config(seed=25, encoding="hyper", test_episodes=3),
     }
 
 
@@ -70,17 +74,22 @@ def _recorded_keys(dumped: dict, recorded: dict) -> dict:
             for k, v in recorded.items()}
 
 
-def _record() -> None:
+def _record(every: bool) -> None:
     commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
                             text=True, check=True).stdout.strip()
-    runs = {name: {"config": config.model_dump(mode="json"), "reports": _played(config)}
-            for name, config in _configs().items()}
+    written_by = f"{commit} (python -m tests.evolution.test_recorded_runs)"
+    fixture = {"written_by": written_by, "cpu_vendor": cpu_vendor(), "runs": {}}
+    if not every and FIXTURE.exists():
+        fixture = _fixture()
+    for name, config in _configs().items():
+        if name not in fixture["runs"]:
+            fixture["runs"][name] = {"config": config.model_dump(mode="json"),
+                                     "reports": _played(config), "written_by": written_by,
+                                     "cpu_vendor": cpu_vendor()}
     FIXTURE.parent.mkdir(parents=True, exist_ok=True)
-    FIXTURE.write_text(json.dumps({
-        "written_by": f"{commit} (python -m tests.evolution.test_recorded_runs)",
-        "cpu_vendor": cpu_vendor(), "runs": runs}, indent=1) + "\n")
+    FIXTURE.write_text(json.dumps(fixture, indent=1) + "\n")
 
 
 if __name__ == "__main__":
-    _record()
+    _record(every="--all" in sys.argv)
     sys.exit(0)

@@ -149,7 +149,8 @@ HyperForm = Literal["relu", "linear", "tanh"]
 DEFAULT_HYPER_FORM: HyperForm = "linear"  # measured: bench/hne_initial_policies.py
 # What a config written before these fields existed meant (an absent field means the old
 # behaviour): stored configs and elite documents lacking them are read with these values.
-LEGACY_HYPER = {"form": "relu", "sizing": "explicit", "mutation_scale": "absolute"}
+LEGACY_HYPER = {"form": "relu", "sizing": "explicit", "mutation_scale": "absolute",
+                "forward": "materialised"}
 LEGACY_ENV = {"backend": "gymnasium"}
 LEGACY_RUN = {"numerics": "legacy", "test_chunk_episodes": None}
 DEFAULT_TEST_CHUNK_EPISODES = 25
@@ -215,6 +216,14 @@ class HyperConfig(_Strict):
     sigma_z: float | None = Field(
         None, gt=0.0, le=10.0, description="Mutation power on the z vectors, used as given "
         "whatever mutation_scale says; None: from sigma.",
+    )
+    forward: Literal["factored", "materialised"] = Field(
+        "factored",
+        description="How the policy's forward reads the generated dense layers. 'factored': "
+        "through H's last layer, never forming the weights (a step reads ~7.5x fewer numbers "
+        "on the Nature-DQN; worker/evolution/factored.py); 'materialised': the weights are "
+        "generated and multiplied, every run made before this field existed. The two differ "
+        "in the last bits of every product, so a run keeps the one it was made with.",
     )
     scale_mode: Literal["auto", "constant"] = Field(
         "auto",

@@ -139,3 +139,9 @@ class Decoder:
         vectors = torch.stack([self.decode(g) for g in genomes])
         scales = torch.stack([self.scales(g) for g in genomes])
         return self.encoding.policy_params(vectors, scales)
+
+    def forward_params(self, genomes: list[Genome]) -> torch.Tensor:
+        """What the policies' forward reads (``Encoding.forward_params``), in batches."""
+        vectors = torch.stack([self.decode(g) for g in genomes])
+        scales = torch.stack([self.scales(g) for g in genomes])
+        return self.encoding.forward_params(vectors, scales)

@@ -52,6 +52,16 @@ class Encoding(Protocol):
         """(k, genome_size) genome vectors and their lineages' scales → (k, num_params)."""
         ...
 
+    # The layers the forward computes through their factors (HNE, ``factored.py``), by index,
+    # and where each layer's tensors sit in what ``forward_params`` returns.
+    factored: dict
+    forward_offsets: list[tuple[int, int, int]]
+
+    def forward_params(self, genome_vectors: torch.Tensor, scales: torch.Tensor
+                       ) -> torch.Tensor:
+        """What the policy's forward reads: ``policy_params`` where nothing is factored."""
+        ...
+
 
 class DirectEncoding:
     """DNE: the policy's weights are evolved as they are."""
@@ -61,6 +71,8 @@ class DirectEncoding:
     def __init__(self, architecture: PolicyArchitecture) -> None:
         self.architecture = architecture
         self._std = init_std_vector(architecture)
+        self.factored: dict = {}
+        self.forward_offsets = architecture.offsets()
 
     @property
     def genome_size(self) -> int:
@@ -86,6 +98,8 @@ class DirectEncoding:
 
     def policy_params(self, genome_vectors: torch.Tensor, scales: torch.Tensor) -> torch.Tensor:
         return genome_vectors
+
+    forward_params = policy_params
 
 
 def build_encoding(config: RunConfig) -> Encoding:

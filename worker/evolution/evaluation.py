@@ -30,6 +30,7 @@ from .envs import EnvPool, make_pool
 from .exceptions import DeviceUnavailableError, EvaluationInterrupted
 from .genome import Genome
 from .lanes import EpisodeQueue, Lane, split
+from .policies import CONV_BLOCK, PolicyBatch
 
 STOP_CHECK_S = 0.5  # how often a running evaluation asks its caller whether to stop
 
@@ -118,7 +119,12 @@ class Evaluator:
         """The slots of each lane an evaluation of ``episodes`` episodes runs in."""
         n_slots = min(self.config.eval_slots, episodes)
         threaded = self.config.env.resolved_backend == "ale_vector"
-        n_lanes = min(self._lanes, n_slots) if threaded else 1
+        # A job whose slots fit one convolution block (a test or validation chunk of a few
+        # episodes) runs in one lane: split in two, each lane's block is padded to CONV_BLOCK
+        # rows, twice the convolutions for the same episodes. Under ``legacy`` numerics the
+        # split changes the bits, so it stays as it was there.
+        fits_one_block = self.config.numerics != "legacy" and n_slots <= CONV_BLOCK
+        n_lanes = min(self._lanes, n_slots) if threaded and not fits_one_block else 1
         return split(n_slots, n_lanes)
 
     def prepare(self, episodes: int) -> None:
@@ -138,7 +144,7 @@ class Evaluator:
         must not hold its worker for the rest of a long Atari chunk). ``on_progress`` is told
         at the same times how many episodes have ended and how many frames were played."""
         start = time.perf_counter()
-        params = self.decoder.policy_params(genomes)
+        params = self.decoder.forward_params(genomes)
         decode_s = time.perf_counter() - start
         # The episode queue, flattened genome by genome: episode q belongs to genome q_genome[q].
         q_genome = np.repeat(np.arange(len(seeds)), [len(row) for row in seeds])
@@ -176,7 +182,7 @@ class Evaluator:
         sizes = self.lane_sizes(len(q_seed))
         starter = self._starter() if len(sizes) > 1 else None
         lanes = [Lane(self._pool(lane, size), self.architecture, self.spec, self.device,
-                       self.config.numerics, queue, starter)
+                       self.config.numerics, queue, starter, self.encoding.factored)
                  for lane, size in enumerate(sizes)]
         try:
             while lanes:
@@ -207,6 +213,11 @@ class Evaluator:
         if self._executor is None:
             self._executor = futures.ThreadPoolExecutor(2, thread_name_prefix="episode-starts")
         return self._executor
+
+    def policy_batch(self, capacity: int) -> PolicyBatch:
+        """Rows for this run's policies, computed as its evaluations compute them."""
+        return PolicyBatch(self.architecture, capacity, self.device,
+                           numerics=self.config.numerics, factored=self.encoding.factored)
 
     def diagnostics(self, genome: Genome, with_direct_init: bool = False) -> dict:
         """Weight statistics and layer scales of one genome, for its generation report."""

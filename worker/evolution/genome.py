@@ -29,6 +29,15 @@ NOISE_GENERATOR = "torch-cpu-randn-float32"
 DIGEST = re.compile(r"sha256:[0-9a-f]{64}")
 
 
+def named_digests(value: Any) -> set[str]:
+    """Every checkpoint digest named anywhere in a stored JSON value (a state or a genome)."""
+    if isinstance(value, dict):
+        return {d for v in value.values() for d in named_digests(v)}
+    if isinstance(value, list):
+        return {d for v in value for d in named_digests(v)}
+    return {value} if isinstance(value, str) and DIGEST.fullmatch(value) else set()
+
+
 @dataclass(frozen=True, slots=True)
 class Mutation:
     """One mutation: add ``sigma * N(0, I)`` drawn from ``seed`` to the ``target`` parameters."""

@@ -34,9 +34,10 @@ import math
 
 import torch
 
+from . import factored
 from .architecture import PolicyArchitecture
 from .config import HyperConfig
-from .hyper_layout import HyperLayout
+from .hyper_layout import GeneratedPiece, HyperLayout
 
 TARGET_H = "H"
 TARGET_Z = "z"
@@ -62,6 +63,11 @@ class HyperEncoding:
         self.z_start = layout.z_start
         self._genome_size = layout.genome_size
         self._std = self._init_std()
+        # forward 'factored': the dense layers H generates are applied through its factors.
+        self.factored = (factored.plan(architecture, layout)
+                         if config.forward == "factored" else {})
+        self.forward_offsets = factored.forward_offsets(architecture, self.factored)
+        self.forward_size = self.forward_offsets[-1][2]
 
     # -- the genome vector --------------------------------------------------------------
 
@@ -108,10 +114,10 @@ class HyperEncoding:
             scales.append(piece.target_std / std if std > 0 else 1.0)
         return torch.tensor(scales, dtype=torch.float32)
 
-    def _generate(self, vectors: torch.Tensor) -> torch.Tensor:
-        """(k, genome) → (k, n_chunks * chunk_size): H applied to every z, unscaled."""
+    def _generate(self, vectors: torch.Tensor, chunks: slice = slice(None)) -> torch.Tensor:
+        """(k, genome) → (k, n * chunk_size): H applied to the z of ``chunks``, unscaled."""
         k = vectors.shape[0]
-        x = vectors[:, self.z_start:].reshape(k, self.n_chunks, self.layout.z_dim)
+        x = vectors[:, self.z_start:].reshape(k, self.n_chunks, self.layout.z_dim)[:, chunks]
         last = len(self.h_layers) - 1
         activation = ACTIVATION[self.config.form]
         for i, (w0, b0, n_in, n_out) in enumerate(self.h_layers):
@@ -121,6 +127,25 @@ class HyperEncoding:
             if i < last and activation is not None:
                 x = activation(x)
         return x.reshape(k, -1)
+
+    def _last_layer(self, vectors: torch.Tensor
+                    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """What enters H's last layer for every chunk, and that layer's weight and bias; a
+        linear H is first collapsed to one affine map of z (``factored.py``)."""
+        k = vectors.shape[0]
+        x = vectors[:, self.z_start:].reshape(k, self.n_chunks, self.layout.z_dim)
+        layers = [(vectors[:, w0:b0].reshape(k, n_in, n_out), vectors[:, b0:b0 + n_out])
+                  for w0, b0, n_in, n_out in self.h_layers]
+        if self.config.form == "linear":
+            weight, bias = layers[0]
+            for w, b in layers[1:]:
+                weight = torch.bmm(weight, w)
+                bias = torch.baddbmm(b.unsqueeze(1), bias.unsqueeze(1), w).squeeze(1)
+            return x, weight, bias
+        activation = ACTIVATION[self.config.form]
+        for w, b in layers[:-1]:
+            x = activation(torch.baddbmm(b.unsqueeze(1), x, w))
+        return x, *layers[-1]
 
     def policy_params(self, vectors: torch.Tensor, scales: torch.Tensor) -> torch.Tensor:
         """(k, genome) vectors and (k, pieces) scales → (k, policy) weights, batched through H."""
@@ -140,3 +165,50 @@ class HyperEncoding:
                     vectors[start:stop, src:src + size]
                 src += size
         return out
+
+    def forward_params(self, vectors: torch.Tensor, scales: torch.Tensor) -> torch.Tensor:
+        """(k, genome) → (k, forward size): what the policy's forward reads. Under
+        ``forward: factored`` each factored layer's G and R stand where its weights would
+        (``factored.forward_offsets``); every other tensor is generated as
+        ``policy_params`` generates it."""
+        if not self.factored:
+            return self.policy_params(vectors, scales)
+        k = vectors.shape[0]
+        offsets = self.architecture.offsets()
+        out = torch.empty((k, self.forward_size), dtype=torch.float32)
+        for start in range(0, k, GENERATION_BATCH):
+            stop = min(k, start + GENERATION_BATCH)
+            rows, batch_scales = vectors[start:stop], scales[start:stop]
+            for index, (left, right) in factored.factors(
+                    *self._last_layer(rows), batch_scales, self.factored).items():
+                w0 = self.forward_offsets[index][0]
+                out[start:stop, w0:w0 + left[0].numel()] = left.reshape(stop - start, -1)
+                out[start:stop, w0 + left[0].numel():self.forward_offsets[index][1]] = \
+                    right.reshape(stop - start, -1)
+            for p, piece in enumerate(self.pieces):
+                layer, is_bias = self._piece_layer(piece, offsets)
+                if layer in self.factored and not is_bias:
+                    continue
+                raw = self._generate(rows, slice(piece.first_chunk,
+                                                 piece.first_chunk + piece.n_chunks))
+                dst = self.forward_offsets[layer][1 if is_bias else 0]
+                torch.mul(raw[:, :piece.size], batch_scales[:, p:p + 1],
+                          out=out[start:stop, dst:dst + piece.size])
+            src = self.h_size
+            for policy_start, size in self.direct_biases:
+                layer, _ = self._piece_layer(policy_start, offsets)
+                dst = self.forward_offsets[layer][1]
+                out[start:stop, dst:dst + size] = rows[:, src:src + size]
+                src += size
+        return out
+
+    @staticmethod
+    def _piece_layer(piece: GeneratedPiece | int,
+                     offsets: list[tuple[int, int, int]]) -> tuple[int, bool]:
+        """The layer a policy tensor (a piece, or a start in the flat vector) belongs to, and
+        whether it is that layer's bias."""
+        start = piece if isinstance(piece, int) else piece.policy_start
+        for index, (w0, b0, end) in enumerate(offsets):
+            if w0 <= start < end:
+                return index, start >= b0
+        raise ValueError(f"no layer holds policy position {start}")

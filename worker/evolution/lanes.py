@@ -40,10 +40,11 @@ class Lane:
     is empty, finished rows are compacted away so the forward shrinks with the work."""
 
     def __init__(self, pool: EnvPool, arch, spec, device: torch.device, numerics: str,
-                 queue: EpisodeQueue, starter: futures.Executor | None) -> None:
+                 queue: EpisodeQueue, starter: futures.Executor | None,
+                 factored: dict | None = None) -> None:
         n = pool.size
         self.pool = pool
-        self.policy = PolicyBatch(arch, n, device, numerics=numerics)
+        self.policy = PolicyBatch(arch, n, device, numerics=numerics, factored=factored)
         self.row_slot = np.arange(n)
         self.row_episode = np.zeros(n, dtype=np.int64)
         self.obs = np.zeros((n, *spec.observation_shape),

@@ -28,6 +28,7 @@ the continuous head read them as under ``fp32``. It is refused where oneDNN has 
 
 from __future__ import annotations
 
+import math
 import os
 
 import numpy as np
@@ -37,6 +38,8 @@ import torch.nn.functional as F
 from .architecture import PolicyArchitecture, build_architecture
 from .config import Numerics
 from .exceptions import NumericsUnavailableError
+from .factored import FactoredLayer, forward_offsets
+from .factored import apply as apply_factored
 
 # Under ``fp32``, dense layers of at least this many weights are one matrix-vector product per
 # row: below it the per-call overhead of a loop over rows outweighs what the layout saves.
@@ -72,41 +75,57 @@ class PolicyBatch:
     """The weights of up to ``capacity`` different policies, one row each, and their forward."""
 
     def __init__(self, arch: PolicyArchitecture, capacity: int, device: torch.device, *,
-                 numerics: Numerics) -> None:
+                 numerics: Numerics, factored: dict[int, FactoredLayer] | None = None) -> None:
         self.arch = arch
         self.device = device
-        self._offsets = arch.offsets()
+        self.factored = factored or {}  # layers computed through their factors (HNE)
+        self._offsets = forward_offsets(arch, self.factored)
         if numerics == "bf16":
             require_bf16()
         self.dtype = torch.bfloat16 if numerics == "bf16" else torch.float32
-        # Layers stored output-major, (out, in) per row, and computed row by row.
+        # Layers stored output-major, (out, in) per row, and computed row by row; a factored
+        # one stores its G so, and computes each row apart.
         self.blocked = numerics != "legacy"
         self.row_major = [self.blocked and layer.kind == "dense"
                           and layer.weight_size >= ROW_MAJOR_MIN_WEIGHTS for layer in arch.layers]
-        self.weights = [torch.zeros((capacity, *(layer.weight_shape[::-1] if by_row
-                                                 else layer.weight_shape)),
+        self.weights = [torch.zeros((capacity, *self._left_shape(i, layer, by_row)),
                                     dtype=self.dtype, device=device)
-                        for layer, by_row in zip(arch.layers, self.row_major, strict=True)]
+                        for i, (layer, by_row) in enumerate(zip(arch.layers, self.row_major,
+                                                                strict=True))]
+        self.rights = {i: torch.zeros((capacity, *f.right_shape), dtype=self.dtype,
+                                      device=device) for i, f in self.factored.items()}
         self.biases = [torch.zeros((capacity, layer.n_out), dtype=self.dtype, device=device)
                        for layer in arch.layers]
+
+    def _left_shape(self, index: int, layer, by_row: bool) -> tuple[int, ...]:
+        """How layer ``index``'s weights (or, factored, its G) are stored per row."""
+        shape = self.factored[index].left_shape if index in self.factored \
+            else layer.weight_shape
+        return shape[::-1] if by_row else shape
 
     @property
     def capacity(self) -> int:
         return self.weights[0].shape[0]
 
     def set_row(self, row: int, params: torch.Tensor) -> None:
-        """Copy one policy's flat parameters into ``row``."""
-        for layer, (w0, b0, end), w, b, by_row in zip(
+        """Copy one policy's flat parameters (``Encoding.forward_params``) into ``row``."""
+        for i, (layer, (w0, b0, end), w, b, by_row) in enumerate(zip(
                 self.arch.layers, self._offsets, self.weights, self.biases, self.row_major,
-                strict=True):
-            weights = params[w0:b0].view(layer.weight_shape)
+                strict=True)):
+            f = self.factored.get(i)
+            shape = f.left_shape if f else layer.weight_shape
+            stop = w0 + math.prod(shape)
+            weights = params[w0:stop].view(shape)
             w[row].copy_(weights.t() if by_row else weights)
+            if f:
+                self.rights[i][row].copy_(params[stop:b0].view(f.right_shape))
             b[row].copy_(params[b0:end])
 
     def keep_rows(self, rows: np.ndarray) -> None:
         """Compact to the given rows (in that order); the others are dropped."""
         index = torch.as_tensor(rows, dtype=torch.long, device=self.device)
         self.weights = [w.index_select(0, index) for w in self.weights]
+        self.rights = {i: r.index_select(0, index) for i, r in self.rights.items()}
         self.biases = [b.index_select(0, index) for b in self.biases]
 
     @torch.no_grad()
@@ -127,7 +146,10 @@ class PolicyBatch:
         n_layers = len(self.arch.layers)
         for i, (layer, w, b, by_row) in enumerate(zip(self.arch.layers, self.weights,
                                                        self.biases, self.row_major, strict=True)):
-            if layer.kind == "conv" and self.blocked:
+            if i in self.factored:
+                x = _factored(x.reshape(k, -1), w, self.rights[i], b, self.factored[i],
+                              by_row, self.blocked)
+            elif layer.kind == "conv" and self.blocked:
                 x = _conv_blocks(x, w[:k], b[:k], layer.stride)
             elif layer.kind == "conv":
                 x = _conv(x, w, b, layer.stride)
@@ -203,6 +225,20 @@ def _dense_alone(x: torch.Tensor, w: torch.Tensor, b: torch.Tensor) -> torch.Ten
     pair = _dense(torch.cat([x, x.new_zeros(x.shape)]), torch.cat([w, w.new_zeros(w.shape)]),
                   torch.cat([b, b.new_zeros(b.shape)]))
     return pair[:1]
+
+
+def _factored(x: torch.Tensor, left: torch.Tensor, right: torch.Tensor, b: torch.Tensor,
+              f: FactoredLayer, by_row: bool, blocked: bool) -> torch.Tensor:
+    """A factored layer's output, bias added; one row alone is computed beside a zero row
+    under ``fp32`` for the reason ``_dense_alone`` gives."""
+    k = x.shape[0]
+    if blocked and k == 1 and not by_row:
+        pair = apply_factored(torch.cat([x, x.new_zeros(x.shape)]),
+                              torch.cat([left[:1], left.new_zeros(left[:1].shape)]),
+                              torch.cat([right[:1], right.new_zeros(right[:1].shape)]),
+                              f, by_row)
+        return pair[:1] + b[:1]
+    return apply_factored(x, left[:k], right[:k], f, by_row) + b[:k]
 
 
 def _dense_by_row(x: torch.Tensor, w: torch.Tensor, b: torch.Tensor) -> torch.Tensor:

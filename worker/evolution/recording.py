@@ -37,9 +37,8 @@ class Recording:
 def record_episode(evaluator: Evaluator, genome: Genome, seed: int,
                    max_frames: int = DEFAULT_MAX_FRAMES) -> Recording:
     """Play ``genome`` on episode ``seed`` and keep its frames (at most ``max_frames``)."""
-    params = evaluator.decoder.policy_params([genome])[0]
-    policy = PolicyBatch(evaluator.architecture, 1, evaluator.device,
-                         numerics=evaluator.config.numerics)
+    params = evaluator.decoder.forward_params([genome])[0]
+    policy = evaluator.policy_batch(1)
     policy.set_row(0, params)
     if evaluator.config.env.resolved_backend == "ale_vector":
         return _record_ale(evaluator.config.env, policy, seed, max_frames)
