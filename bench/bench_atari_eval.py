@@ -24,6 +24,7 @@ import worker  # noqa: F401  (first: pins torch's CPU kernels, worker/numerics.p
 # isort: split
 
 import json
+import statistics
 import sys
 import time
 from pathlib import Path
@@ -220,12 +221,10 @@ def main() -> None:
         "random_vector": random_vector(new, slots, steps),
     }
     figures["engine_old"], frames_old = engine(old, slots)
-    figures["engine_new"], frames_new, figures["engine_new_decoding"] = engine(
-        new, slots, with_decode=True)
+    figures["engine_new"], frames_new = engine(new, slots)
+    figures["hne_rounds"] = hne_rounds(slots, steps)
     for forward in ("materialised", "factored"):
         hne = config_for(slots, steps, "ale_vector", "fp32", forward)
-        figures[f"hne_{forward}"], figures[f"hne_{forward}_frames"], \
-            figures[f"hne_{forward}_decoding"] = engine(hne, slots, with_decode=True)
         figures[f"costs_hne_{forward}"] = step_costs(hne, "ale_vector", "fp32", slots)
     figures["costs_old"] = step_costs(old, "gymnasium", "legacy", slots)
     figures["costs_new"] = step_costs(new, "ale_vector", "fp32", slots)
@@ -260,7 +259,7 @@ def main() -> None:
         body += (f" bf16 ÷ fp32 engine: **{bf16['engine'] / figures['engine_new']:.2f}×**; a "
                  f"bf16 policy picked the fp32 action on {bf16['same_action']:.1%} of "
                  f"{slots} initial nets' screens of random play.")
-    body += "\n\n" + hne_table(figures, frames_new)
+    body += "\n\n" + hne_table(figures)
     cost_rows = []
     measured = [("as it was (gymnasium, legacy)", figures["costs_old"]),
                 ("new runs (ale_vector, fp32)", figures["costs_new"]),
@@ -286,35 +285,61 @@ def main() -> None:
 
 
 HNE_GOAL = 1.5  # HNE factored ÷ DNE, frames/s of the same engine
+HNE_ROUNDS = 3  # the three engines measured in turn this many times: the host is shared
+ENGINES = ("dne", "hne_materialised", "hne_factored")
 
 
-def hne_table(figures: dict, frames_dne: int) -> str:
-    """DNE against HNE materialised and factored (issue 32), the same engine and env."""
-    dne, dne_decoding = figures["engine_new"], figures["engine_new_decoding"]
-    rows = [["DNE", "—", f"{frames_dne:,}", f"{dne:,.0f}", f"{dne_decoding:,.0f}", "1.00×", ""]]
-    for forward in ("materialised", "factored"):
-        rate, decoding = figures[f"hne_{forward}"], figures[f"hne_{forward}_decoding"]
-        goal = ("yes" if decoding / dne_decoding >= HNE_GOAL else "no") \
-            if forward == "factored" else ""
-        rows.append(["HNE (linear H, z 32 → 128 → 128 → 256)", forward,
-                     f"{figures[f'hne_{forward}_frames']:,}", f"{rate:,.0f}", f"{decoding:,.0f}",
-                     f"**{decoding / dne_decoding:.2f}×**", goal])
-    same = figures["hne_factored_decoding"] / figures["hne_materialised_decoding"]
+def hne_rounds(slots: int, steps: int) -> list[dict]:
+    """DNE, HNE materialised and HNE factored through the same engine, one after the other,
+    ``HNE_ROUNDS`` times: (frames/s decode excluded, frames, frames/s decode counted)."""
+    configs = {"dne": config_for(slots, steps, "ale_vector", "fp32"),
+               **{f"hne_{f}": config_for(slots, steps, "ale_vector", "fp32", f)
+                  for f in ("materialised", "factored")}}
+    return [{name: engine(config, slots, with_decode=True) for name, config in configs.items()}
+            for _ in range(HNE_ROUNDS)]
+
+
+def hne_table(figures: dict) -> str:
+    """DNE against HNE materialised and factored (issue 32): medians over the rounds of the
+    same engine and env, and each round's ratio."""
+    rounds = figures["hne_rounds"]
+    median = {name: {k: statistics.median(r[name][k] for r in rounds) for k in (0, 1, 2)}
+              for name in ENGINES}
+    ratios = {name: [r[name][2] / r["dne"][2] for r in rounds] for name in ENGINES}
+    rows = []
+    for name, label, forward in (("dne", "DNE", "—"),
+                                 ("hne_materialised", HNE_LABEL, "materialised"),
+                                 ("hne_factored", HNE_LABEL, "factored")):
+        m, ratio = median[name], statistics.median(ratios[name])
+        goal = ("yes" if ratio >= HNE_GOAL else "no") if name == "hne_factored" else ""
+        rows.append([label, forward, f"{m[1]:,.0f}", f"{m[0]:,.0f}", f"{m[2]:,.0f}",
+                     f"**{ratio:.2f}×** ({', '.join(f'{x:.2f}' for x in ratios[name])})",
+                     goal])
+    same = [r["hne_factored"][2] / r["hne_materialised"][2] for r in rounds]
     costs = {name: figures[f"costs_{name}"] for name in ("new", "hne_factored")}
     per_step = {name: c["emulate_ms"] + c["forward_ms"] for name, c in costs.items()}
-    return ("HNE against DNE through the same engine (ale_vector, fp32), frames/s without "
-            "and with each child's decode (its parent cached, as in a GA: for HNE the "
+    return (f"HNE against DNE through the same engine (ale_vector, fp32), the three measured "
+            f"in turn {len(rounds)} times (medians; each round's ratio in brackets), frames/s "
+            "without and with each child's decode (its parent cached, as in a GA: for HNE the "
             "generation from H and z):\n\n" + table(
                 ["encoding", "hyper.forward", "frames played", "frames/s, decode excluded",
                  "frames/s, decode counted", "÷ DNE (decode counted)",
                  f"goal ≥ {HNE_GOAL}×"], rows)
-            + f"\n\nFactored ÷ materialised, the same genomes (so nearly the same episodes): "
-            f"**{same:.2f}×**. DNE's nets play other episodes than HNE's (other lengths, so "
-            "another share of each chunk's time in its tail, where few rows are left, and in "
-            "episode starts), so the ÷ DNE column mixes the forward's speed with what the nets "
-            "do. Like for like, from the step costs below (emulation + forward of one row): "
-            f"DNE {per_step['new']:.2f} ms, HNE factored {per_step['hne_factored']:.2f} ms, "
-            f"**{per_step['new'] / per_step['hne_factored']:.2f}×**.")
+            + "\n\nFactored ÷ materialised, the same genomes (so nearly the same episodes): "
+            f"**{statistics.median(same):.2f}×** ({', '.join(f'{x:.2f}' for x in same)}). "
+            "DNE's nets play other episodes than HNE's (other lengths, so another share of "
+            "each chunk's time in its tail, where few rows are left, and in episode starts), "
+            "so the ÷ DNE column mixes the forward's speed with what the nets do. Like for "
+            "like, from the step costs below (emulation + forward of one row, measured "
+            f"alone): DNE {per_step['new']:.2f} ms, HNE factored "
+            f"{per_step['hne_factored']:.2f} ms, "
+            f"**{per_step['new'] / per_step['hne_factored']:.2f}×**. In the loop the factored "
+            "rows' numbers (1.2 MB a policy against 6.8 MB) mostly stay in the cache beside "
+            "the emulators, so the gain there can exceed the one measured alone; on a host "
+            "whose neighbours use the cache and the memory bus it shrinks.")
+
+
+HNE_LABEL = "HNE (linear H, z 32 → 128 → 128 → 256)"
 
 
 def bf16_row(bf16: dict, random_vector_fps: float, fp32_fps: float) -> list[str]:
