@@ -16,6 +16,7 @@ policy, with DNE on this code in the same session as the reference, into a secti
 Usage: python bench/bench_atari_system.py [baseline commit] [generations]
        python bench/bench_atari_system.py --hne [baseline commit] [generations]
        python bench/bench_atari_system.py --report   (the table from the last raw figures)
+       python bench/bench_atari_system.py --report-hne   (the HNE section alone, likewise)
 """
 
 from __future__ import annotations
@@ -101,6 +102,9 @@ def measure(tree: Path, workers: int, generations: int, bf16: bool = False,
 
 
 def main() -> None:
+    if sys.argv[1:] == ["--report-hne"]:  # the HNE section again from its raw figures
+        report_hne(json.loads(RAW_HNE.read_text()))
+        return
     if sys.argv[1:] == ["--report"]:  # the table again from the last run's raw figures
         report(json.loads(RAW.read_text()))
         if RAW_HNE.exists():
@@ -165,8 +169,10 @@ def report_hne(results: dict) -> None:
              "Nature-DQN: linear, z 32 → 128 → 128 → 256), on the baseline, whose HNE "
              "materialised every generated weight, and on this commit, whose new runs get "
              "`hyper.forward: factored`; DNE on this commit in the same session for reference. "
-             "The policies differ, so each run plays other episodes and another number of "
-             "frames. Raw figures: docs/results/atari-system-hne.json.")
+             "Both HNE rows play the same genomes (equal training frames: the factored "
+             "forward's other last bits changed no action here); DNE's nets play other "
+             "episodes and another number of frames. Raw figures: "
+             "docs/results/atari-system-hne.json.")
     write_section("atari-system-hne", "Frostbite HNE through the whole system (`hne up`)",
                   body, command=results.get("command"), commit=results.get("commit"))
 

@@ -23,6 +23,7 @@ from redis import Redis
 
 from backend.migrate import upgrade
 from backend.settings import get_settings
+from worker.cli.common import CLI_MODULE
 from worker.runner import PARENT_ENV
 
 PR_SET_PDEATHSIG = 1
@@ -99,7 +100,7 @@ class Supervisor:
             total = self.workers + self.bf16_workers
             lanes = 2 if (os.cpu_count() or 1) >= 2 * total else 1
             self.env["HNE_EVAL_LANES"] = str(lanes)
-        hne = [sys.executable, "-m", "worker.cli"]
+        hne = [sys.executable, "-m", CLI_MODULE]
         self._spawn("api", [*hne, "serve", "--host", self.host, "--port", str(self.port)])
         for i in range(self.workers):
             self._spawn(f"worker-{i + 1}", [*hne, "worker", "--name",

@@ -1,4 +1,4 @@
-"""`hne evolve` and `hne replay` as a user runs them: in a subprocess."""
+"""`hne evolve` and `hne replay` as a user runs them: in a subprocess; and the package of verbs."""
 
 import json
 import signal
@@ -137,3 +137,24 @@ def test_a_dry_run_prints_the_config_and_its_cost_and_runs_nothing(tmp_path: Pat
     assert "warning" not in sized.stdout
     assert _hne("evolve", "--env", "CartPole-v1").stderr.startswith("hne: error: --out")
     assert list(tmp_path.iterdir()) == []
+
+
+def test_each_verb_is_a_module_of_the_cli_package_that_imports_no_other_verb():
+    """Issue 34: adding a verb is adding one module (``register`` and ``run``); verbs share
+    only ``worker/cli/common.py``, so none drags in another's dependencies or imports back."""
+    import argparse
+    import ast
+
+    from worker.cli import build_parser, verb_modules
+
+    names = []
+    for module in verb_modules():
+        verbs = argparse.ArgumentParser().add_subparsers()
+        module.register(verbs)
+        assert list(verbs.choices) == [module.__name__.rsplit(".", 1)[1]], module.__name__
+        names.append(module.__name__.rsplit(".", 1)[1])
+        imported = {node.module for node in ast.walk(ast.parse(Path(module.__file__).read_text()))
+                    if isinstance(node, ast.ImportFrom) and node.module}
+        assert {m for m in imported if m.startswith("worker.cli")} <= {"worker.cli.common"}
+    assert {"evolve", "replay", "runs", "serve", "up", "worker"} <= set(names)
+    assert build_parser().parse_args(["runs", "show", "3"]).run.__module__ == "worker.cli.runs"

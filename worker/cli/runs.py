@@ -8,7 +8,7 @@ import json
 from pathlib import Path
 from typing import Any
 
-from worker.cli import fail, read_mapping, set_dotted
+from worker.cli.common import fail, read_mapping, set_dotted
 
 
 def _parse_value(text: str) -> Any:
@@ -18,7 +18,37 @@ def _parse_value(text: str) -> Any:
         return text
 
 
-def runs_verb(args: argparse.Namespace) -> int:
+def register(verbs) -> None:
+    runs = verbs.add_parser("runs", help="talk to a running API (HNE_API_URL, HNE_API_TOKEN)")
+    runs.add_argument("--api", help="the API's base URL (default $HNE_API_URL or "
+                      "http://127.0.0.1:8000)")
+    actions = runs.add_subparsers(dest="action", required=True)
+    submit = actions.add_parser("submit", help="submit a run")
+    submit.add_argument("--preset")
+    submit.add_argument("--config", type=Path, help="a JSON or YAML file of config fields")
+    submit.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE",
+                        help="one config field, e.g. --set sigma=0.02 --set env.id=Acrobot-v1")
+    submit.add_argument("--name")
+    submit.add_argument("--group")
+    submit.add_argument("--tag", action="append", default=[])
+    submit.add_argument("--repeats", type=int, default=1)
+    listing = actions.add_parser("list", help="list runs")
+    listing.add_argument("--name", dest="q", help="runs whose name contains this, any case")
+    for key in ("status", "env", "algorithm", "encoding", "group", "tag"):
+        listing.add_argument(f"--{key}")
+    listing.add_argument("--limit", type=int, default=50)
+    listing.add_argument("--archived", choices=("false", "true", "any"),
+                         help="archived runs: hidden (false, the default), only, or any")
+    for action in ("show", "cancel", "pause", "resume", "clone"):
+        actions.add_parser(action, help=f"{action} a run").add_argument("id", type=int)
+    download = actions.add_parser("download", help="download an elite (for hne replay)")
+    download.add_argument("id", type=int)
+    download.add_argument("--generation", type=int, help="default: the latest")
+    download.add_argument("--out", type=Path, help="default: run-ID-elite.json")
+    runs.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> int:
     import httpx
 
     from backend.client import ClientError, HNEClient
