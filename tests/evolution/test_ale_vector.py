@@ -59,7 +59,7 @@ def test_the_pool_cuts_episodes_at_the_configured_frames():
 
 
 GENOMES = [make_genome(i, mutations=1, sigma=0.005) for i in range(5)]
-SEEDS = [[100 + i, 200 + i] for i in range(5)]  # 10 episodes: over a conv block, two lanes
+SEEDS = [[100 + i, 200 + i] for i in range(5)]  # 10 episodes: two lanes where 2 are given
 
 
 @pytest.mark.parametrize(("slots", "lanes"), [(1, 2), (3, 2), (10, 2), (10, 1)])
@@ -76,12 +76,12 @@ def test_an_individual_scores_the_same_alone_as_in_any_chunk_slot_and_lane_count
     alone.close()
 
 
-def test_a_job_that_fits_one_conv_block_runs_in_one_lane_and_a_bigger_one_in_two():
-    """Issue 32: a test chunk of a few episodes split in two lanes would pad two blocks."""
+def test_a_job_of_half_a_conv_block_runs_in_one_lane_and_a_bigger_one_in_two():
+    """Issue 32: a job of a few episodes split in two lanes would pad two blocks."""
     evaluator = Evaluator(make_atari_config(eval_slots=16))
-    assert evaluator.lane_sizes(CONV_BLOCK) == [CONV_BLOCK]
+    assert evaluator.lane_sizes(CONV_BLOCK // 2) == [CONV_BLOCK // 2]
     assert evaluator.lane_sizes(3) == [3]
-    assert evaluator.lane_sizes(CONV_BLOCK + 1) == [5, 4]
+    assert evaluator.lane_sizes(CONV_BLOCK // 2 + 1) == [3, 2]
     legacy = Evaluator(make_atari_config(eval_slots=16, numerics="legacy"))
     assert legacy.lane_sizes(3) == [2, 1]  # its bits depend on the split: kept as it was
 

@@ -119,12 +119,15 @@ class Evaluator:
         """The slots of each lane an evaluation of ``episodes`` episodes runs in."""
         n_slots = min(self.config.eval_slots, episodes)
         threaded = self.config.env.resolved_backend == "ale_vector"
-        # A job whose slots fit one convolution block (a test or validation chunk of a few
+        # A job of at most half a convolution block of slots (a replay, a validation of a few
         # episodes) runs in one lane: split in two, each lane's block is padded to CONV_BLOCK
-        # rows, twice the convolutions for the same episodes. Under ``legacy`` numerics the
-        # split changes the bits, so it stays as it was there.
-        fits_one_block = self.config.numerics != "legacy" and n_slots <= CONV_BLOCK
-        n_lanes = min(self._lanes, n_slots) if threaded and not fits_one_block else 1
+        # rows, twice the convolutions for the same episodes, and at this size that costs
+        # more than the two lanes' overlap of forward and emulation gains (2-4 episodes:
+        # 1.2-1.7x in one lane; 5-8 went either way between runs, 0.93-1.19x at 8;
+        # bench/bench_small_jobs.py). Under ``legacy`` numerics the split changes the bits,
+        # so it stays as it was there.
+        small = self.config.numerics != "legacy" and n_slots <= CONV_BLOCK // 2
+        n_lanes = min(self._lanes, n_slots) if threaded and not small else 1
         return split(n_slots, n_lanes)
 
     def prepare(self, episodes: int) -> None:
