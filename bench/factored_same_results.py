@@ -58,8 +58,9 @@ def main() -> None:
                   "same fitness", "same elite", "first generation that differs",
                   "last elite's validation mean, materialised / factored"], rows)
     body += ("\n\nThe same seed and config but `hyper.forward`, each played in a process of "
-             "its own. Equal fitness means the episode was played to the same return: the "
-             "factored forward's other last bits flipped no action there.")
+             "its own. Equal fitness: that episode's return was the same to the bit. It "
+             "speaks for these presets and generations only (discrete actions; the ES and "
+             "continuous-action presets are not measured here).")
     write_section("factored-same-results", "HNE's factored forward against the materialised "
                   "one: the same runs?", body, doc=RESULTS, header=RESULTS_HEADER)
 

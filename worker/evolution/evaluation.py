@@ -184,8 +184,7 @@ class Evaluator:
         queue = EpisodeQueue(params, q_genome, q_seed)
         sizes = self.lane_sizes(len(q_seed))
         starter = self._starter() if len(sizes) > 1 else None
-        lanes = [Lane(self._pool(lane, size), self.architecture, self.spec, self.device,
-                       self.config.numerics, queue, starter, self.encoding.factored)
+        lanes = [Lane(self._pool(lane, size), self.policy_batch(size), self.spec, queue, starter)
                  for lane, size in enumerate(sizes)]
         try:
             while lanes:

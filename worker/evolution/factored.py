@@ -120,11 +120,11 @@ def factors(inputs: torch.Tensor, last_weight: torch.Tensor, last_bias: torch.Te
     k = inputs.shape[0]
     ones = inputs.new_ones((k, inputs.shape[1], 1))
     g = torch.cat([inputs, ones], dim=2)  # (k, n_chunks, w)
+    last = torch.cat([last_weight, last_bias.unsqueeze(1)], dim=1)  # (k, w, C)
     out = {}
     for index, f in layers.items():
         rows = g[:, f.first_chunk:f.first_chunk + f.n_chunks]
-        right = torch.cat([last_weight, last_bias.unsqueeze(1)], dim=1)  # (k, w, C)
-        right = right * scales[:, f.piece].view(k, 1, 1)
+        right = last * scales[:, f.piece].view(k, 1, 1)
         if f.mode == COLS:
             left = rows.reshape(k, *f.left_shape)
         else:

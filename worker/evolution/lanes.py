@@ -39,12 +39,11 @@ class Lane:
     its start (a seeded reset) runs in ``starter``'s thread when there is one. Once the queue
     is empty, finished rows are compacted away so the forward shrinks with the work."""
 
-    def __init__(self, pool: EnvPool, arch, spec, device: torch.device, numerics: str,
-                 queue: EpisodeQueue, starter: futures.Executor | None,
-                 factored: dict | None = None) -> None:
+    def __init__(self, pool: EnvPool, policy: PolicyBatch, spec, queue: EpisodeQueue,
+                 starter: futures.Executor | None) -> None:
         n = pool.size
         self.pool = pool
-        self.policy = PolicyBatch(arch, n, device, numerics=numerics, factored=factored)
+        self.policy = policy  # one row per slot (``Evaluator.policy_batch``)
         self.row_slot = np.arange(n)
         self.row_episode = np.zeros(n, dtype=np.int64)
         self.obs = np.zeros((n, *spec.observation_shape),

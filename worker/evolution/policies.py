@@ -222,9 +222,13 @@ def _dense_alone(x: torch.Tensor, w: torch.Tensor, b: torch.Tensor) -> torch.Ten
     rounds differently for every layer of 256 inputs or more tried (512x18, 256x256, 3136x512);
     an AMD EPYC gave the same bits either way. So under ``fp32`` the last live episode of a
     lane would have played by other bits than the same policy beside others."""
-    pair = _dense(torch.cat([x, x.new_zeros(x.shape)]), torch.cat([w, w.new_zeros(w.shape)]),
-                  torch.cat([b, b.new_zeros(b.shape)]))
-    return pair[:1]
+    return _beside_a_zero_row(_dense, x, w, b)
+
+
+def _beside_a_zero_row(product, *rows: torch.Tensor) -> torch.Tensor:
+    """``product`` of the first row of each of ``rows``, each paired with a zero row (see
+    ``_dense_alone``), and the first row of its result."""
+    return product(*(torch.cat([t[:1], t.new_zeros(t[:1].shape)]) for t in rows))[:1]
 
 
 def _factored(x: torch.Tensor, left: torch.Tensor, right: torch.Tensor, b: torch.Tensor,
@@ -233,11 +237,8 @@ def _factored(x: torch.Tensor, left: torch.Tensor, right: torch.Tensor, b: torch
     under ``fp32`` for the reason ``_dense_alone`` gives."""
     k = x.shape[0]
     if blocked and k == 1 and not by_row:
-        pair = apply_factored(torch.cat([x, x.new_zeros(x.shape)]),
-                              torch.cat([left[:1], left.new_zeros(left[:1].shape)]),
-                              torch.cat([right[:1], right.new_zeros(right[:1].shape)]),
-                              f, by_row)
-        return pair[:1] + b[:1]
+        return _beside_a_zero_row(lambda *t: apply_factored(*t, f, by_row), x, left, right) \
+            + b[:1]
     return apply_factored(x, left[:k], right[:k], f, by_row) + b[:k]
 
 
