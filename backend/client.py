@@ -89,3 +89,17 @@ class HNEClient:
         """The elite document as JSON text (what ``hne replay`` reads)."""
         which = "latest" if generation is None else str(generation)
         return self._call("GET", f"/runs/{run_id}/elites/{which}").text
+
+    def sweep(self, body: dict, *, check: bool = False) -> dict:
+        """Create a sweep (SweepCreate), or with ``check`` only its points and estimate."""
+        return self._call("POST", "/sweeps-check" if check else "/sweeps", json=body).json()
+
+    def sweeps(self, limit: int = 50) -> dict:
+        return self._call("GET", "/sweeps", params={"limit": limit}).json()
+
+    def sweep_of(self, sweep_id: int) -> dict:
+        return self._call("GET", f"/sweeps/{sweep_id}").json()
+
+    def sweep_control(self, sweep_id: int, action: str) -> dict:
+        """``action``: cancel, pause or resume."""
+        return self._call("POST", f"/sweeps/{sweep_id}/{action}").json()

@@ -208,6 +208,16 @@ def verdict(pair: dict[str, Any]) -> str:
     return "equivalent" if equivalent else "inconclusive"
 
 
+def group_summary(scores: list[float] | np.ndarray) -> dict[str, Any]:
+    """One group's n, mean, sample std and t-interval of the mean (None for one run): what
+    the compare table and a sweep's points show of a group."""
+    v = _checked_scores(list(np.asarray(scores, dtype=np.float64)), "group", least=1)
+    single = v.size < MIN_RUNS_FOR_TEST
+    low, high = (None, None) if single else map(float, t_interval(v))
+    return _finite({"n": int(v.size), "mean": _mean(v), "std": None if single else _std(v),
+                    "ci_low": _finite_or_none(low), "ci_high": _finite_or_none(high)})
+
+
 def final_score_table(finals_by_group: dict[str, list[float]], test: Test = DEFAULT_TEST, *,
                       margin: float | None = None, plan_effect: float | None = None
                       ) -> dict[str, Any]:
@@ -227,12 +237,7 @@ def final_score_table(finals_by_group: dict[str, list[float]], test: Test = DEFA
         raise ComparisonError(f"margin must be a positive number of score points, not {margin}")
     names = sorted(finals_by_group)
     values = {name: _checked_scores(finals_by_group[name], name, least=1) for name in names}
-    groups: dict[str, dict[str, Any]] = {}
-    for name, v in values.items():
-        single = v.size < MIN_RUNS_FOR_TEST
-        low, high = (None, None) if single else map(float, t_interval(v))
-        groups[name] = {"n": int(v.size), "mean": _mean(v), "std": None if single else _std(v),
-                        "ci_low": _finite_or_none(low), "ci_high": _finite_or_none(high)}
+    groups = {name: group_summary(v) for name, v in values.items()}
     alone = [name for name in names if values[name].size < MIN_RUNS_FOR_TEST]
     tested = [name for name in names if name not in alone]
     pairs = [{"a": first, "b": second,

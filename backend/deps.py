@@ -27,6 +27,7 @@ def get_session(request: Request) -> Iterator[Session]:
 
 
 RunId = Annotated[int, Path(ge=1, le=MAX_ID, description="The run's id.")]
+SweepId = Annotated[int, Path(ge=1, le=MAX_ID, description="The sweep's id.")]
 GenerationIndex = Annotated[int, Path(ge=0, le=MAX_ID, description="A generation index.")]
 SettingsDep = Annotated[Settings, Depends(get_settings_dep)]
 SessionDep = Annotated[Session, Depends(get_session)]

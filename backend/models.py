@@ -105,8 +105,38 @@ class Run(Base):
     archived: Mapped[bool] = mapped_column(Boolean, default=False, server_default=false(),
                                            index=True)
 
+    # The sweep that made this run and the index of its point there (null: made by hand).
+    sweep_id: Mapped[int | None] = mapped_column(
+        ForeignKey("sweeps.id", ondelete="SET NULL", name="fk_runs_sweep_id"), index=True)
+    sweep_point: Mapped[int | None] = mapped_column(Integer)
+
     generations: Mapped[list[Generation]] = relationship(
         back_populates="run", cascade="all, delete-orphan", passive_deletes=True)
+
+
+class Sweep(Base):
+    """Runs made as one object: a base config, swept fields and their points, seeds per point.
+
+    Its runs carry ``sweep_id`` and play at most ``parallel`` at a time (the rest wait, status
+    ``waiting``), so a sweep shares the workers with other runs like a few runs, not like all
+    of its own. ``spec`` is the request as given; ``points`` what it expanded to, once."""
+
+    __tablename__ = "sweeps"
+
+    id: Mapped[int] = mapped_column(Integer, primary_key=True)
+    name: Mapped[str] = mapped_column(String(200))
+    spec: Mapped[dict[str, Any]]
+    # [{"index", "values": {dotted field: value}, "group"}], in the order the runs were made.
+    points: Mapped[list[Any]]
+    seeds: Mapped[int] = mapped_column(Integer)
+    parallel: Mapped[int] = mapped_column(Integer)
+    estimate: Mapped[dict[str, Any]]
+    paused: Mapped[bool] = mapped_column(Boolean, default=False, server_default=false())
+    cancelled_at: Mapped[datetime | None] = mapped_column(UTCDateTime())
+    created_at: Mapped[datetime] = mapped_column(UTCDateTime(), default=utcnow)
+    # Written first by every admission (crud.sweeps.admit_waiting): the write takes the row's
+    # lock on Postgres and SQLite's write lock before the active runs are counted.
+    admitted_at: Mapped[datetime | None] = mapped_column(UTCDateTime())
 
 
 class Generation(Base):

@@ -94,6 +94,9 @@ class RunPublic(BaseModel):
     repeat_of: int | None = Field(
         None, description="The run this one repeats, the same config and seed (a clone): its "
         "results are that run's again, and compare counts them once.")
+    sweep_id: int | None = Field(None, description="The sweep that made this run (null: made "
+                                 "by hand).")
+    sweep_point: int | None = Field(None, description="Its point's index in that sweep.")
     # As stored: a run whose config no longer validates (the engine changed) still shows.
     config: dict[str, Any] = Field(description="The run's full configuration (RunConfig).")
     initial_policies: InitialPolicies | None = Field(
@@ -425,6 +428,155 @@ class ReplayPublic(BaseModel):
     video_frames: int | None = None
     created_at: datetime
     finished_at: datetime | None
+
+
+SweepValue = StrictBool | int | Annotated[float, Field(allow_inf_nan=False)] | str
+
+
+class SweepField(_Body):
+    """One swept config field: its values (a grid's axis, or a random sweep's choices), or for
+    a random sweep the range it is drawn from."""
+
+    field: str = Field(min_length=1, max_length=NAME_MAX, description="A config field by its "
+                       "dotted name, as `hne runs submit --set` names it (hyper.sigma_z).")
+    values: list[SweepValue] | None = Field(
+        None, min_length=1, max_length=100, description="The values to try (a grid's axis), "
+        "or a random sweep's choices.")
+    low: float | None = Field(None, allow_inf_nan=False,
+                              description="A random sweep draws from low to high.")
+    high: float | None = Field(None, allow_inf_nan=False,
+                               description="A random sweep draws from low to high.")
+    scale: Literal["linear", "log"] = Field(
+        "linear", description="log: drawn uniformly in log(value) (a positive low), as step "
+        "sizes are.")
+    integer: bool = Field(False, description="Round each draw to an integer (z_dim).")
+
+
+class SweepCreate(_Body):
+    name: str | None = Field(None, max_length=NAME_MAX, description="Shown in the sweeps list "
+                             "and at the head of its groups' names.")
+    preset: str | None = Field(None, description="Start from this preset (GET /presets).",
+                               json_schema_extra={"anyOf": [{"enum": list(PRESETS)},
+                                                            {"type": "null"}]})
+    config: dict[str, Any] | None = Field(
+        None, description="A full run config, or overrides on the preset: every point's base.")
+    fields: list[SweepField] = Field(min_length=1, max_length=8,
+                                     description="The swept fields.")
+    mode: Literal["grid", "random"] = Field(
+        "grid", description="grid: every combination of the fields' values; random: samples "
+        "points drawn from sweep_seed.")
+    samples: int | None = Field(None, ge=1, le=1000, description="A random sweep's points.")
+    sweep_seed: int = Field(0, ge=0, le=MAX_ID, description="A random sweep's draws derive "
+                            "from it alone.")
+    seeds: int = Field(3, ge=1, le=100, description="Runs per point, with seeds seed, "
+                       "seed+1, ...: a point's interval needs two or more.")
+    max_frames: int | None = Field(None, ge=1, description="Each run's training budget in "
+                                   "frames (config.max_frames), the same for every point.")
+    max_generations: int | None = Field(None, ge=1, description="Each run's generations "
+                                        "(config.max_generations).")
+    parallel: int = Field(4, ge=1, le=64, description="The sweep's runs playing at once; the "
+                          "rest wait their turn, so other runs keep their share of the "
+                          "workers.")
+    max_hours: float | None = Field(None, gt=0, description="Refuse the sweep if its estimated "
+                                    "wall time (this installation's measured speed) is longer.")
+    max_total_frames: int | None = Field(None, ge=1, description="Refuse the sweep if its runs' "
+                                         "training frames add up to more.")
+    tags: list[str] = Field(default_factory=list, max_length=TAGS_MAX,
+                            description="Given to every run of the sweep.")
+    notes: str = Field("", max_length=10_000, description="Free text.")
+
+
+class SweepEstimate(BaseModel):
+    points: int
+    runs: int = Field(description="Points × seeds.")
+    total_frames: int = Field(description="Every run's training frames, summed (tests "
+                              "excluded).")
+    test_frames: int = Field(description="Every run's final test, summed.")
+    run_frames_max: int = Field(description="The largest run's training frames.")
+    frames_per_second: float | None = Field(None, description="Measured frames/s per worker "
+                                            "on this installation (the base config's env).")
+    workers: int = Field(description="Workers the wall time assumes.")
+    sharing_runs: int = Field(description="Other runs queued or running now: the sweep's "
+                              "share of the workers is parallel ÷ (parallel + these).")
+    wall_s: float | None = Field(None, description="Expected wall time of the whole sweep; "
+                                 "null while the speed is unknown.")
+    warnings: list[str] = Field(default_factory=list)
+
+
+class SweepPointSpec(BaseModel):
+    index: int
+    values: dict[str, SweepValue] = Field(description="The swept fields' values at this point.")
+    group: str = Field(description="The group its runs share (compare takes it).")
+
+
+class SweepCheckPublic(BaseModel):
+    points: list[SweepPointSpec]
+    estimate: SweepEstimate
+
+
+class SweepRunPublic(BaseModel):
+    id: int
+    seed: int
+    status: str
+    frames_total: int
+    generations_done: int
+    score: float | None = Field(description="The score it brings to its point (see "
+                                "SweepPublic.scoring); null until it has completed.")
+
+
+class SweepPointPublic(SweepPointSpec):
+    runs: list[SweepRunPublic]
+    n: int = Field(description="Runs scored (completed).")
+    mean: float | None
+    std: float | None
+    ci_low: float | None = Field(description="The t-interval of the mean (two runs or more).")
+    ci_high: float | None
+
+
+class SweepBest(BaseModel):
+    index: int
+    mean: float
+    ci_low: float | None
+    ci_high: float | None
+    note: str = Field(description="What the choice of the best of many points means for its "
+                      "interval.")
+
+
+class SweepScoring(BaseModel):
+    score: Literal["test", "validation"] | None = Field(
+        description="What each run is scored by: its final test mean, or its elite's "
+        "validation mean at the budget (backend/scoring.py); null before any run completed.")
+    at_frames: int | None
+    note: str | None
+    ci_level: float
+    ci_method_text: str
+
+
+class SweepSummary(BaseModel):
+    id: int
+    name: str
+    status: Literal["running", "paused", "completed", "cancelled"]
+    fields: list[str]
+    mode: str
+    seeds: int
+    parallel: int
+    runs: dict[str, int] = Field(description="Its runs by status.")
+    created_at: datetime
+    cancelled_at: datetime | None
+
+
+class SweepPublic(SweepSummary):
+    spec: dict[str, Any] = Field(description="The request as given (SweepCreate).")
+    estimate: SweepEstimate = Field(description="The estimate it started with.")
+    points: list[SweepPointPublic]
+    scoring: SweepScoring
+    best: SweepBest | None = Field(description="The point of the highest mean among those "
+                                   "with two scored runs or more.")
+
+
+class SweepList(BaseModel):
+    items: list[SweepSummary]
+    total: int
 
 
 class ErrorItem(BaseModel):

@@ -14,6 +14,7 @@ DEFAULT_MAX_POPULATION = 10_000
 DEFAULT_MAX_GENERATIONS = 1_000_000  # the paper presets run to 1B frames, not generations
 DEFAULT_MAX_REQUEST_BYTES = 1024 * 1024
 DEFAULT_MAX_REPEATS = 50
+DEFAULT_MAX_SWEEP_RUNS = 1_000
 DEFAULT_MAX_REPLAY_EPISODES = 100
 DEFAULT_MAX_STREAMS = 500
 DEFAULT_FRONTEND_DIR = Path(__file__).resolve().parents[1] / "frontend"
@@ -38,6 +39,8 @@ class Settings(BaseSettings):
     max_population: int = Field(DEFAULT_MAX_POPULATION, validation_alias="HNE_MAX_POPULATION")
     max_generations: int = Field(DEFAULT_MAX_GENERATIONS, validation_alias="HNE_MAX_GENERATIONS")
     max_repeats: int = Field(DEFAULT_MAX_REPEATS, validation_alias="HNE_MAX_REPEATS")
+    max_sweep_runs: int = Field(DEFAULT_MAX_SWEEP_RUNS, validation_alias="HNE_MAX_SWEEP_RUNS",
+                                description="The most runs one sweep may make (points × seeds).")
     max_request_bytes: int = Field(DEFAULT_MAX_REQUEST_BYTES,
                                    validation_alias="HNE_MAX_REQUEST_BYTES")
     max_replay_episodes: int = Field(DEFAULT_MAX_REPLAY_EPISODES,

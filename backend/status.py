@@ -9,6 +9,9 @@ from .exceptions import InvalidTransitionError
 
 
 class RunStatus(StrEnum):
+    # A sweep's run waiting for its turn: the sweep plays at most ``parallel`` runs at once, and
+    # a worker's reconciler moves the next waiting run to queued as one ends (crud.sweeps).
+    WAITING = "waiting"
     QUEUED = "queued"
     RUNNING = "running"
     PAUSED = "paused"
@@ -28,6 +31,7 @@ REPLAY_FINISHED = frozenset({ReplayStatus.COMPLETED, ReplayStatus.FAILED})
 
 
 TRANSITIONS: dict[RunStatus, frozenset[RunStatus]] = {
+    RunStatus.WAITING: frozenset({RunStatus.QUEUED, RunStatus.CANCELLED}),
     RunStatus.QUEUED: frozenset({RunStatus.RUNNING, RunStatus.PAUSED, RunStatus.CANCELLED,
                                  RunStatus.FAILED}),
     RunStatus.RUNNING: frozenset({RunStatus.PAUSED, RunStatus.COMPLETED, RunStatus.FAILED,

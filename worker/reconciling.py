@@ -170,12 +170,14 @@ def bury_dead_workers() -> list[str]:
 
 
 def reconcile() -> list[str]:
-    """Re-enqueue the missing work of every active run (idempotent; any worker may run it)."""
+    """Admit sweeps' waiting runs, then re-enqueue the missing work of every active run
+    (idempotent; any worker may run it)."""
     ctx = context()
     with ctx.sessions() as session:
+        admitted = crud.admit_waiting(session)  # a sweep's next runs, as others ended
         runs = [(r.id, r.state is None, r.config.get("numerics"))
                 for r in crud.active_runs(session)]
-    actions = []
+    actions = [f"run {run_id}: admitted by its sweep" for run_id in admitted]
     for run_id, fresh, numerics in runs:
         if fresh:
             _, new = _ensure(ctx, f"{run_job_prefix(run_id)}start", START_TASK, (run_id,),

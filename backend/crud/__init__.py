@@ -5,7 +5,8 @@
 - ``results``: generations, elites and weight statistics;
 - ``progress``: the queue's bookkeeping (state, chunks, the step past a phase, pause/resume);
 - ``replays``: replays, from validation to their stored returns and video;
-- ``checkpoints``: an ES run's dense vectors (its means and Adam moments), by digest.
+- ``checkpoints``: an ES run's dense vectors (its means and Adam moments), by digest;
+- ``sweeps``: a sweep's points, runs, cost and admission; ``sweep_scores``: its points scored.
 
 Callers use ``crud.<function>``; what each module defines is re-exported here.
 """
@@ -38,6 +39,7 @@ from .results import (
 )
 from .runs import (
     SORTABLE,
+    check_limits,
     check_run,
     clone_run,
     create_runs,
@@ -51,21 +53,41 @@ from .runs import (
     stored_config,
     update_run,
 )
+from .sweep_scores import sweep_points
+from .sweeps import (
+    admit_waiting,
+    cancel_sweep,
+    check_sweep,
+    create_sweep,
+    get_sweep,
+    group_name,
+    list_sweeps,
+    pause_sweep,
+    resume_sweep,
+    status_counts,
+    sweep_runs,
+    sweep_status,
+)
 
 __all__ = [
     "SORTABLE",
     "NotFoundError",
     "active_progress",
     "active_runs",
+    "admit_waiting",
     "advance_run",
     "by_method",
+    "cancel_sweep",
+    "check_limits",
     "check_run",
+    "check_sweep",
     "checkpoint_bytes",
     "clone_run",
     "compared_runs",
     "cost_estimate",
     "create_replay",
     "create_runs",
+    "create_sweep",
     "delete_run",
     "elite_curve",
     "elite_document",
@@ -73,26 +95,35 @@ __all__ = [
     "get_elite",
     "get_replay",
     "get_run",
+    "get_sweep",
+    "group_name",
     "init_state",
     "list_elites",
     "list_generations",
     "list_runs",
+    "list_sweeps",
     "list_weight_stats",
     "measured_speed",
     "new_run",
+    "pause_sweep",
     "phase_progress",
     "put_checkpoint",
     "queued_replays",
     "request_pause",
     "resolve_config",
     "resume",
+    "resume_sweep",
     "run_checkpoints",
     "run_status",
     "set_status",
     "start_replay",
+    "status_counts",
     "store_chunk",
     "stored_chunks",
     "stored_config",
+    "sweep_points",
+    "sweep_runs",
+    "sweep_status",
     "update_run",
     "without_repeats",
 ]

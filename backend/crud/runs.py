@@ -52,7 +52,7 @@ def resolve_config(preset: str | None, overrides: dict[str, Any] | None) -> RunC
                                      for e in config_errors(exc)]) from None
 
 
-def _check_limits(config: RunConfig, settings: Settings, repeats: int) -> None:
+def check_limits(config: RunConfig, settings: Settings, repeats: int) -> None:
     if config.population_size > settings.max_population:
         raise LimitExceededError(f"config.population_size: at most {settings.max_population} "
                                  "on this server", field="config.population_size")
@@ -78,7 +78,7 @@ def check_run(session: Session, body: RunCreate, settings: Settings, workers: in
               admit: Admit) -> RunCheckPublic:
     """What ``create_runs`` would make of this body (the same checks), without storing."""
     config = resolve_config(body.preset, body.config)
-    _check_limits(config, settings, body.repeats)
+    check_limits(config, settings, body.repeats)
     admit(config.numerics, "config.numerics")
     genome_size, policy_params = parameter_counts(config)
     cost = cost_estimate(session, config, workers, repeats=body.repeats)
@@ -94,7 +94,7 @@ def create_runs(session: Session, body: RunCreate, settings: Settings,
     """The body's runs, stored queued; ``admit`` refuses a profile no worker can play (None:
     no such check, for callers that store runs to play them directly, as the tests do)."""
     config = resolve_config(body.preset, body.config)
-    _check_limits(config, settings, body.repeats)
+    check_limits(config, settings, body.repeats)
     if admit is not None:
         admit(config.numerics, "config.numerics")
     name = body.name or f"{config.algorithm}-{config.encoding}-{config.env.id}"

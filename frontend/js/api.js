@@ -89,6 +89,12 @@ export const api = {
   elites: (id) => get(`/runs/${id}/elites`),
   elite: (id, generation) => get(`/runs/${id}/elites/${generation}`),
 
+  listSweeps: (params) => get("/sweeps", params),
+  getSweep: (id) => get(`/sweeps/${id}`),
+  createSweep: (body) => post("/sweeps", body),
+  checkSweep: (body) => post("/sweeps-check", body),
+  controlSweep: (id, action) => post(`/sweeps/${id}/${action}`), // cancel, pause or resume
+
   compare: (body) => post("/compare", body),
   createReplay: (body) => post("/replays", body),
   getReplay: (id) => get(`/replays/${id}`),

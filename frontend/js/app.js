@@ -1,4 +1,5 @@
-// The dashboard's router: #/runs, #/new, #/runs/<id>, #/compare?..., #/summary, #/workers.
+// The dashboard's router: #/runs, #/new, #/runs/<id>, #/sweeps, #/sweeps/<id>, #/compare?...,
+// #/summary, #/workers.
 import { learnContracts, setToken, token } from "./api.js";
 import { clear, h } from "./dom.js";
 import { comparePage } from "./pages/compare.js";
@@ -6,6 +7,7 @@ import { newRunPage } from "./pages/new_run.js";
 import { runPage } from "./pages/run.js";
 import { runsPage } from "./pages/runs.js";
 import { summaryPage } from "./pages/summary.js";
+import { sweepPage, sweepsPage } from "./pages/sweeps.js";
 import { workersPage } from "./pages/workers.js";
 
 const view = document.getElementById("view");
@@ -26,6 +28,7 @@ async function route() {
   const pages = {
     runs: () => (parts[1] ? runPage(view, Number(parts[1])) : runsPage(view, params)),
     new: () => newRunPage(view, params),
+    sweeps: () => (parts[1] ? sweepPage(view, Number(parts[1])) : sweepsPage(view)),
     compare: () => comparePage(view, params),
     summary: () => summaryPage(view, params),
     workers: () => workersPage(view),

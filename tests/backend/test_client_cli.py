@@ -109,3 +109,30 @@ def test_client_raises_client_errors_naming_fields(server):
         with pytest.raises(ClientError) as info:
             client.submit(config={"population_size": 1})
     assert info.value.status == 422 and info.value.fields[0][0] == "config.population_size"
+
+
+def test_sweep_verbs_check_create_list_show_and_cancel_a_sweep(server):
+    base, _ = server
+    grid = ["--preset", "cartpole-quick", "--set", "max_generations=2",
+            "--set", "sigma=0.02,0.1", "--set", "truncation=3,4", "--seeds", "2",
+            "--parallel", "1", "--name", "cli sweep"]
+    checked = _hne(base, "sweep", *grid, "--check")
+    assert checked.returncode == 0, checked.stderr
+    assert "point 3: sigma=0.1, truncation=4" in checked.stdout
+    assert "4 points × seeds = 8 runs" in checked.stdout
+    assert _hne(base, "sweeps", "list").stdout.strip() == "0 of 0 sweeps"  # a check makes none
+    made = _hne(base, "sweep", *grid)
+    assert made.returncode == 0 and "sweep 1: cli sweep (running)" in made.stdout, made.stderr
+    assert f"{base}/#/sweeps/1" in made.stdout
+    listed = _hne(base, "sweeps", "list")
+    assert "cli sweep  [1 queued, 7 waiting]" in listed.stdout
+    shown = json.loads(_hne(base, "sweeps", "show", "1").stdout)
+    assert [p["values"] for p in shown["points"]][0] == {"sigma": 0.02, "truncation": 3}
+    cancelled = _hne(base, "sweeps", "cancel", "1")
+    assert cancelled.stdout.strip() == "sweep 1: cancelled"
+    refused = _hne(base, "sweep", "--preset", "cartpole-quick", "--set", "seed=1,2")
+    assert refused.returncode == 2
+    assert "fields.0.field: the seed is not swept" in refused.stderr
+    drawn = _hne(base, "sweep", "--preset", "cartpole-quick", "--draw", "sigma=0.01:0.1:log",
+                 "--samples", "3", "--sweep-seed", "4", "--check")
+    assert drawn.returncode == 0 and drawn.stdout.count("point ") == 3, drawn.stderr

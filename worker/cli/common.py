@@ -9,6 +9,11 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from worker.evolution.config import set_dotted
+
+__all__ = ["CLI_MODULE", "fail", "format_validation", "in_profile_of", "parse_value",
+           "read_mapping", "set_dotted", "with_client"]
+
 CLI_MODULE = "worker.cli"  # what ``python -m`` runs: the system's own processes start so
 
 
@@ -22,6 +27,14 @@ def format_validation(exc) -> str:
 
     lines = [f"{e['field'] or 'config'}: {e['message']}" for e in config_errors(exc)]
     return "invalid config:\n  " + "\n  ".join(lines)
+
+
+def parse_value(text: str) -> Any:
+    """A flag's value as JSON where it is JSON (0.1, true, "x"), else the text itself."""
+    try:
+        return json.loads(text)
+    except json.JSONDecodeError:
+        return text
 
 
 def read_mapping(path: Path) -> dict[str, Any]:
@@ -53,10 +66,21 @@ def in_profile_of(numerics: str, args: argparse.Namespace) -> int | None:
                            env=profile_environment(wanted))
 
 
-def set_dotted(tree: dict[str, Any], key: str, value: Any) -> None:
-    """``tree`` with ``value`` at the dotted ``key`` ("env.id"), nested dicts made on the way:
-    how `hne evolve`'s flags and `hne runs submit --set` name config fields."""
-    *parents, leaf = key.split(".")
-    for part in parents:
-        tree = tree.setdefault(part, {})
-    tree[leaf] = value
+def with_client(url: str | None, action) -> int:
+    """``action(client)`` on an API client of ``url`` (default $HNE_API_URL), its errors
+    said in one line: what the API refused, or that it cannot be reached."""
+    import httpx
+
+    from backend.client import ClientError, HNEClient
+
+    client = HNEClient(url)
+    try:
+        with client:
+            return action(client)
+    except ClientError as exc:
+        return fail(str(exc))
+    except BrokenPipeError:
+        raise  # the reader of our output went away (`| head`): main() ends quietly
+    except (OSError, httpx.HTTPError) as exc:
+        return fail(f"cannot reach the API at {client.url} ({exc}); is `hne serve` or "
+                    "`hne up` running there? (--api or HNE_API_URL name another)")

@@ -8,14 +8,7 @@ import json
 from pathlib import Path
 from typing import Any
 
-from worker.cli.common import fail, read_mapping, set_dotted
-
-
-def _parse_value(text: str) -> Any:
-    try:
-        return json.loads(text)
-    except json.JSONDecodeError:
-        return text
+from worker.cli.common import parse_value, read_mapping, set_dotted, with_client
 
 
 def register(verbs) -> None:
@@ -49,28 +42,14 @@ def register(verbs) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    import httpx
-
-    from backend.client import ClientError, HNEClient
-
-    client = HNEClient(args.api)
-    try:
-        with client:
-            return _run_action(client, args)
-    except ClientError as exc:
-        return fail(str(exc))
-    except BrokenPipeError:
-        raise  # the reader of our output went away (`| head`): main() ends quietly
-    except (OSError, httpx.HTTPError) as exc:
-        return fail(f"cannot reach the API at {client.url} ({exc}); is `hne serve` or "
-                    "`hne up` running there? (--api or HNE_API_URL name another)")
+    return with_client(args.api, lambda client: RUN_ACTIONS[args.action](client, args))
 
 
 def _submit(client, args: argparse.Namespace) -> int:
     config: dict[str, Any] = read_mapping(args.config) if args.config else {}
     for item in args.set:
         key, _, value = item.partition("=")
-        set_dotted(config, key, _parse_value(value))
+        set_dotted(config, key, parse_value(value))
     run = client.submit(preset=args.preset, config=config or None, name=args.name,
                         group=args.group, tags=args.tag, repeats=args.repeats)
     print(f"submitted run {run['id']} ({run['status']}): {run['name']}")
@@ -114,7 +93,3 @@ def _download(client, args: argparse.Namespace) -> int:
 RUN_ACTIONS = {"submit": _submit, "list": _list, "show": _show, "cancel": _control,
                "pause": _control, "resume": _control, "clone": _control,
                "download": _download}
-
-
-def _run_action(client, args: argparse.Namespace) -> int:
-    return RUN_ACTIONS[args.action](client, args)

@@ -515,3 +515,12 @@ def deep_merge(base: dict, overrides: dict) -> dict:
         else:
             merged[key] = value
     return merged
+
+
+def set_dotted(tree: dict[str, Any], key: str, value: Any) -> None:
+    """``tree`` with ``value`` at the dotted ``key`` ("env.id"), nested dicts made on the way:
+    how `hne evolve`'s flags, `hne runs submit --set` and a sweep's fields name config fields."""
+    *parents, leaf = key.split(".")
+    for part in parents:
+        tree = tree.setdefault(part, {})
+    tree[leaf] = value

@@ -1,5 +1,6 @@
 // New run: a preset picker and a form generated from the config schema; the API validates, and
-// its errors are shown beside the fields they name.
+// its errors are shown beside the fields they name. Fields listed under "Sweep these fields"
+// make the form a sweep's base instead (POST /sweeps): one group of runs per point.
 import { api, contract } from "../api.js";
 import { errorBox, fmtCompression, fmtDuration, fmtFrames, fmtNumber, h } from "../dom.js";
 import { schemaForm, showErrors } from "../form.js";
@@ -25,6 +26,26 @@ function costTable(cost) {
         + `: about ${wall(cost.generation_wall_s)} per generation, ${wall(cost.total_wall_s)} in all.`
         : "Wall time: no run of this env has been measured here yet.")),
     h("small", {}, `Episode lengths ${cost.basis}; later generations of survival tasks play longer episodes.`));
+}
+
+// "hyper.sigma_z=0.01,0.03" per line → the sweep's fields (values as JSON where they parse).
+export function sweepFields(text) {
+  const value = (v) => { try { return JSON.parse(v); } catch { return v; } };
+  return text.split("\n").map((line) => line.trim()).filter(Boolean).map((line) => {
+    const at = line.indexOf("=");
+    return { field: at < 0 ? line : line.slice(0, at).trim(),
+      values: at < 0 ? [] : line.slice(at + 1).split(",").map((v) => value(v.trim())) };
+  });
+}
+
+function sweepCheckText(found) {
+  const cost = found.estimate;
+  return [h("p", { id: "sweep-check" }, `A sweep of ${cost.points} points × seeds = ${cost.runs} runs, `
+    + `${fmtFrames(cost.total_frames)} training frames in all`
+    + (cost.wall_s === null ? " (wall time unknown: no run of this env has played here yet)." : `, about ${fmtDuration(cost.wall_s)} on ${cost.workers} worker(s).`)),
+  h("ul", {}, found.points.slice(0, 12).map((p) => h("li", {}, Object.entries(p.values).map(([k, v]) => `${k}=${v}`).join(" "))),
+    found.points.length > 12 ? h("li", {}, `… ${found.points.length - 12} more`) : ""),
+  cost.warnings.length ? h("div", { class: "warning" }, cost.warnings.map((w) => h("p", {}, w))) : ""];
 }
 
 export async function newRunPage(view, params) {
@@ -70,8 +91,14 @@ export async function newRunPage(view, params) {
   const tagsInput = h("input", { id: "run-tags", name: "tags", type: "text", placeholder: "comma-separated" });
   const notesInput = h("textarea", { id: "run-notes", name: "notes", rows: 2 });
   const repeatsInput = h("input", { id: "run-repeats", name: "repeats", type: "number", min: 1, value: 1 });
+  const sweepInput = h("textarea", { id: "sweep-fields", name: "fields", rows: 3, placeholder: "e.g. hyper.sigma_z=0.01,0.03,0.1" });
+  const seedsInput = h("input", { id: "sweep-seeds", name: "seeds", type: "number", min: 1, value: 3 });
+  const parallelInput = h("input", { id: "sweep-parallel", name: "parallel", type: "number", min: 1, value: 4 });
+  const hoursInput = h("input", { id: "sweep-hours", name: "max_hours", type: "number", min: 0, step: "any", placeholder: "no cap" });
   const message = h("div", { class: "form-message" });
   const submit = h("button", { type: "submit", id: "submit-run" }, "Start run");
+  const sweeping = () => sweepInput.value.trim() !== "";
+  const number = (input, fallback) => (input.value === "" ? fallback : Number(input.value));
 
   // What the API would create from the form as it stands (POST /runs-check), shown before
   // submitting: the genome's and policy's sizes and any warning (a hypernetwork that
@@ -79,6 +106,17 @@ export async function newRunPage(view, params) {
   const checkBox = h("div", { id: "run-check", class: "muted" });
   let checkTimer = null;
   let checkSeq = 0;
+  const readSweep = () => ({
+    name: nameInput.value.trim() || null,
+    tags: tagsInput.value.split(",").map((t) => t.trim()).filter(Boolean),
+    notes: notesInput.value,
+    preset: presetSelect.value || null,
+    config: form.read(),
+    fields: sweepFields(sweepInput.value),
+    seeds: number(seedsInput, 3),
+    parallel: number(parallelInput, 4),
+    max_hours: number(hoursInput, null),
+  });
   const readBody = () => ({
     name: nameInput.value.trim() || null,
     group: groupInput.value.trim() || null,
@@ -91,7 +129,13 @@ export async function newRunPage(view, params) {
   async function check() {
     const seq = ++checkSeq;
     let shown;
+    submit.textContent = sweeping() ? "Start sweep" : "Start run";
     try {
+      if (sweeping()) {
+        const found = await api.checkSweep(readSweep());
+        if (seq === checkSeq) checkBox.replaceChildren(...sweepCheckText(found));
+        return;
+      }
       const found = await api.checkRun(readBody());
       const ratio = fmtCompression(found);
       shown = [h("p", {}, `${found.runs > 1 ? `${found.runs} runs, each with a` : "A"} genome of `
@@ -113,6 +157,12 @@ export async function newRunPage(view, params) {
     message.replaceChildren();
     const body = readBody();
     try {
+      if (sweeping()) {
+        const sweep = await api.createSweep(readSweep());
+        showErrors(element, []);
+        location.hash = `#/sweeps/${sweep.id}`;
+        return;
+      }
       const created = await api.createRun(body);
       showErrors(element, []);
       location.hash = created.siblings.length > 1 && created.group
@@ -138,6 +188,12 @@ export async function newRunPage(view, params) {
     runField("notes", "Notes", notesInput, ""),
     runField("repeats", "Repeat with k seeds", repeatsInput,
       "Creates k runs with seeds seed, seed+1, … in one group.")),
+  h("fieldset", { id: "sweep-section" }, h("legend", {}, "Sweep these fields (optional)"),
+    runField("fields", "Swept fields", sweepInput,
+      "One per line: a config field and its values, e.g. hyper.sigma_z=0.01,0.03,0.1. Every combination is a point, one group of runs each; the form below is every point's base."),
+    runField("seeds", "Seeds per point", seedsInput, "Runs per point, seeds seed, seed+1, …: a point's interval needs two or more."),
+    runField("parallel", "Runs at once", parallelInput, "The sweep's runs playing at a time; the rest wait, so other runs keep their share."),
+    runField("max_hours", "Cap (hours)", hoursInput, "Refuse the sweep if it is estimated to take longer here.")),
   h("fieldset", {}, h("legend", {}, "Configuration"), form.element));
   view.append(element);
 
