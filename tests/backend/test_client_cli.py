@@ -127,7 +127,7 @@ def test_sweep_verbs_check_create_list_show_and_cancel_a_sweep(server):
     listed = _hne(base, "sweeps", "list")
     assert "cli sweep  [1 queued, 7 waiting]" in listed.stdout
     shown = json.loads(_hne(base, "sweeps", "show", "1").stdout)
-    assert [p["values"] for p in shown["points"]][0] == {"sigma": 0.02, "truncation": 3}
+    assert shown["points"][0]["values"] == {"sigma": 0.02, "truncation": 3}
     cancelled = _hne(base, "sweeps", "cancel", "1")
     assert cancelled.stdout.strip() == "sweep 1: cancelled"
     refused = _hne(base, "sweep", "--preset", "cartpole-quick", "--set", "seed=1,2")
