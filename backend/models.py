@@ -166,6 +166,10 @@ class Generation(Base):
     evaluation_wall_s: Mapped[float] = mapped_column(Float)
     validation_wall_s: Mapped[float] = mapped_column(Float)
     decode_wall_s: Mapped[float] = mapped_column(Float)
+    # How the elite was chosen: {"elite_index", "candidates": [{"index", "training_fitness",
+    # "validation_mean", "validation_std"}]} (the report's); null for generations stored
+    # before it was kept (their lineage infers the elite's index: worker/evolution/lineage.py).
+    selection: Mapped[dict[str, Any] | None] = mapped_column(JSON, nullable=True)
     created_at: Mapped[datetime] = mapped_column(UTCDateTime(), default=utcnow)
 
     run: Mapped[Run] = relationship(back_populates="generations")

@@ -579,6 +579,75 @@ class SweepList(BaseModel):
     total: int
 
 
+class MutationPublic(BaseModel):
+    seed: int
+    seed_text: str = Field(description="The seed in decimal: seeds have 63 bits and a "
+                           "JavaScript number only 53, so a browser shows this one.")
+    sigma: float
+    target: str = Field(description="What it touched: the direct encoding's 'theta', or HNE's "
+                        "'H' or 'z'.")
+
+
+class AncestorPublic(BaseModel):
+    generation: int
+    index: int = Field(description="Its index in that generation's population.")
+    rank: int = Field(description="By training fitness in its generation, 0 = the best.")
+    fitness: float = Field(description="Its training fitness.")
+    made_by: Literal["init", "mutation", "elite"] = Field(
+        description="init: drawn fresh in generation 0; mutation: a child made in this "
+        "generation; elite: the previous generation's elite, carried unchanged.")
+    mutation: MutationPublic | None = Field(description="The mutation that made it.")
+    position: int | None = Field(description="That mutation's place in the elite's seed list "
+                                 "(0 = the first).")
+    parent_rank: int | None = Field(description="Its parent's rank among the previous "
+                                    "generation's top T.")
+    elite: bool | None = Field(description="Whether it was its generation's elite; null "
+                               "where that generation's selection was not stored.")
+    validation_mean: float | None = Field(description="Its validation score, where it was "
+                                          "a candidate and that was stored.")
+
+
+class LineagePublic(BaseModel):
+    run_id: int
+    generation: int = Field(description="The elite's generation.")
+    genome: dict[str, Any] = Field(description="The elite's seed list.")
+    mutations: int
+    steps: list[AncestorPublic] = Field(description="Its ancestor in every generation, oldest "
+                                        "first; each mutation met is checked against the "
+                                        "seed list.")
+    selection_stored: bool = Field(description="False for a run stored before each "
+                                   "generation's selection was kept (see note).")
+    note: str | None
+
+
+class FamilyParent(BaseModel):
+    index: int
+    rank: int
+    fitness: float
+    children: int
+
+
+class FamilyChild(BaseModel):
+    index: int
+    parent: int = Field(description="Its parent's index in the previous generation.")
+    fitness: float
+
+
+class FamilyLine(BaseModel):
+    parent: int = Field(description="The elite's ancestor in the previous generation.")
+    child: int = Field(description="Its ancestor in this generation.")
+
+
+class FamilyPublic(BaseModel):
+    run_id: int
+    generation: int
+    parents: list[FamilyParent] = Field(description="The previous generation's top T.")
+    children: list[FamilyChild] = Field(description="Every child of this generation (1..N-1).")
+    carried: dict[str, float | int] = Field(description="Individual 0: the previous elite.")
+    elite_generation: int
+    line: FamilyLine = Field(description="The line of the elite of elite_generation.")
+
+
 class ErrorItem(BaseModel):
     field: str = Field(description="Where the problem is: a body or query field ('config.sigma'"
                        "), 'body', 'path', 'Authorization' or 'request'.")

@@ -3,12 +3,22 @@
 from fastapi import APIRouter
 
 from ..settings import API_PREFIX
-from .routes import compare, elites, events, generations, meta, replays, runs, sweeps
+from .routes import (
+    compare,
+    elites,
+    events,
+    generations,
+    lineage,
+    meta,
+    replays,
+    runs,
+    sweeps,
+)
 
 __all__ = ["API_PREFIX", "api_router"]
 
 api_router = APIRouter(prefix=API_PREFIX)
-for module in (meta, runs, sweeps, generations, elites, replays, compare, events):
+for module in (meta, runs, sweeps, generations, lineage, elites, replays, compare, events):
     api_router.include_router(module.router)
 api_router.include_router(runs.checks)
 api_router.include_router(sweeps.checks)

@@ -5,6 +5,7 @@
 - ``results``: generations, elites and weight statistics;
 - ``progress``: the queue's bookkeeping (state, chunks, the step past a phase, pause/resume);
 - ``replays``: replays, from validation to their stored returns and video;
+- ``lineage``: an elite's ancestry and a generation's family tree;
 - ``checkpoints``: an ES run's dense vectors (its means and Adam moments), by digest;
 - ``sweeps``: a sweep's points, runs, cost and admission; ``sweep_scores``: its points scored.
 
@@ -14,6 +15,7 @@ Callers use ``crud.<function>``; what each module defines is re-exported here.
 from ..exceptions import NotFoundError
 from .checkpoints import checkpoint_bytes, put_checkpoint, run_checkpoints
 from .costs import cost_estimate, measured_speed
+from .lineage import elite_lineage, generation_family
 from .progress import (
     active_progress,
     active_runs,
@@ -91,7 +93,9 @@ __all__ = [
     "delete_run",
     "elite_curve",
     "elite_document",
+    "elite_lineage",
     "finish_replay",
+    "generation_family",
     "get_elite",
     "get_replay",
     "get_run",

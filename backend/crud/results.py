@@ -42,7 +42,9 @@ def add_generation(session: Session, run: Run, report: GenerationReport,
         elite_validation_std=report.elite_validation_std, layer_scales=report.layer_scales,
         algorithm_stats=report.algorithm_stats or None,
         evaluation_wall_s=report.evaluation_wall_s, validation_wall_s=report.validation_wall_s,
-        decode_wall_s=report.decode_wall_s)
+        decode_wall_s=report.decode_wall_s,
+        selection={"elite_index": report.elite_index,
+                   "candidates": [c.model_dump() for c in report.candidates]})
     session.add(generation)
     session.add(Elite(run_id=run.id, generation=report.generation, genome=report.elite,
                       validation_mean=report.elite_validation_mean,

@@ -95,6 +95,9 @@ export const api = {
   checkSweep: (body) => post("/sweeps-check", body),
   controlSweep: (id, action) => post(`/sweeps/${id}/${action}`), // cancel, pause or resume
 
+  lineage: (id, generation) => get(`/runs/${id}/lineage`, { generation }),
+  family: (id, generation, elite) => get(`/runs/${id}/generations/${generation}/family`, { elite }),
+
   compare: (body) => post("/compare", body),
   createReplay: (body) => post("/replays", body),
   getReplay: (id) => get(`/replays/${id}`),

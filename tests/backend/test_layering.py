@@ -20,8 +20,8 @@ BACKEND = Path(__file__).resolve().parents[2] / "backend"
 # The engine's torch-free modules: all that the backend may import from worker/.
 TORCH_FREE = {f"worker.evolution.{m}" for m in (
     "architecture", "config", "cost", "elite_file", "environments", "episode_priors",
-    "exceptions", "genome", "hyper_layout", "presets", "registry", "reports", "seeding",
-    "sizes")}
+    "exceptions", "genome", "hyper_layout", "lineage", "presets", "registry", "reports",
+    "seeding", "selection", "sizes")}
 # ...but one: the safetensors download decodes an elite in the API (torch, imported lazily
 # inside that route only).
 DECODES = {("api/routes/elites.py", "worker.evolution.decoding"),

@@ -49,3 +49,8 @@ class EvaluationInterrupted(EvolutionError, RuntimeError):
 
 class MissingCheckpointError(EvolutionError, LookupError):
     """A genome starts from a dense vector (an ES mean) that the checkpoint store lacks."""
+
+
+class LineageError(EvolutionError, ValueError):
+    """An elite's ancestry cannot be retraced from what is stored (its seeds do not match the
+    generations' draws: another algorithm, or results that are not this run's)."""

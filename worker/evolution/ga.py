@@ -15,7 +15,8 @@ from __future__ import annotations
 from . import seeding
 from .genome import Genome
 from .mutation_scale import target_sigmas
-from .population import PopulationAlgorithm, PopulationState, rank
+from .population import PopulationAlgorithm, PopulationState
+from .selection import mutation_seed, parent_rank, rank
 
 
 class DeepGA(PopulationAlgorithm):
@@ -31,11 +32,10 @@ class DeepGA(PopulationAlgorithm):
 
     def _child(self, parents: list[Genome], generation: int, index: int) -> Genome:
         seed = self.config.seed
-        parent = parents[seeding.uniform_index(seed, seeding.PURPOSE_PARENT, len(parents),
-                                               generation, index)]
+        parent = parents[parent_rank(seed, len(parents), generation, index)]
         target = self._mutation_target(generation, index)
-        mutation_seed = seeding.derive_seed(seed, seeding.PURPOSE_MUTATION, generation, index)
-        return parent.mutate(mutation_seed, self._mutation_sigma(parent, target), target)
+        return parent.mutate(mutation_seed(seed, generation, index),
+                             self._mutation_sigma(parent, target), target)
 
     def _mutation_target(self, generation: int, index: int) -> str:
         if self.config.encoding != "hyper":

@@ -28,6 +28,7 @@ from .evaluation import EvaluationResult
 from .exceptions import AlgorithmStateError
 from .genome import Genome
 from .reports import CandidateScore, FitnessSummary, GenerationReport, TestReport
+from .selection import init_seed, rank
 
 
 class PopulationState(PhaseState):
@@ -52,8 +53,7 @@ class PopulationAlgorithm:
         raise NotImplementedError
 
     def fresh(self, generation: int, index: int) -> Genome:
-        return Genome(seeding.derive_seed(self.config.seed, seeding.PURPOSE_INIT,
-                                          generation, index))
+        return Genome(init_seed(self.config.seed, generation, index))
 
     def init(self) -> PopulationState:
         return PopulationState(
@@ -205,8 +205,3 @@ def check_answer(state: Any, task: EvaluationTask, result: EvaluationResult) -> 
 def is_last(config: RunConfig, generation: int, frames_total: int) -> bool:
     return generation + 1 >= config.max_generations or (
         config.max_frames is not None and frames_total >= config.max_frames)
-
-
-def rank(fitness: list[float]) -> list[int]:
-    """Indices from best to worst; ties keep the lower index first (a stable sort)."""
-    return sorted(range(len(fitness)), key=lambda i: -fitness[i])

@@ -1,6 +1,7 @@
 // Run detail, section by section (pages/run/): the head with its controls and warnings, the
 // initial policies' probe, the charts of the generations, the elite's weight statistics, the
-// elites with downloads and replay, and the config. This module holds the page's state (the
+// elites with downloads and replay, the elite's lineage, and the config. This module holds
+// the page's state (the
 // run and its generations), fetches them and keeps them live over SSE, and tells each
 // section what changed.
 import { api, contract, runEvents } from "../api.js";
@@ -8,6 +9,7 @@ import { h } from "../dom.js";
 import { chartsSection } from "./run/charts.js";
 import { elitesSection } from "./run/elites.js";
 import { headSection } from "./run/head.js";
+import { lineageSection } from "./run/lineage.js";
 import { logSection } from "./run/log.js";
 import { probeSection } from "./run/probe.js";
 import { weightsSection } from "./run/weights.js";
@@ -40,8 +42,9 @@ export async function runPage(view, runId) {
   const weights = weightsSection(state);
   const elites = elitesSection(state);
   const runLog = logSection(state);
+  const lineage = lineageSection(state);
   view.append(head.element, probe.element, charts.element, weights.element, elites.element,
-    runLog.element, configSection(run));
+    lineage.element, runLog.element, configSection(run));
   function setRun(changed) {
     state.run = changed;
     head.draw();
@@ -65,7 +68,7 @@ export async function runPage(view, runId) {
   let resultsTimer = null;
   const reloadResults = () => {
     clearTimeout(resultsTimer);
-    resultsTimer = setTimeout(() => { elites.load(); weights.load(); }, RESULTS_REFRESH_MS);
+    resultsTimer = setTimeout(() => { elites.load(); weights.load(); lineage.load(); }, RESULTS_REFRESH_MS);
   };
   let refreshTimer = null;
   const refreshRun = () => {
