@@ -10,9 +10,9 @@ import numpy as np
 from sqlalchemy import select
 from sqlalchemy.orm import Session
 
-from worker.evolution import lineage
 from worker.evolution.exceptions import LineageError
 from worker.evolution.genome import Genome
+from worker.evolution.lineage import Ancestor, ancestry, family
 
 from ..exceptions import NotFoundError, NotReadyError
 from ..models import Elite, Generation, Run
@@ -46,14 +46,14 @@ def _ga_run(session: Session, run_id: int) -> Run:
 
 
 def _walk(session: Session, run: Run, generation: int | None
-          ) -> tuple[Elite, _Stored, list[lineage.Ancestor]]:
+          ) -> tuple[Elite, _Stored, list[Ancestor]]:
     elite = get_elite(session, run.id, generation)
     config = stored_config(run)
     stored = _Stored(session, run.id)
     scores = dict(session.execute(select(Elite.generation, Elite.validation_mean)
                                   .where(Elite.run_id == run.id)).all())
     try:
-        steps = lineage.ancestry(config.seed, config.truncation, config.validation_split[0],
+        steps = ancestry(config.seed, config.truncation, config.validation_split[0],
                                  Genome.from_dict(elite.genome), elite.generation,
                                  stored.fitness_of, stored.selection.get, scores)
     except LineageError as exc:
@@ -61,7 +61,7 @@ def _walk(session: Session, run: Run, generation: int | None
     return elite, stored, steps
 
 
-def _ancestor(a: lineage.Ancestor) -> dict[str, Any]:
+def _ancestor(a: Ancestor) -> dict[str, Any]:
     found = asdict(a)
     found["mutation"] = None if a.mutation is None else {
         "seed": a.mutation.seed, "seed_text": str(a.mutation.seed), "sigma": a.mutation.sigma,
@@ -96,7 +96,7 @@ def generation_family(session: Session, run_id: int, generation: int,
         raise NotFoundError(f"generation {generation} is after the elite's "
                             f"({elite.generation})", field="generation")
     try:
-        tree = lineage.family(config.seed, config.truncation, generation,
+        tree = family(config.seed, config.truncation, generation,
                               stored.fitness_of(generation - 1) if generation else [],
                               stored.fitness_of(generation))
     except LineageError as exc:

@@ -145,8 +145,11 @@ def check_sweep(session: Session, body: SweepCreate, settings: Settings, workers
     return points, cost
 
 
-def group_name(sweep_id: int, index: int, values: dict[str, Any]) -> str:
-    return f"sweep {sweep_id} #{index}: {sweeping.point_label(values)}"[:NAME_MAX]
+def group_name(sweep_id: int | None, index: int, values: dict[str, Any]) -> str:
+    """A point's group: ``sweep 3 #0: sigma=0.02 truncation=3`` (a check, before the sweep
+    has an id: ``sweep (new) #0: ...``)."""
+    named = "(new)" if sweep_id is None else sweep_id
+    return f"sweep {named} #{index}: {sweeping.point_label(values)}"[:NAME_MAX]
 
 
 def create_sweep(session: Session, body: SweepCreate, settings: Settings, workers: int,

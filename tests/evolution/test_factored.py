@@ -123,18 +123,30 @@ def _forward_digest() -> str:
     return digest.hexdigest()
 
 
+def cpu_model() -> str:
+    """The CPU's vendor, family and model: the factored forward's bits differ between two AMD
+    EPYC models of the same AVX2 profile (seen 2026-12-21: the digest recorded on one failed
+    on family 25 model 1), so a digest is kept per model, not per vendor."""
+    found = {}
+    with open("/proc/cpuinfo", encoding="ascii", errors="replace") as cpuinfo:
+        for line in cpuinfo:
+            key, _, value = line.partition(":")
+            found.setdefault(key.strip(), value.strip())
+    return f"{cpu_vendor()} family {found.get('cpu family', '?')} model {found.get('model', '?')}"
+
+
 def test_the_factored_forward_keeps_the_bits_it_was_recorded_with():
-    """Stored results are forever: a factored run replays with these bits (MKL rounds by CPU
-    vendor, so each vendor has its own digest, recorded on such a CPU)."""
+    """Stored results are forever: a factored run replays with these bits on the CPU model it
+    was recorded on (BLAS kernels round by CPU model: each model has its own digest)."""
     recorded = json.loads(FIXTURE.read_text())["sha256"]
-    if cpu_vendor() not in recorded:
-        pytest.skip(f"recorded on {', '.join(recorded)} CPUs only; this one is {cpu_vendor()}")
-    assert _forward_digest() == recorded[cpu_vendor()]
+    if cpu_model() not in recorded:
+        pytest.skip(f"recorded on {', '.join(recorded)} only; this CPU is {cpu_model()}")
+    assert _forward_digest() == recorded[cpu_model()]
 
 
 if __name__ == "__main__":
     fixture = json.loads(FIXTURE.read_text()) if FIXTURE.exists() else {"sha256": {}}
-    fixture["sha256"][cpu_vendor()] = _forward_digest()
-    fixture["how"] = "python -m tests.evolution.test_factored, on a CPU of each vendor"
+    fixture["sha256"][cpu_model()] = _forward_digest()
+    fixture["how"] = "python -m tests.evolution.test_factored, on a CPU of each model"
     FIXTURE.write_text(json.dumps(fixture, indent=1) + "\n")
     sys.exit(0)

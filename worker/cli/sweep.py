@@ -1,11 +1,10 @@
 """``hne sweep``: make a sweep through a running API (``--set FIELD=a,b,c`` sweeps a field,
-``--set FIELD=a`` sets it for every point; ``--check`` shows the points and the cost only),
-and ``hne sweeps list | show | cancel | pause | resume``."""
+``--set FIELD=a`` sets it for every point; ``--check`` shows the points and the cost only).
+``hne sweeps`` (worker/cli/sweeps.py) lists and controls them."""
 
 from __future__ import annotations
 
 import argparse
-import json
 from pathlib import Path
 from typing import Any
 
@@ -36,13 +35,6 @@ def register(verbs) -> None:
     sweep.add_argument("--check", action="store_true", help="show the points and the cost; "
                        "make nothing")
     sweep.set_defaults(run=run)
-    sweeps = verbs.add_parser("sweeps", help="list, show or control sweeps of a running API")
-    sweeps.add_argument("--api", help="the API's base URL (default $HNE_API_URL)")
-    actions = sweeps.add_subparsers(dest="action", required=True)
-    actions.add_parser("list", help="list sweeps")
-    for action in ("show", "cancel", "pause", "resume"):
-        actions.add_parser(action, help=f"{action} a sweep").add_argument("id", type=int)
-    sweeps.set_defaults(run=run_sweeps)
 
 
 def _draw(text: str) -> dict[str, Any]:
@@ -107,21 +99,3 @@ def run(args: argparse.Namespace) -> int:
         return 0
 
     return with_client(args.api, create)
-
-
-def run_sweeps(args: argparse.Namespace) -> int:
-    def act(client) -> int:
-        if args.action == "list":
-            page = client.sweeps()
-            for s in page["items"]:
-                runs = ", ".join(f"{n} {status}" for status, n in sorted(s["runs"].items()))
-                print(f"{s['id']:>5} {s['status']:10s} {s['name']}  [{runs}]")
-            print(f"{len(page['items'])} of {page['total']} sweeps")
-        elif args.action == "show":
-            print(json.dumps(client.sweep_of(args.id), indent=2))
-        else:
-            sweep = client.sweep_control(args.id, args.action)
-            print(f"sweep {sweep['id']}: {sweep['status']}")
-        return 0
-
-    return with_client(args.api, act)

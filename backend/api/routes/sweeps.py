@@ -48,7 +48,7 @@ def check_sweep(body: SweepCreate, session: SessionDep, settings: SettingsDep
     points, cost = crud.check_sweep(session, body, settings, queue.live_workers(settings),
                                     queue.admitter(settings))
     return SweepCheckPublic(points=[SweepPointSpec(index=i, values=v,
-                                                   group=crud.group_name(0, i, v))
+                                                   group=crud.group_name(None, i, v))
                                     for i, v in enumerate(points)], estimate=cost)
 
 
