@@ -66,3 +66,39 @@ def test_lineage_is_refused_where_there_is_none_naming_the_field(database_url):
     for name, response in answers.items():
         assert (response.status_code, response.json()["detail"][0]["field"]) == \
             expected[name], (name, response.text)
+
+
+def test_every_deep_ga_run_a_study_stored_before_lineage_existed_shows_its_lineage(tmp_path):
+    """The classic study's committed database (written at migration 0010, long before
+    selections were kept): upgraded, each of its Deep GA runs walks back to generation 0 along
+    its elite's whole seed list."""
+    import lzma
+    import shutil
+    from pathlib import Path
+
+    from sqlalchemy import create_engine, select
+    from sqlalchemy.orm import Session
+
+    from backend import crud
+    from backend.migrate import upgrade
+    from backend.models import Run
+
+    state = Path(__file__).resolve().parents[2] / "docs" / "results" / "classic-state.db.xz"
+    path = tmp_path / "classic.db"
+    with lzma.open(state) as source, path.open("wb") as target:
+        shutil.copyfileobj(source, target)
+    url = f"sqlite:///{path}"
+    upgrade(url)
+    engine = create_engine(url)
+    walked = 0
+    with Session(engine) as session:
+        ids = session.scalars(select(Run.id).where(Run.algorithm == "ga")).all()
+        for run_id in ids:
+            body = crud.elite_lineage(session, run_id, None)
+            made = [s for s in body["steps"] if s["made_by"] == "mutation"]
+            assert [[s["mutation"]["seed"], s["mutation"]["sigma"], s["mutation"]["target"]]
+                    for s in made] == body["genome"]["mutations"]
+            assert body["selection_stored"] is False and body["steps"][-1]["elite"] is True
+            walked += 1
+    engine.dispose()
+    assert walked >= 20
