@@ -167,3 +167,17 @@ def test_sweeps_are_listed_newest_first_and_an_unknown_one_is_a_404(database_url
     assert [s["id"] for s in listed["items"]] == ids[::-1] and listed["total"] == 2
     assert listed["items"][0]["fields"] == ["sigma", "truncation"]
     assert missing.status_code == 404 and missing.json()["detail"][0]["field"] == "sweep_id"
+
+
+def test_a_waiting_run_can_be_started_before_its_turn_and_cancelled_alone(database_url):
+    with make_client(database_url) as client:
+        sweep = client.post(f"{API}/sweeps", json=_grid(parallel=1)).json()
+        runs = client.get(f"{API}/runs", params={"status": "waiting", "order": "asc"}).json()
+        first, second = (r["id"] for r in runs["items"][:2])
+        started = client.post(f"{API}/runs/{first}/resume").json()
+        cancelled = client.post(f"{API}/runs/{second}/cancel").json()
+        paused = client.post(f"{API}/runs/{runs['items'][2]['id']}/pause")
+        counts = client.get(f"{API}/sweeps/{sweep['id']}").json()["runs"]
+    assert started["status"] == "queued" and cancelled["status"] == "cancelled"
+    assert paused.status_code == 409 and paused.json()["detail"][0]["field"] == "status"
+    assert counts == {"queued": 2, "cancelled": 1, "waiting": 5}

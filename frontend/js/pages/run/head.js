@@ -83,7 +83,8 @@ export function headSection(state, onRun) {
     clear(status).append(statusBadge(current.pause_requested && current.status === "running" ? "pausing" : current.status));
     clear(controls).append(
       moves.includes("paused") && !current.pause_requested ? act("Pause", () => api.pauseRun(id), "pause") : "",
-      moves.includes("queued") ? act("Resume", () => api.resumeRun(id), "resume") : "",
+      // A sweep's waiting run can be started before its turn: the same move, queued.
+      moves.includes("queued") ? act(current.status === "waiting" ? "Start now" : "Resume", () => api.resumeRun(id), "resume") : "",
       moves.includes("cancelled") ? act("Cancel", () => api.cancelRun(id), "cancel") : "",
       act("Clone", () => api.cloneRun(id), "clone"),
       h("button", { type: "button", id: "edit", onclick: () => openEdit() }, "Edit"),
