@@ -20,6 +20,7 @@ from sqlalchemy.orm import Session
 
 from worker.evolution.config import RunConfig, set_dotted
 from worker.evolution.cost import estimate
+from worker.evolution.sizes import parameter_counts, size_warnings
 
 from .. import sweeping
 from ..exceptions import (
@@ -99,7 +100,7 @@ def sweep_estimate(session: Session, configs: Sequence[RunConfig], seeds: int, p
         seeds * (cost.total_frames + cost.test.frames) / (speeds[c.env.id] * share)
         for c, cost in zip(configs, costs, strict=True))
     warnings = [f"no run of {env} has played on this installation yet: the wall time is "
-                "unknown until one has" for env in unknown]
+                "unknown until one has" for env in unknown] + _size_warnings(configs)
     known = [s for s in speeds.values() if s]
     return SweepEstimate(
         points=len(configs), runs=len(configs) * seeds,
@@ -108,6 +109,18 @@ def sweep_estimate(session: Session, configs: Sequence[RunConfig], seeds: int, p
         run_frames_max=max(c.total_frames for c in costs),
         frames_per_second=min(known) if known else None, workers=max(1, workers),
         sharing_runs=active, wall_s=wall, warnings=warnings)
+
+
+def _size_warnings(configs: Sequence[RunConfig]) -> list[str]:
+    """What the run check warns of each point's sizes (a genome larger than its policy...),
+    once per warning, naming the points it is about."""
+    found: dict[str, list[int]] = {}
+    for i, config in enumerate(configs):
+        for warning in size_warnings(config.encoding, *parameter_counts(config)):
+            found.setdefault(warning, []).append(i)
+    return [(f"every point: {w}" if len(points) == len(configs) else
+             f"point{'s' * (len(points) > 1)} {', '.join(map(str, points))}: {w}")
+            for w, points in found.items()]
 
 
 def check_caps(body: SweepCreate, cost: SweepEstimate) -> None:

@@ -133,6 +133,11 @@ def test_sweep_verbs_check_create_list_show_and_cancel_a_sweep(server):
     refused = _hne(base, "sweep", "--preset", "cartpole-quick", "--set", "seed=1,2")
     assert refused.returncode == 2
     assert "fields.0.field: the seed is not swept" in refused.stderr
+    listed = _hne(base, "sweep", "--preset", "cartpole-hne", "--set", "hyper.sizing=explicit",
+                  "--set", "hyper.hidden_sizes=[16,16]", "--set", "hyper.z_dim=4,8", "--check")
+    assert listed.returncode == 0, listed.stderr
+    assert [line for line in listed.stdout.splitlines() if line.startswith("point ")] == [
+        "point 0: hyper.z_dim=4", "point 1: hyper.z_dim=8"]  # [16,16] is one value
     drawn = _hne(base, "sweep", "--preset", "cartpole-quick", "--draw", "sigma=0.01:0.1:log",
                  "--samples", "3", "--sweep-seed", "4", "--check")
     assert drawn.returncode == 0 and drawn.stdout.count("point ") == 3, drawn.stderr

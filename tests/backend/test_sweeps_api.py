@@ -181,3 +181,13 @@ def test_a_waiting_run_can_be_started_before_its_turn_and_cancelled_alone(databa
     assert started["status"] == "queued" and cancelled["status"] == "cancelled"
     assert paused.status_code == 409 and paused.json()["detail"][0]["field"] == "status"
     assert counts == {"queued": 2, "cancelled": 1, "waiting": 5}
+
+
+def test_a_sweep_check_warns_of_each_points_sizes_naming_the_points(database_url):
+    body = {"config": tiny_config(encoding="hyper", hyper={"sizing": "explicit"}),
+            "fields": [{"field": "hyper.z_dim", "values": [4, 8]}]}
+    with make_client(database_url) as client:
+        warnings = client.post(f"{API}/sweeps-check", json=body).json()["estimate"]["warnings"]
+    assert [w.split(":")[0] for w in warnings if "compresses nothing" in w] == ["point 0",
+                                                                                  "point 1"]
+

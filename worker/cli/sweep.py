@@ -53,7 +53,10 @@ def request(args: argparse.Namespace) -> dict[str, Any]:
     fields = []
     for item in args.set:
         key, _, value = item.partition("=")
-        values = [parse_value(v) for v in value.split(",")]
+        # A whole JSON value (a list: hyper.hidden_sizes=[16,16]) is one value, not a sweep.
+        whole = parse_value(value)
+        values = [whole] if isinstance(whole, list | dict) else [
+            parse_value(v) for v in value.split(",")]
         if len(values) > 1:
             fields.append({"field": key, "values": values})
         else:
