@@ -7,7 +7,8 @@
 - ``replays``: replays, from validation to their stored returns and video;
 - ``lineage``: an elite's ancestry and a generation's family tree;
 - ``checkpoints``: an ES run's dense vectors (its means and Adam moments), by digest;
-- ``sweeps``: a sweep's points, runs, cost and admission; ``sweep_scores``: its points scored.
+- ``sweeps``: a sweep's points, runs and admission; ``sweep_costs``: its estimate and caps;
+  ``sweep_scores``: its points scored.
 
 Callers use ``crud.<function>``; what each module defines is re-exported here.
 """

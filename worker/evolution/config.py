@@ -521,6 +521,9 @@ def set_dotted(tree: dict[str, Any], key: str, value: Any) -> None:
     """``tree`` with ``value`` at the dotted ``key`` ("env.id"), nested dicts made on the way:
     how `hne evolve`'s flags, `hne runs submit --set` and a sweep's fields name config fields."""
     *parents, leaf = key.split(".")
-    for part in parents:
+    for i, part in enumerate(parents):
         tree = tree.setdefault(part, {})
+        if not isinstance(tree, dict):
+            raise ValueError(f"{'.'.join(parents[:i + 1])} holds a value, not fields: "
+                             f"{key} names nothing inside it")
     tree[leaf] = value
