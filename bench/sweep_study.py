@@ -8,7 +8,9 @@ it in ``--dir``) and waits at most ``--minutes``, then writes the results sectio
 point's n, mean and t-interval, each field's marginal means, the three main effects (Welch,
 Holm over the three, the primary named in advance), the best point with the winner's curse,
 the sweep page's parallel-coordinates figure and a per-run CSV. ``report`` rewrites the
-section from a stopped study's ``--dir`` without training.
+section from a stopped study's ``--dir`` without training; ``save`` writes the dir's database
+to docs/results/sweep-lunarlander-hne-state.db.xz (unxz it into DIR/data/hne.db to report
+from it again).
 
 Why these values: the GA's sigma is 0.02 (the LunarLander studies'); for this H (one hidden
 layer of 16, chunks of 64, biases generated) the policy-matched rule derives σ_H ≈ 0.03 and
@@ -16,8 +18,8 @@ layer of 16, chunks of 64, biases generated) the policy-matched rule derives σ_
 each σ is swept at about a third, one and three times that. z_dim is swept over 4, 8, 16 (the
 genome: 1,484, 1,864 and 2,624 of the policy's 4,996 parameters).
 
-Usage: python bench/sweep_study.py plan|run|report [--workers 2] [--dir sweep-data]
-       [--minutes M]
+Usage: python bench/sweep_study.py plan|run|report|save [--workers 2] [--dir sweep-data]
+       [--minutes M] [--made-by COMMAND --made-at COMMIT (report)]
 """
 
 from __future__ import annotations
@@ -132,7 +134,10 @@ def _main_effects(sweep: dict) -> tuple[list[list[object]], str]:
     return rows, verdict
 
 
-def report(system, browser, sweep_id: int, waited_min: float, finished: bool) -> None:
+def report(system, browser, sweep_id: int, waited_min: float, finished: bool,
+           made_by: str | None = None, made_at: str | None = None) -> None:
+    """The results section; ``made_by`` / ``made_at``: the command and commit that played
+    the sweep, when ``report`` draws it again from its stored runs (default: this process's)."""
     sweep = system.api.get(f"/sweeps/{sweep_id}").json()
     OUT.mkdir(parents=True, exist_ok=True)
     with (OUT / f"{SLUG}-runs.csv").open("w", newline="") as handle:
@@ -180,7 +185,25 @@ def report(system, browser, sweep_id: int, waited_min: float, finished: bool) ->
         f"[results/{SLUG}-runs.csv](results/{SLUG}-runs.csv)):\n\n"
         + table(["point", *FIELDS, "scored", "mean", "95% t-interval"], points),
     ])
-    write_section(RESULT_SECTION, NAME, body, doc=RESULTS, header=RESULTS_HEADER)
+    write_section(RESULT_SECTION, NAME, body, doc=RESULTS, header=RESULTS_HEADER,
+                  command=made_by, commit=made_at)
+
+
+def save(database: Path) -> None:
+    """The sweep's database, compacted and xz-compressed, beside its results."""
+    import lzma
+    import shutil
+    import sqlite3
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as tmp:
+        compact = Path(tmp) / "state.db"
+        connection = sqlite3.connect(database)
+        connection.execute("VACUUM INTO ?", (str(compact),))
+        connection.close()
+        with compact.open("rb") as source, lzma.open(OUT / f"{SLUG}-state.db.xz", "wb") as out:
+            shutil.copyfileobj(source, out)
+    print(f"wrote {OUT / f'{SLUG}-state.db.xz'}")
 
 
 def _existing(system) -> int | None:
@@ -192,14 +215,19 @@ def _existing(system) -> int | None:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("action", choices=("plan", "run", "report"))
+    parser.add_argument("action", choices=("plan", "run", "report", "save"))
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--dir", type=Path, default=Path("sweep-data"))
     parser.add_argument("--minutes", type=float, default=120.0)
+    parser.add_argument("--made-by", help="report: the command that played the sweep")
+    parser.add_argument("--made-at", help="report: the commit it was played at")
     args = parser.parse_args()
     if args.action == "plan":
         write_section(PLAN_SECTION, f"{NAME}: the plan", plan_text(), doc=RESULTS,
                       header=RESULTS_HEADER, machine=False)
+        return
+    if args.action == "save":
+        save(args.dir / "data" / "hne.db")
         return
     args.dir.mkdir(parents=True, exist_ok=True)
     workers = 0 if args.action == "report" else args.workers
@@ -223,7 +251,8 @@ def main() -> None:
         state = system.api.get(f"/sweeps/{sweep_id}").json()
         finished = state["status"] == "completed"
         with chromium(system.base) as browser:
-            report(system, browser, sweep_id, (time.monotonic() - start) / 60, finished)
+            report(system, browser, sweep_id, (time.monotonic() - start) / 60, finished,
+                   args.made_by, args.made_at)
 
 
 if __name__ == "__main__":

@@ -7,14 +7,14 @@ import { baseLayout, COLORS } from "./charts.js";
 
 const numeric = (values) => values.every((v) => typeof v === "number");
 
-// A field's axis: numbers on a linear or, when they span more than a decade and are all
+// A field's axis: numbers on a linear or, when they span a decade or more and are all
 // positive (step sizes), a log axis; anything else (names, booleans) as categories in the
 // order the sweep lists them.
 export function fieldAxis(values) {
   const distinct = [...new Set(values.map((v) => JSON.stringify(v)))].map((v) => JSON.parse(v));
   if (numeric(distinct)) {
     const positive = distinct.every((v) => v > 0);
-    const log = positive && Math.max(...distinct) / Math.min(...distinct) > 10;
+    const log = positive && Math.max(...distinct) / Math.min(...distinct) >= 10;
     return { kind: log ? "log" : "linear", values: distinct.sort((a, b) => a - b) };
   }
   return { kind: "category", values: distinct };
@@ -65,7 +65,7 @@ export function sweepParcoords(sweep, fields) {
   const figure = {
     data: [{ type: "parcoords", dimensions,
       line: { color: scored.map((p) => p.mean), colorscale: "Viridis", showscale: true, colorbar: { title: { text: "mean" } } } }],
-    layout: baseLayout("Every point: fields and mean score", { margin: { l: 70, r: 70, t: 70, b: 30 }, height: 380 }),
+    layout: baseLayout("Every point: fields and mean score", { margin: { l: 70, r: 70, t: 100, b: 30 }, height: 410 }),
   };
   return { figure, left: sweep.points.length - scored.length };
 }
