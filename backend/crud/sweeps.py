@@ -12,7 +12,7 @@ takes the share of a few runs, not of all of its own (W&B's sweep agents and Opt
 from __future__ import annotations
 
 import copy
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from typing import Any
 
 from sqlalchemy import func, select, update
@@ -32,10 +32,8 @@ from ..models import Run, Sweep, utcnow
 from ..schemas import NAME_MAX, SweepCreate, SweepEstimate
 from ..settings import Settings
 from ..status import ACTIVE, FINISHED, RunStatus
-from .runs import check_limits, new_run, resolve_config, transition
+from .runs import Admit, check_limits, new_run, resolve_config, transition
 from .sweep_costs import check_caps, sweep_estimate
-
-Admit = Callable[[str, str], None]
 
 
 def _remapped(exc: ConfigValidationError, body: SweepCreate, values: dict[str, Any]

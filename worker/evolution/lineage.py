@@ -91,6 +91,13 @@ def ancestry(run_seed: int, truncation: int, candidates: int, elite: Genome, las
     j = stored["elite_index"] if stored else _elite_index(
         run_seed, g, elite, fitness_of(g), candidates)
     carried_into = True  # the elite of ``last`` is its generation's elite
+    ranks: dict[int, list[int]] = {}  # each generation ranked once: the walk reads it twice
+
+    def order(generation: int) -> list[int]:
+        if generation not in ranks:
+            ranks[generation] = rank(fitness_of(generation))
+        return ranks[generation]
+
     steps: list[Ancestor] = []
     while True:
         fitness = fitness_of(g)
@@ -98,7 +105,7 @@ def ancestry(run_seed: int, truncation: int, candidates: int, elite: Genome, las
         is_elite = (selection["elite_index"] == j) if selection else (True if carried_into
                                                                          else None)
         score = elite_scores.get(g) if is_elite else _candidate_score(selection, j)
-        common = {"generation": g, "index": j, "rank": rank(fitness).index(j),
+        common = {"generation": g, "index": j, "rank": order(g).index(j),
                   "fitness": float(fitness[j]), "elite": is_elite, "validation_mean": score}
         if g == 0:
             if k != 0 or init_seed(run_seed, 0, j) != elite.init_seed:
@@ -123,7 +130,7 @@ def ancestry(run_seed: int, truncation: int, candidates: int, elite: Genome, las
         drawn = parent_rank(run_seed, truncation, g, j)
         steps.append(Ancestor(made_by="mutation", mutation=elite.mutations[k], position=k,
                               parent_rank=drawn, **common))
-        j = rank(fitness_of(g - 1))[drawn]
+        j = order(g - 1)[drawn]
         g, carried_into = g - 1, False
     return steps[::-1]
 
