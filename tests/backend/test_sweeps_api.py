@@ -38,7 +38,9 @@ def test_a_grid_sweep_makes_a_group_per_point_and_its_seeds_seed_major(database_
         response = client.post(f"{API}/sweeps", json=_grid(name="first"))
         assert response.status_code == 201, response.text
         sweep = response.json()
-        runs = client.get(f"{API}/runs", params={"limit": 500, "order": "asc"}).json()["items"]
+        every = client.get(f"{API}/runs", params={"limit": 500, "order": "asc"}).json()["items"]
+    # The sweep's own runs (a shared Postgres may hold another test's late write).
+    runs = [r for r in every if r["sweep_id"] == sweep["id"]]
     assert [p["values"] for p in sweep["points"]] == [
         {"sigma": 0.02, "truncation": 2}, {"sigma": 0.02, "truncation": 3},
         {"sigma": 0.1, "truncation": 2}, {"sigma": 0.1, "truncation": 3}]
