@@ -155,7 +155,8 @@ def test_a_sweep_that_cannot_be_made_is_refused_naming_the_field(database_url, c
         created = client.post(f"{API}/sweeps", json=body)
         checked = client.post(f"{API}/sweeps-check", json=body)
         stored = client.get(f"{API}/sweeps").json()["total"]
-        runs = client.get(f"{API}/runs").json()["total"]
+        runs = sum(r["sweep_id"] is not None for r in client.get(
+            f"{API}/runs", params={"limit": 500}).json()["items"])  # a sweep's, not a stray
     for response in (created, checked):
         assert 400 <= response.status_code < 500, response.text
         assert response.json()["detail"][0]["field"] == field, response.text
