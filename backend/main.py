@@ -15,8 +15,9 @@ from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
 from worker.evolution.config import entry_message
 from worker.evolution.exceptions import EvolutionError
+from worker.evolution.identity import engine_identity
 
-from . import api_docs
+from . import api_docs, crud
 from .api import api_router, responses
 from .changes import fan_out, redis_publisher
 from .db import make_engine, session_factory
@@ -145,6 +146,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         if settings.migrate_on_start:
             upgrade(settings.resolved_database_url)
+        with app.state.sessions() as session:  # what worker hosts must match (crud/deployment)
+            crud.record_head(session, engine_identity())
         await app.state.feed.start()
         yield
         await app.state.feed.stop()

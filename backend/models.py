@@ -268,6 +268,17 @@ class ChunkResult(Base):
     created_at: Mapped[datetime] = mapped_column(UTCDateTime(), default=utcnow)
 
 
+class Deployment(Base):
+    """The head's engine identity (worker/evolution/identity.py), recorded by ``hne serve`` at
+    every start: worker hosts compare their own with it and refuse to work on a mismatch."""
+
+    __tablename__ = "deployment"
+
+    name: Mapped[str] = mapped_column(String(32), primary_key=True)  # "head"
+    identity: Mapped[dict[str, Any]] = mapped_column(JSON)
+    updated_at: Mapped[datetime] = mapped_column(UTCDateTime(), default=utcnow)
+
+
 class ChangeCounter(Base):
     """One row: the change sequence's last value, bumped by every commit that changes a run
     (backend/changes.py). Its row lock orders the bumps as their commits are ordered."""

@@ -41,9 +41,7 @@ from harness.processes import (
     stop,
     wait_healthy,
 )
-from harness.reference import cached
-from worker.evolution import loop
-from worker.evolution.config import RunConfig
+from harness.reference import cached, in_process
 
 # CartPole capped at 100 steps, one env at a time: ~1-2 s a generation in-process, chunks of a
 # few tenths of a second. 24 generations: every fault lands mid-generation with room to spare.
@@ -255,7 +253,7 @@ class SeparateSystem(ChaosSystem):
 
 class RunReader:
     def __init__(self, database_url: str, run_id: int) -> None:
-        self.engine = create_engine(database_url)
+        self.engine = create_engine(database_url, pool_pre_ping=True)  # a restarted database
         self.run_id = run_id
 
     def progress(self) -> tuple[int, str]:
@@ -459,16 +457,4 @@ def reference_run() -> dict[str, list]:
 
 def play_reference() -> dict[str, list]:
     """The in-process run of CONFIG, computed now (bench/bench_chaos.py times it)."""
-    import torch
-
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    try:
-        reports = [r for r in loop.run(RunConfig.model_validate(CONFIG))
-                   if r.kind == "generation"]
-    finally:
-        torch.set_num_threads(threads)
-    return {"fitness": [list(r.fitness) for r in reports],
-            "validation": [r.elite_validation_mean for r in reports],
-            "frames": [r.frames_total for r in reports],
-            "elites": [r.elite for r in reports]}
+    return in_process(CONFIG)

@@ -22,20 +22,12 @@ from collections.abc import Callable
 from importlib import metadata
 from pathlib import Path
 
+from worker.evolution.identity import engine_digest
+
 ROOT = Path(__file__).resolve().parents[1]
 # Where the results live: outside git (.gitignore), kept between suites on one checkout.
 CACHE = Path(os.environ.get("HNE_REFERENCE_CACHE", ROOT / ".cache" / "references"))
 LIBRARIES = ("torch", "numpy", "gymnasium", "ale-py", "box2d", "pydantic")
-
-
-def engine_digest(package: Path = ROOT / "worker") -> str:
-    """Every file of the engine's package, by path and content (bytecode caches left out)."""
-    digest = hashlib.sha256()
-    for path in sorted(package.rglob("*")):
-        if path.is_file() and "__pycache__" not in path.parts:
-            digest.update(path.relative_to(package).as_posix().encode() + b"\0")
-            digest.update(path.read_bytes() + b"\0")
-    return digest.hexdigest()
 
 
 def _version(name: str) -> str:
@@ -72,3 +64,30 @@ def cached(config: dict, kind: str, compute: Callable[[], dict], directory: Path
         partial.write_text(text)
         partial.replace(path)  # whole or absent: a killed suite leaves no half a result
         return json.loads(text)  # as a later read gives it, whichever process computed it
+
+
+def in_process(config: dict, generations: int | None = None) -> dict[str, list]:
+    """What ``config``'s in-process run stores per generation (its first ``generations``, or
+    all): fitness, elite validation mean, frames and elite. On one torch thread, as a worker
+    plays it: the result is the same, at half the CPU, and it cannot oversubscribe a machine
+    that runs the system beside it."""
+    import torch
+
+    from worker.evolution import loop
+    from worker.evolution.config import RunConfig
+
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    reports = []
+    try:
+        for report in loop.run(RunConfig.model_validate(config)):
+            if len(reports) == generations:
+                break
+            if report.kind == "generation":
+                reports.append(report)
+    finally:
+        torch.set_num_threads(threads)
+    return {"fitness": [list(r.fitness) for r in reports],
+            "validation": [r.elite_validation_mean for r in reports],
+            "frames": [r.frames_total for r in reports],
+            "elites": [r.elite for r in reports]}

@@ -17,8 +17,9 @@ HERE = Path(__file__).parent
 # file, or a file and the start of a test's name.
 TIERS = {
     "browser": ("frontend/",),
-    "processes": ("worker/test_chaos.py", "worker/test_up.py", "worker/test_queue.py",
-                  "worker/test_supervision.py", "worker/test_cli.py", "worker/test_webhooks.py",
+    "processes": ("worker/test_chaos.py", "worker/test_hosts.py", "worker/test_engine_guard.py",
+                  "worker/test_up.py", "worker/test_queue.py", "worker/test_supervision.py",
+                  "worker/test_cli.py", "worker/test_webhooks.py",
                   "backend/test_schemathesis_http.py", "backend/test_client_cli.py",
                   "worker/test_bf16_workers.py::test_bf16_runs_play_on_bf16_workers_only",
                   "backend/test_streams.py::test_a_generation_stored_by_a_worker_process",

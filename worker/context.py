@@ -61,6 +61,10 @@ class WorkerContext:
     # Set on SIGTERM: the chunk in progress stops within tenths of a second, unstored, and is
     # run again later by whichever worker takes it (as after a kill), so stopping is quick.
     stopping: threading.Event = field(default_factory=threading.Event)
+    # Compared with the head's before this process's first job (worker.tasks): the reason it
+    # refused to work, if its engine differs.
+    engine_checked: bool = False
+    refused: str | None = None
 
     def queue(self, numerics: str | None = None) -> Queue:
         """The queue of a run with this ``numerics`` (``backend.queue.queue_name``)."""

@@ -166,6 +166,7 @@ def run_worker(settings: Settings, name: str | None = None, burst: bool = False)
     # A bf16 worker takes only bf16 runs' jobs, from their own queue; any other takes the rest.
     queues = [queue_name("bf16" if process_profile() == "bf16" else None)]
     connection = Redis.from_url(settings.redis_url)
+    _check_credentials(connection)
     ctx = tasks.configure(settings, connection, name=incarnation_name(name))
     while True:
         worker = HNEWorker(queues, connection=connection, name=ctx.name)
@@ -197,6 +198,24 @@ def run_worker(settings: Settings, name: str | None = None, burst: bool = False)
             return
         _wait_for_redis(connection)
         ctx.name = incarnation_name(name)
+
+
+def _check_credentials(connection: Redis) -> None:
+    """A Redis that refuses this worker's credentials (none, or wrong ones, in REDIS_URL) stops
+    it at once, saying so: retrying would never work and would look like a Redis that is down.
+    A Redis that does not answer yet is waited for as before (the first heartbeat's warning)."""
+    from redis.exceptions import AuthenticationError
+
+    try:
+        connection.ping()
+    except AuthenticationError as exc:
+        where = connection.connection_pool.connection_kwargs
+        server = where.get("path") or f"{where.get('host')}:{where.get('port')}"
+        raise SystemExit(f"hne worker: Redis at {server} refused this worker's credentials "
+                         f"({exc}). Give its password in REDIS_URL: "
+                         "redis://:PASSWORD@host:6379/0 (or redis://USER:PASSWORD@...).") from None
+    except Exception:  # not up yet, a timeout: the loop below waits for it
+        return
 
 
 def _wait_for_redis(connection: Redis, most_s: float = 30.0) -> None:

@@ -16,6 +16,7 @@ so the end result is the same.
 from __future__ import annotations
 
 import functools
+import logging
 import traceback
 from collections.abc import Callable
 from typing import Any
@@ -33,10 +34,15 @@ from worker.context import (
     configure,
     context,
 )
+from worker.engine_guard import check_engine
 from worker.evolution.ask_tell import Algorithm, AlgorithmState, EvaluationTask
 from worker.evolution.config import RunConfig
 from worker.evolution.evaluation import EvaluationResult, Evaluator
-from worker.evolution.exceptions import EvaluationInterrupted, MissingCheckpointError
+from worker.evolution.exceptions import (
+    EngineMismatchError,
+    EvaluationInterrupted,
+    MissingCheckpointError,
+)
 from worker.evolution.loop import initial_state, with_diagnostics
 from worker.evolution.reports import GenerationReport, TestReport
 from worker.numerics import numerics_profile
@@ -50,11 +56,20 @@ from worker.reconciling import (
 )
 
 INFRASTRUCTURE = ("redis.", "rq.", "sqlalchemy.", "psycopg")
+log = logging.getLogger("hne.worker")
+CHUNK_NOTES = {
+    crud.ChunkStored.STORED: "stored, {episodes} episodes, {frames:,} frames in {wall_s:.1f} s",
+    crud.ChunkStored.DUPLICATE: "played again and dropped (stored already)",
+    crud.ChunkStored.STALE: "refused: the run moved past this phase while it played (it was "
+                            "played elsewhere, or the run ended)",
+}
 
 
 def _is_infrastructure(error: BaseException) -> bool:
-    """Redis, the queue or the database failing: the job fails and is retried, the run lives."""
-    return type(error).__module__.startswith(INFRASTRUCTURE)
+    """Redis, the queue or the database failing, or this worker refusing to work: the job
+    fails and is retried (elsewhere), the run lives."""
+    return (type(error).__module__.startswith(INFRASTRUCTURE)
+            or isinstance(error, EngineMismatchError))
 
 
 def _marks_run_failed(job: Callable[..., str]) -> Callable[..., str]:
@@ -77,6 +92,7 @@ def _marks_run_failed(job: Callable[..., str]) -> Callable[..., str]:
 def start_run(run_id: int) -> str:
     """Give a queued run its initial state, then enqueue its current phase."""
     ctx = context()
+    check_engine(ctx)
     with ctx.sessions() as session:
         run = crud.get_run(session, run_id)
         if run.status not in ACTIVE:
@@ -129,12 +145,15 @@ def evaluate_chunk(run_id: int, generation: int, phase: str, chunk: int) -> str:
                                   wall_s=result.wall_s, decode_s=result.decode_s,
                                   worker=ctx.name, observation_stats=result.observation_stats)
     chunk_progress.clear(ctx.connection, run_id, generation, phase, chunk)
+    if stored == crud.ChunkStored.STALE:  # this worker was paused or cut off, and woke late
+        log.warning("run %s generation %s %s chunk %s: %s", run_id, generation, phase, chunk,
+                    CHUNK_NOTES[stored])
     run_log.note(ctx.connection, run_id, ctx.name,
                  f"generation {generation} {phase}: chunk {chunk + 1} of {len(parts)} "
-                 + (f"stored, {sum(len(r) for r in result.returns)} episodes, "
-                    f"{result.frames:,} frames in {result.wall_s:.1f} s" if stored
-                    else "played again and dropped (stored already)"))
-    return "stored" if stored else "duplicate dropped"
+                 + CHUNK_NOTES[stored].format(episodes=sum(len(r) for r in result.returns),
+                                              frames=result.frames, wall_s=result.wall_s))
+    return {crud.ChunkStored.STORED: "stored", crud.ChunkStored.DUPLICATE: "duplicate dropped",
+            crud.ChunkStored.STALE: "stale: refused (the run has moved on)"}[stored]
 
 
 @_marks_run_failed
@@ -211,6 +230,7 @@ def _current(ctx: WorkerContext, run_id: int, generation: int, phase: str
     """The run's config, algorithm, state and task, if it is still active and in this phase:
     parsed once per worker (worker/phases.py), since every chunk job of a phase would otherwise
     validate the whole population's state and rebuild its task again."""
+    check_engine(ctx)
     try:
         with ctx.sessions() as session:
             at = crud.run_phase(session, run_id)

@@ -7,6 +7,7 @@
 - ``replays``: replays, from validation to their stored returns and video;
 - ``lineage``: an elite's ancestry and a generation's family tree;
 - ``checkpoints``: an ES run's dense vectors (its means and Adam moments), by digest;
+- ``deployment``: the head's engine identity, which worker hosts compare with their own;
 - ``sweeps``: a sweep's points, runs and admission; ``sweep_costs``: its estimate and caps;
   ``sweep_scores``: its points scored.
 
@@ -16,8 +17,10 @@ Callers use ``crud.<function>``; what each module defines is re-exported here.
 from ..exceptions import NotFoundError
 from .checkpoints import checkpoint_bytes, put_checkpoint, run_checkpoints
 from .costs import cost_estimate, measured_speed
+from .deployment import head_identity, record_head
 from .lineage import elite_lineage, generation_family
 from .progress import (
+    ChunkStored,
     active_progress,
     active_runs,
     advance_run,
@@ -76,6 +79,7 @@ from .sweeps import (
 
 __all__ = [
     "SORTABLE",
+    "ChunkStored",
     "NotFoundError",
     "active_progress",
     "active_runs",
@@ -105,6 +109,7 @@ __all__ = [
     "get_run",
     "get_sweep",
     "group_name",
+    "head_identity",
     "init_state",
     "list_elites",
     "list_generations",
@@ -117,6 +122,7 @@ __all__ = [
     "phase_progress",
     "put_checkpoint",
     "queued_replays",
+    "record_head",
     "request_pause",
     "resolve_config",
     "resume",

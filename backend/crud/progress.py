@@ -4,6 +4,7 @@ pause and resume, and what active runs have done lately."""
 from __future__ import annotations
 
 from collections.abc import Sequence
+from enum import StrEnum
 from typing import Any
 
 from sqlalchemy import delete, func, select
@@ -39,16 +40,49 @@ def init_state(session: Session, run_id: int, state: dict[str, Any],
     return run
 
 
+class ChunkStored(StrEnum):
+    """What became of a chunk's results offered to the database."""
+
+    STORED = "stored"
+    DUPLICATE = "duplicate"  # stored already (the chunk was played twice): dropped
+    STALE = "stale"  # its run is past that phase: refused
+
+
 def store_chunk(session: Session, run_id: int, generation: int, phase: str, chunk: int, *,
                 returns: list[list[float]], lengths: list[list[int]], frames: int, steps: int,
                 wall_s: float, decode_s: float, worker: str,
-                observation_stats: ObservationStats | None = None) -> bool:
-    """Keep one chunk's results; False if they were stored already (a duplicate job)."""
+                observation_stats: ObservationStats | None = None) -> ChunkStored:
+    """Keep one chunk's results, once, and only while its run is in that phase.
+
+    The run's (generation, phase) is the fencing token (Kleppmann, "How to do distributed
+    locking", 2016): a worker paused or cut off past its heartbeat, whose chunk was played
+    again elsewhere, can wake after the run has moved on. Its result is refused: stored into a
+    phase that is over, it would be that chunk's second acceptance, and no gather reads it.
+
+    The insert comes first, then the check, in one transaction. On SQLite the insert takes
+    the write lock, so the check reads the latest commit. On Postgres the insert's foreign key
+    waits for an ``advance_run`` holding the run's row, and the check's lock holds that row
+    until this commit: an advance either comes before the check (the chunk is refused) or
+    after the commit (and drops the chunk with its phase). The lock is FOR NO KEY UPDATE, the
+    one this commit's change number takes anyway (backend/changes.py): two chunks that each
+    held FOR SHARE and then asked for it would deadlock.
+    """
     session.add(ChunkResult(run_id=run_id, generation=generation, phase=phase, chunk=chunk,
                             returns=returns, lengths=lengths, frames=frames, steps=steps,
                             wall_s=wall_s, decode_s=decode_s, worker=worker,
                             observation_stats=observation_stats and observation_stats.model_dump()))
-    return _commit_unless_duplicate(session)
+    try:
+        session.flush()
+    except IntegrityError:
+        session.rollback()
+        return ChunkStored.DUPLICATE
+    at = session.execute(select(Run.state["generation"].as_integer(),
+                                Run.state["phase"].as_string()).where(Run.id == run_id)
+                         .with_for_update(key_share=True)).one_or_none()
+    if at is None or tuple(at) != (generation, phase):
+        session.rollback()
+        return ChunkStored.STALE
+    return ChunkStored.STORED if _commit_unless_duplicate(session) else ChunkStored.DUPLICATE
 
 
 def chunk_observation_stats(chunk: ChunkResult) -> ObservationStats | None:

@@ -29,6 +29,9 @@ def test_every_write_a_stream_cares_about_moves_the_runs_change_seq(database_url
         seqs = [_seq_of(sessions, created)]
         client.patch(f"/api/v1/runs/{created}", json={"notes": "edited"})
         seqs.append(_seq_of(sessions, created))
+        with sessions() as session:  # started: the run's first phase
+            crud.init_state(session, created, {"generation": 0, "phase": "evaluate"})
+        seqs.append(_seq_of(sessions, created))
         with sessions() as session:  # a chunk stored: progress within a phase
             crud.store_chunk(session, created, 0, "evaluate", 0, returns=[[1.0]],
                              lengths=[[1]], frames=4, steps=1, wall_s=0.1, decode_s=0.0,
@@ -57,6 +60,8 @@ def test_a_rolled_back_write_moves_nothing(database_url):
     with make_client(database_url) as client:
         run_id = client.post("/api/v1/runs", json={"config": tiny_config()}).json()["id"]
         sessions = client.app.state.sessions
+        with sessions() as session:  # in its first phase: its chunks are wanted
+            crud.init_state(session, run_id, {"generation": 0, "phase": "evaluate"})
         before = _seq_of(sessions, run_id)
         with sessions() as session:
             crud.get_run(session, run_id).notes = "never stored"
@@ -68,7 +73,8 @@ def test_a_rolled_back_write_moves_nothing(database_url):
                 stored = crud.store_chunk(session, run_id, 0, "evaluate", 0, returns=[[1.0]],
                                           lengths=[[1]], frames=4, steps=1, wall_s=0.1,
                                           decode_s=0.0, worker="w")
-            assert stored is False and changes.current_seq(session) == before + 1
+            assert stored == crud.ChunkStored.DUPLICATE
+            assert changes.current_seq(session) == before + 1
 
 
 def test_a_finished_replay_does_not_count_as_progress_of_its_run(database_url):

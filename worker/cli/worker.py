@@ -40,4 +40,7 @@ def run(args: argparse.Namespace) -> int:
                                    ("database_url", args.database_url)) if v}
     settings = get_settings().model_copy(update=overrides)
     run_worker(settings, name=args.name, burst=args.burst)
-    return 0
+    from worker import tasks
+
+    refused = tasks.context().refused  # its engine is not the head's (worker/engine_guard.py)
+    return fail(refused) if refused else 0

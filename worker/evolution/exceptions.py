@@ -54,3 +54,8 @@ class MissingCheckpointError(EvolutionError, LookupError):
 class LineageError(EvolutionError, ValueError):
     """An elite's ancestry cannot be retraced from what is stored (its seeds do not match the
     generations' draws: another algorithm, or results that are not this run's)."""
+
+
+class EngineMismatchError(EvolutionError, RuntimeError):
+    """This worker's engine identity differs from the head's (worker/evolution/identity.py): it
+    would store results that the head's workers do not give, so it takes no job."""
