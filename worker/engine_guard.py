@@ -19,6 +19,9 @@ from worker.evolution.exceptions import EngineMismatchError
 from worker.evolution.identity import engine_identity, identity_differences
 
 log = logging.getLogger("hne.worker")
+# Read when the worker loads (``hne worker`` imports this with worker.tasks): the code this
+# process runs, even if the files on disk are edited later.
+LOADED = engine_identity()
 
 
 def check_engine(ctx: WorkerContext) -> None:
@@ -30,12 +33,12 @@ def check_engine(ctx: WorkerContext) -> None:
     if ctx.refused is None:
         with ctx.sessions() as session:
             head = crud.head_identity(session)
-        differences = {} if head is None else identity_differences(head, engine_identity())
+        differences = {} if head is None else identity_differences(head, LOADED)
         if not differences:
             ctx.engine_checked = True
             return
         ctx.refused = (
-            f"hne worker: this worker's engine differs from the head's, so its results would "
+            f"this worker's engine differs from the head's, so its results would "
             f"differ from the head's workers'; it takes no job and stops. Install the head's "
             f"version on this host. Differences (head, this worker): {differences}")
         log.error("%s", ctx.refused)

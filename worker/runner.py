@@ -39,6 +39,8 @@ HEARTBEAT_S = 2
 RECONCILE_S = 5  # with ALIVE_TTL_S: a killed worker's chunk runs again within ~11 s
 RECONCILE_LOCK = "hne:reconciler-lock"
 UNSUBSCRIBE_WAIT_S = 0.5
+DATABASE_REFUSALS = ("password authentication failed", "no password supplied", "does not exist",
+                     "no pg_hba.conf entry")  # libpq's words for a server that said no
 LOOP_RESTART_S = 1.0  # after RQ's loop ended on an error: no tight loop if it recurs
 PARENT_ENV = "HNE_SUPERVISOR_PID"  # set by `hne up`: exit when that process is gone
 
@@ -167,6 +169,7 @@ def run_worker(settings: Settings, name: str | None = None, burst: bool = False)
     queues = [queue_name("bf16" if process_profile() == "bf16" else None)]
     connection = Redis.from_url(settings.redis_url)
     _check_credentials(connection)
+    _check_database(settings.resolved_database_url)
     ctx = tasks.configure(settings, connection, name=incarnation_name(name))
     while True:
         worker = HNEWorker(queues, connection=connection, name=ctx.name)
@@ -216,6 +219,27 @@ def _check_credentials(connection: Redis) -> None:
                          "redis://:PASSWORD@host:6379/0 (or redis://USER:PASSWORD@...).") from None
     except Exception:  # not up yet, a timeout: the loop below waits for it
         return
+
+
+def _check_database(url: str) -> None:
+    """A database that refuses this worker (an unknown role or database, a wrong or missing
+    password, no pg_hba.conf entry for this host) stops it at once, saying so. One that does
+    not answer yet is left to the jobs, which fail and run again until it does."""
+    from sqlalchemy.exc import OperationalError
+
+    from backend.db import make_engine
+
+    engine = make_engine(url)
+    try:
+        engine.connect().close()
+    except OperationalError as exc:
+        reason = str(exc.orig).strip().splitlines()[0]
+        if any(marker in reason for marker in DATABASE_REFUSALS):
+            raise SystemExit(f"hne worker: the database refused this worker ({reason}). "
+                             "Check the role, password and database name in DATABASE_URL, "
+                             "and that the server lets this host in.") from None
+    finally:
+        engine.dispose()
 
 
 def _wait_for_redis(connection: Redis, most_s: float = 30.0) -> None:

@@ -107,3 +107,21 @@ def test_a_worker_refused_by_redis_stops_at_once_and_names_the_url_to_fix(tmp_pa
     finally:
         server.terminate()
         server.wait()
+
+
+def test_a_worker_refused_by_the_database_stops_at_once_and_names_the_url_to_fix(tmp_path):
+    with redis_server(tmp_path) as redis_url:
+        for url, said in (("postgresql+psycopg://nobody_hne@127.0.0.1:5432/test",
+                           'role "nobody_hne" does not exist'),
+                          ("postgresql+psycopg://root@127.0.0.1:5432/no_such_hne_db",
+                           'database "no_such_hne_db" does not exist')):
+            worker = start_worker(redis_url, url, "wrong-database", log=tmp_path / "db.log")
+            try:
+                code = worker.wait(timeout=EXIT_S)
+            except subprocess.TimeoutExpired:
+                stop(worker)
+                raise AssertionError(f"{url}: the worker kept trying:\n{worker.output()}"
+                                     ) from None
+            assert code != 0
+            assert "the database refused this worker" in worker.output()
+            assert said in worker.output() and "DATABASE_URL" in worker.output()
