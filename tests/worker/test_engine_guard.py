@@ -28,6 +28,15 @@ from worker.evolution.identity import engine_identity, identity_differences
 EXIT_S = 120  # a worker's start (torch, gymnasium), its first job and its refusal
 
 
+def _exit_code(worker: subprocess.Popen, what: str) -> int:
+    """The worker's exit status; an error naming ``what`` and its output if it keeps going."""
+    try:
+        return worker.wait(timeout=EXIT_S)
+    except subprocess.TimeoutExpired:
+        stop(worker)
+        raise AssertionError(f"{what}: the worker kept trying:\n{worker.output()}") from None
+
+
 def _status(base: str, run_id: int) -> str:
     return httpx.get(f"{base}/runs/{run_id}", timeout=10).json()["status"]
 
@@ -59,10 +68,7 @@ def test_a_worker_whose_engine_is_not_the_heads_refuses_its_jobs_and_they_run_el
                                 timeout=30).json()["id"]
             stale = start_worker(redis_url, database_url, "other-version",
                                  log=tmp_path / "stale.log")
-            try:
-                code = stale.wait(timeout=EXIT_S)
-            except subprocess.TimeoutExpired:
-                raise AssertionError(f"the worker did not stop:\n{stale.output()}") from None
+            code = _exit_code(stale, "another engine")
             output = stale.output()
             assert code == 2, output
             assert "this worker's engine differs from the head's" in output
@@ -95,13 +101,7 @@ def test_a_worker_refused_by_redis_stops_at_once_and_names_the_url_to_fix(tmp_pa
         for url in (f"unix://{socket}", f"unix://:wrong@{socket}"):
             worker = start_worker(url, f"sqlite:///{tmp_path / 'hne.db'}", "no-password",
                                   log=tmp_path / "worker.log")
-            try:
-                code = worker.wait(timeout=EXIT_S)
-            except subprocess.TimeoutExpired:
-                stop(worker)
-                raise AssertionError(f"{url}: the worker kept trying:\n{worker.output()}"
-                                     ) from None
-            assert code != 0
+            assert _exit_code(worker, url) != 0
             assert "refused this worker's credentials" in worker.output()
             assert "REDIS_URL: redis://:PASSWORD@host:6379/0" in worker.output()
     finally:
@@ -116,12 +116,6 @@ def test_a_worker_refused_by_the_database_stops_at_once_and_names_the_url_to_fix
                           ("postgresql+psycopg://root@127.0.0.1:5432/no_such_hne_db",
                            'database "no_such_hne_db" does not exist')):
             worker = start_worker(redis_url, url, "wrong-database", log=tmp_path / "db.log")
-            try:
-                code = worker.wait(timeout=EXIT_S)
-            except subprocess.TimeoutExpired:
-                stop(worker)
-                raise AssertionError(f"{url}: the worker kept trying:\n{worker.output()}"
-                                     ) from None
-            assert code != 0
+            assert _exit_code(worker, url) != 0
             assert "the database refused this worker" in worker.output()
             assert said in worker.output() and "DATABASE_URL" in worker.output()
