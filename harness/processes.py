@@ -91,6 +91,25 @@ def start_worker(redis_url: str, database_url: str, name: str, *flags: str, log:
     return LoggedProcess([*HNE, "worker", "--name", name, *flags], log, env=env)
 
 
+def wait_alive(redis_url: str, worker: LoggedProcess, slot: str, timeout: float = 180.0) -> str:
+    """The incarnation name of ``worker`` (started with ``--name slot``) once its first
+    heartbeat is in Redis: imports done and its reconciler started. Waits that follow then
+    measure the system, not how long a loaded machine takes to import torch."""
+    from backend.queue import alive_key
+
+    connection = Redis.from_url(redis_url)
+    pattern = alive_key(f"{slot}-{worker.pid}-*")
+
+    def alive() -> str | None:
+        if worker.poll() is not None:
+            raise AssertionError(f"worker {slot} exited ({worker.returncode}) before its first "
+                                 f"heartbeat:\n{worker.output()[-3000:]}")
+        keys = connection.keys(pattern)
+        return keys[0].decode().rsplit(":", 1)[-1] if keys else None
+
+    return wait_for(alive, timeout, every=0.1, what=f"worker {slot}'s first heartbeat")
+
+
 def start_api(database_url: str, port: int, redis_url: str | None = None, workers: int = 1,
               *, log: Path, **env: str) -> LoggedProcess:
     """``hne serve`` on ``port`` (``workers`` processes), without the dashboard's files, its

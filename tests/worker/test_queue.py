@@ -26,6 +26,7 @@ from harness.processes import (
     redis_server,
     start_worker,
     stop,
+    wait_alive,
     wait_for,
     wait_healthy,
 )
@@ -46,8 +47,11 @@ def system(tmp_path):
         app = create_app(Settings(database_url=database_url, redis_url=redis_url))
         with TestClient(app) as client:
             def add_worker(name: str):
+                """A worker, returned once it beats: the tests' own waits then time the
+                system (a rescue, a heartbeat), not a loaded machine's imports."""
                 workers.append(start_worker(redis_url, database_url, name,
                                             log=tmp_path / f"{name}.log"))
+                wait_alive(redis_url, workers[-1], name)
                 return workers[-1]
 
             yield client, add_worker, redis_url

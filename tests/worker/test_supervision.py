@@ -18,7 +18,7 @@ from rq import Queue, Worker
 from backend.main import create_app
 from backend.queue import QUEUE_NAME
 from backend.settings import Settings
-from harness.processes import redis_server, start_worker, stop, wait_for
+from harness.processes import redis_server, start_worker, stop, wait_alive, wait_for
 from tests.backend.factories import tiny_config
 from worker.up import BACKOFF_FIRST_S, Supervisor
 
@@ -35,12 +35,14 @@ def test_a_worker_restarted_under_a_killed_ones_name_runs_and_the_dead_one_is_bu
     upgrade(database_url)
     with redis_server(tmp_path) as redis_url:
         first = start_worker(redis_url, database_url, "slot-1", log=tmp_path / "first.log")
+        wait_alive(redis_url, first, "slot-1")
         (dead,) = wait_for(lambda: _listed(redis_url), timeout=60)
         assert dead.startswith("slot-1-") and dead != "slot-1"
         first.send_signal(signal.SIGKILL)
         first.wait()
         second = start_worker(redis_url, database_url, "slot-1", log=tmp_path / "second.log")
         try:
+            wait_alive(redis_url, second, "slot-1")
             # The new incarnation registers beside its ghost; a reconciler then buries it.
             wait_for(lambda: len(_listed(redis_url)) == 2, timeout=60)
             (alive,) = wait_for(lambda: (names := _listed(redis_url)) == [
