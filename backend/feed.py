@@ -41,6 +41,10 @@ from .schemas import RunPublic
 from .settings import Settings
 
 POLL_S = 1.0  # the counter is read this often whatever the notifications say
+# ...and at most this often however many commits poke it: every stored chunk is a change, and
+# at a few hundred a second one read for each was a busy API's largest cost (bench_dispatch).
+# Commits in between are read together; a stream learns of them at most this much later.
+READ_GAP_S = 0.05
 RECONNECT_S = 1.0  # a listener whose connection broke tries again after this long
 BATCHES_KEPT = 512  # how far back a slow or reconnecting client is served from memory
 STREAM_RETRY_AFTER_S = 5
@@ -190,12 +194,16 @@ class ChangeFeed:
 
     async def _follow(self) -> None:
         assert self._wake is not None and self._moved is not None
+        loop = asyncio.get_running_loop()
+        last_read = -READ_GAP_S
         while True:
             with contextlib.suppress(TimeoutError):
                 # asyncio.timeout, not wait_for: on 3.11 wait_for can swallow a cancellation
                 async with asyncio.timeout(POLL_S):
                     await self._wake.wait()
+            await asyncio.sleep(max(0.0, last_read + READ_GAP_S - loop.time()))
             self._wake.clear()
+            last_read = loop.time()
             try:
                 batch = await run_in_threadpool(self._read, self.seq)
             except SQLAlchemyError as exc:  # streams wait; nothing is lost, only late

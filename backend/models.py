@@ -1,4 +1,8 @@
-"""The database tables (SQLAlchemy 2, typed). Alembic's migrations in migrations/ create them."""
+"""The database tables (SQLAlchemy 2, typed). Alembic's migrations in migrations/ create them.
+
+Longer than most modules because it is the whole schema in one place: every table, with the
+comment that says what each column keeps, is read here and checked against the migrations
+(tests/backend/test_migrations.py) as one."""
 
 from __future__ import annotations
 
@@ -19,7 +23,7 @@ from sqlalchemy import (
     UniqueConstraint,
     false,
 )
-from sqlalchemy.orm import DeclarativeBase, Mapped, mapped_column, relationship
+from sqlalchemy.orm import DeclarativeBase, Mapped, mapped_column, relationship, validates
 from sqlalchemy.types import TypeDecorator
 
 
@@ -91,6 +95,11 @@ class Run(Base):
     # The algorithm's state at the last finished phase, as JSON (worker.evolution.registry):
     # what a worker resumes from, whatever happened to Redis or the other workers.
     state: Mapped[dict[str, Any] | None] = mapped_column(JSON)
+    # The state's generation and phase, kept beside it (set whenever ``state`` is): the queue
+    # asks where a run stands for every chunk, and reading them out of a 10,000-genome
+    # state's JSON cost the database 8 ms a time (migration 0018).
+    state_generation: Mapped[int | None] = mapped_column(Integer)
+    state_phase: Mapped[str | None] = mapped_column(String(16))
     pause_requested: Mapped[bool] = mapped_column(Boolean, default=False)
     # What generation 0's policies do with their inputs (worker.evolution.reports
     # .InitialPolicies as JSON), probed when the run starts; null for runs started before.
@@ -112,6 +121,12 @@ class Run(Base):
 
     generations: Mapped[list[Generation]] = relationship(
         back_populates="run", cascade="all, delete-orphan", passive_deletes=True)
+
+    @validates("state")
+    def _position(self, _key: str, state: dict[str, Any] | None) -> dict[str, Any] | None:
+        self.state_generation = None if state is None else state.get("generation")
+        self.state_phase = None if state is None else state.get("phase")
+        return state
 
 
 class Sweep(Base):

@@ -1,13 +1,23 @@
 """Dispatch at scale: one generation of many small chunk jobs through the real queue.
 
 A run of N = 10,000 individuals in chunks of 8 (1,250 chunk jobs) on CartPole capped at one
-step, so that playing costs next to nothing and what is measured is the queue: ``hne serve``,
+step, so that playing costs little and what is measured is mostly the queue: ``hne serve``,
 two ``hne worker`` processes, a private redis-server and Postgres. From RQ's own records of
 generation 0's evaluate jobs: how fast they were enqueued, taken and finished (a chunk job
-finishes once its result is committed), and the gather's cost (its wait for RQ to release it
-after the last chunk, and its own run). Then the Frostbite preset's shape (N = 1,000, chunks of
-50): a generation's fixed overhead, its wall time less its chunks' play, against a Frostbite
-generation's play at the speed measured here in-process.
+finishes once its result is committed), and the gather's cost (its wait to be started after
+the last chunk, which enqueues it, and its own run). Against it, the same chunk's play alone
+in-process: what two workers could persist if the queue and the database cost nothing. Then
+the Frostbite preset's shape (N = 1,000, chunks of 50): a generation's fixed overhead, its wall
+time less its chunks' play, against a Frostbite generation's play at the speed measured here.
+
+What py-spy found on a worker at N = 10,000, and what each fix removed (3 chunk jobs/s
+persisted before them, ~50 after; docs/BENCHMARKS.md): every job cut the whole task into its
+1,250 chunks to take one (``EvaluationTask.chunk`` now cuts one); RQ checked the gather's 1,250
+dependencies each time one finished (the last chunk's job now enqueues the gather); the
+reconciler asked each of 1,250 jobs alone and re-enqueued chunks stored while it looked
+(``job_liveness.live_many``, and a second read of what is stored); and Postgres detoasted and
+parsed the 10,000-genome state's JSON for every job's ``run_phase`` and every store's fence, 8
+ms a time (migration 0018 keeps the generation and phase in columns).
 
 Usage: python bench/bench_dispatch.py
 """
@@ -19,6 +29,8 @@ import worker  # noqa: F401  (first: pins torch's CPU kernels, worker/numerics.p
 # isort: split
 
 import statistics
+import subprocess
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -94,6 +106,48 @@ def one_generation(population: int, chunk: int) -> dict[str, float]:
             "wall_s": wall, "overhead_s": wall - play / WORKERS}
 
 
+def chunk_play_ms(repeats: int = 60) -> float:
+    """One chunk's play alone, in this process (the median of ``repeats``): 8 new genomes of
+    the large shape's config, decoded and played for their one step. What a worker cannot do
+    without, however fast the queue: the baseline the persisted rate is read against."""
+    from worker.evolution.config import RunConfig
+    from worker.evolution.evaluation import Evaluator
+    from worker.evolution.genome import Genome
+
+    evaluator = Evaluator(RunConfig.model_validate(config(10_000, 8)))
+    times = []
+    for r in range(repeats + 1):
+        genomes = [Genome(init_seed=7000 + 8 * r + k) for k in range(8)]
+        start = time.perf_counter()
+        evaluator.evaluate(genomes, [[k] for k in range(8)])
+        times.append(time.perf_counter() - start)
+    return 1000 * statistics.median(times[1:])  # the first builds the envs
+
+
+def rq_floor_per_s(jobs: int = 2000) -> float:
+    """RQ alone: ``jobs`` jobs that do nothing (``builtins.abs``) through ``WORKERS`` plain
+    ``rq worker --burst`` SimpleWorkers on a private redis-server, from the jobs' own stamps
+    (first started to last ended). The queue's floor on this machine, with no database and no
+    play: no chunk job of the lab can be persisted faster."""
+    from rq import Queue
+
+    with tempfile.TemporaryDirectory() as tmp, redis_server(Path(tmp)) as redis_url:
+        connection = Redis.from_url(redis_url)
+        queue = Queue("floor", connection=connection)
+        made = [queue.enqueue_call("builtins.abs", args=(-k,), result_ttl=600)
+                for k in range(jobs)]
+        floor_workers = [subprocess.Popen([str(Path(sys.executable).parent / "rq"), "worker",
+                                     "--burst", "-w", "rq.worker.SimpleWorker", "--url",
+                                     redis_url, "floor"], stdout=subprocess.DEVNULL,
+                                    stderr=subprocess.DEVNULL) for _ in range(WORKERS)]
+        for process in floor_workers:
+            process.wait(timeout=600)
+        done = [j for j in Job.fetch_many([j.id for j in made], connection=connection) if j]
+    assert len(done) == jobs and all(j.ended_at for j in done), "not every no-op job ran"
+    first = min(j.started_at.timestamp() for j in done)
+    return jobs / (max(j.ended_at.timestamp() for j in done) - first)
+
+
 def frostbite_generation_s() -> tuple[float, float]:
     """A Frostbite preset generation's play on WORKERS workers, estimated from 8 episodes of
     random initial genomes played here in-process: (seconds, frames per second)."""
@@ -117,6 +171,9 @@ def main() -> None:
     large = one_generation(10_000, 8)
     preset = one_generation(1_000, 50)
     frostbite_s, fps = frostbite_generation_s()
+    play_ms = chunk_play_ms()
+    bound = WORKERS * 1000 / play_ms
+    floor = rq_floor_per_s()
     rows = []
     for name, found in (("N = 10,000, chunks of 8", large), ("N = 1,000, chunks of 50", preset)):
         rows.append([name, found["jobs"], f"{found['enqueued_per_s']:.0f}",
@@ -131,7 +188,15 @@ def main() -> None:
     share = preset["overhead_s"] / frostbite_s
     body += (
         f"\n\n**Chunk jobs persisted per second at N = 10,000: {large['persisted_per_s']:.0f}** "
-        f"(goal ≥ {JOBS_GOAL:.0f}: {'met' if met else 'not met'}). **A generation's fixed "
+        f"(goal ≥ {JOBS_GOAL:.0f}: {'met' if met else 'not met'}). A chunk's play alone, "
+        f"in-process, takes {play_ms:.1f} ms (median of 60: 8 new genomes decoded and played "
+        f"one step), so {WORKERS} workers doing nothing but play would persist at most "
+        f"{bound:.0f} chunk jobs/s: the queue and the database get the rest of each job "
+        f"({1000 * WORKERS / large['persisted_per_s'] - play_ms:.0f} ms a job here), and the "
+        f"goal is {JOBS_GOAL / bound:.1f}× what play alone allows on {WORKERS} workers. "
+        f"RQ alone, {WORKERS} plain SimpleWorkers running jobs that do nothing, finishes "
+        f"{floor:.0f} jobs/s here: the queue's own floor, with no database and no play. "
+        "**A generation's fixed "
         f"overhead at the Frostbite preset's shape: {preset['overhead_s']:.1f} s, "
         f"{100 * share:.2f}% of its play** (goal < {100 * OVERHEAD_GOAL:.0f}%: "
         f"{'met' if share < OVERHEAD_GOAL else 'not met'}); that play is estimated as "

@@ -1,9 +1,9 @@
 """The RQ job functions: the one adapter between the engine, the queue and the database.
 
 A run moves phase by phase (evaluate, then validate, per generation). For each phase the
-population is cut into chunks; each chunk is a job any worker may take (``evaluate_chunk``),
-and a job that depends on all of them (``gather``) tells the algorithm, stores the phase's
-outcome and the new state in one transaction, then enqueues the next phase.
+population is cut into chunks; each chunk is a job any worker may take (``evaluate_chunk``).
+The job that stores a phase's last chunk enqueues its ``gather``, which tells the algorithm,
+stores the phase's outcome and the new state in one transaction, then enqueues the next phase.
 
 The database is the source of truth and Redis is disposable. Every chunk's result is stored
 once, keyed by (run, generation, phase, chunk); every job first checks that the run is still in
@@ -45,12 +45,13 @@ from worker.evolution.exceptions import (
 )
 from worker.evolution.loop import initial_state, with_diagnostics
 from worker.evolution.reports import GenerationReport, TestReport
+from worker.job_liveness import TAKEN_GRACE_S
 from worker.numerics import numerics_profile
 from worker.phases import keep_next, parsed_phase, without_gc
 from worker.reconciling import (
-    TAKEN_GRACE_S,
     bury_dead_workers,
     enqueue_phase,
+    ensure_gather,
     job_id,
     reconcile,
 )
@@ -121,12 +122,11 @@ def evaluate_chunk(run_id: int, generation: int, phase: str, chunk: int) -> str:
     loaded = _current(ctx, run_id, generation, phase)
     if isinstance(loaded, str):
         return loaded
-    config = loaded.config
-    parts = loaded.task.chunks(config.chunk_size_for(phase))
-    part = parts[chunk]
+    config, size = loaded.config, loaded.config.chunk_size_for(phase)
+    part, n_chunks = loaded.task.chunk(chunk, size), loaded.task.n_chunks(size)
     report = chunk_progress.reporter(
-        ctx.connection, run_id, generation, phase, chunk, chunks=len(parts),
-        phase_episodes=sum(len(row) for row in loaded.task.seeds), worker=ctx.name)
+        ctx.connection, run_id, generation, phase, chunk, chunks=n_chunks,
+        phase_episodes=sum(map(len, loaded.task.seeds)), worker=ctx.name)
     try:
         result = ctx.evaluator(config).evaluate(
             part.genomes, part.seeds,
@@ -144,12 +144,16 @@ def evaluate_chunk(run_id: int, generation: int, phase: str, chunk: int) -> str:
                                   frames=result.frames, steps=result.steps,
                                   wall_s=result.wall_s, decode_s=result.decode_s,
                                   worker=ctx.name, observation_stats=result.observation_stats)
+        complete = stored == crud.ChunkStored.STORED and crud.stored_chunk_count(
+            session, run_id, generation, phase) == n_chunks
     chunk_progress.clear(ctx.connection, run_id, generation, phase, chunk)
+    if complete:  # the phase's last chunk (or one of the last, stored at once)
+        ensure_gather(ctx, run_id, generation, phase, config.numerics)
     if stored == crud.ChunkStored.STALE:  # this worker was paused or cut off, and woke late
         log.warning("run %s generation %s %s chunk %s: %s", run_id, generation, phase, chunk,
                     CHUNK_NOTES[stored])
     run_log.note(ctx.connection, run_id, ctx.name,
-                 f"generation {generation} {phase}: chunk {chunk + 1} of {len(parts)} "
+                 f"generation {generation} {phase}: chunk {chunk + 1} of {n_chunks} "
                  + CHUNK_NOTES[stored].format(episodes=sum(len(r) for r in result.returns),
                                               frames=result.frames, wall_s=result.wall_s))
     return {crud.ChunkStored.STORED: "stored", crud.ChunkStored.DUPLICATE: "duplicate dropped",
@@ -163,7 +167,7 @@ def gather(run_id: int, generation: int, phase: str) -> str:
     if isinstance(loaded, str):
         return loaded
     config, algorithm, state, task, _ = loaded
-    n_chunks = len(task.chunks(config.chunk_size_for(phase)))
+    n_chunks = task.n_chunks(config.chunk_size_for(phase))
     with ctx.sessions() as session:
         chunks = crud.stored_chunks(session, run_id, generation, phase)
     if len(chunks) < n_chunks:
@@ -262,8 +266,8 @@ def _fail(ctx: WorkerContext, run_id: int, where: str) -> None:
                             error=f"{where}:\n{traceback.format_exc()}")
             run_log.note(ctx.connection, run_id, ctx.name, f"failed in {where}: "
                          f"{traceback.format_exc().strip().splitlines()[-1]}", level="error")
-            # Its other chunks would play for nothing, and its gather, waiting on this failed
-            # job, would stay deferred for ever.
+            # Its other chunks would play for nothing (and an older version's gather, waiting
+            # on this failed job, would stay deferred for ever).
             queue.drop_jobs(ctx.settings, run_id)
             webhooks.announce_end(ctx.settings, run)
 
@@ -290,5 +294,5 @@ def _announce_end(ctx: WorkerContext, run_id: int) -> None:
 
 # The jobs, and what a worker process and the tests reach through this module.
 __all__ = ["EVALUATION_FIELDS", "TAKEN_GRACE_S", "bury_dead_workers", "configure", "context",
-           "enqueue_phase", "evaluate_chunk", "gather", "job_id", "reconcile", "replay",
-           "start_run", "tell_and_store"]
+           "enqueue_phase", "ensure_gather", "evaluate_chunk", "gather", "job_id", "reconcile",
+           "replay", "start_run", "tell_and_store"]

@@ -30,6 +30,8 @@ from .progress import (
     request_pause,
     resume,
     store_chunk,
+    stored_chunk_count,
+    stored_chunk_numbers,
     stored_chunks,
 )
 from .replays import create_replay, finish_replay, get_replay, queued_replays, start_replay
@@ -134,6 +136,8 @@ __all__ = [
     "start_replay",
     "status_counts",
     "store_chunk",
+    "stored_chunk_count",
+    "stored_chunk_numbers",
     "stored_chunks",
     "stored_config",
     "sweep_points",

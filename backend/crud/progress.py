@@ -76,8 +76,7 @@ def store_chunk(session: Session, run_id: int, generation: int, phase: str, chun
     except IntegrityError:
         session.rollback()
         return ChunkStored.DUPLICATE
-    at = session.execute(select(Run.state["generation"].as_integer(),
-                                Run.state["phase"].as_string()).where(Run.id == run_id)
+    at = session.execute(select(Run.state_generation, Run.state_phase).where(Run.id == run_id)
                          .with_for_update(key_share=True)).one_or_none()
     if at is None or tuple(at) != (generation, phase):
         session.rollback()
@@ -107,6 +106,22 @@ def stored_chunks(session: Session, run_id: int, generation: int, phase: str
         ChunkResult.run_id == run_id, ChunkResult.generation == generation,
         ChunkResult.phase == phase))
     return {row.chunk: row for row in rows}
+
+
+def stored_chunk_numbers(session: Session, run_id: int, generation: int, phase: str
+                         ) -> set[int]:
+    """Which of the phase's chunks are stored: their numbers only, not their results (the
+    reconciler asks every few seconds, of phases of up to thousands of chunks)."""
+    return set(session.scalars(select(ChunkResult.chunk).where(
+        ChunkResult.run_id == run_id, ChunkResult.generation == generation,
+        ChunkResult.phase == phase)))
+
+
+def stored_chunk_count(session: Session, run_id: int, generation: int, phase: str) -> int:
+    """How many of the phase's chunks are stored (asked after each store: is it the last?)."""
+    return int(session.scalar(select(func.count()).select_from(ChunkResult).where(
+        ChunkResult.run_id == run_id, ChunkResult.generation == generation,
+        ChunkResult.phase == phase)) or 0)
 
 
 def advance_run(session: Session, run_id: int, generation: int, phase: str,
@@ -167,7 +182,7 @@ def active_runs(session: Session) -> Sequence[tuple[int, bool, str | None]]:
     """Runs that should have work in the queue: (id, started, numerics), their states
     unread (the reconciler asks every few seconds)."""
     return [(id_, generation is not None, numerics) for id_, generation, numerics in
-            session.execute(select(Run.id, Run.state["generation"].as_integer(),
+            session.execute(select(Run.id, Run.state_generation,
                                    Run.config["numerics"].as_string()).where(Run.status.in_(
                 [RunStatus.QUEUED, RunStatus.RUNNING])).order_by(Run.id)).all()]
 

@@ -9,7 +9,7 @@ from typing import Any, NamedTuple, get_args
 
 from pydantic import ValidationError
 from sqlalchemy import func, select
-from sqlalchemy.orm import Session, load_only
+from sqlalchemy.orm import Session, defer, load_only
 
 from worker.evolution.config import RunConfig, config_errors, deep_merge
 from worker.evolution.presets import PRESETS
@@ -124,7 +124,10 @@ def stored_config(run: Run) -> RunConfig:
 
 
 def get_run(session: Session, run_id: int) -> Run:
-    run = session.get(Run, run_id)
+    """The run, its state left unread until asked for: the largest column by far (a
+    10,000-genome state: its JSON parsed for each poll of GET /runs/{id} was a sixth of a busy
+    API's samples), which the API never sends."""
+    run = session.get(Run, run_id, options=[defer(Run.state)])
     if run is None:
         raise NotFoundError(f"run {run_id} does not exist", field="run_id")
     return run
@@ -140,12 +143,12 @@ class RunPhase(NamedTuple):
 
 
 def run_phase(session: Session, run_id: int) -> RunPhase:
-    """The run's status, creation time and the generation and phase of its state, read out of
-    the state's JSON by the database: the state itself (a whole population's seed lists, which
-    grow with every generation) is neither sent nor parsed."""
+    """The run's status, creation time and the generation and phase of its state, from the
+    columns kept beside it: the state itself (a whole population's seed lists, which grow
+    with every generation) is neither read, sent nor parsed."""
     row = session.execute(select(
-        Run.status, Run.created_at, Run.state["generation"].as_integer(),
-        Run.state["phase"].as_string()).where(Run.id == run_id)).one_or_none()
+        Run.status, Run.created_at, Run.state_generation, Run.state_phase).where(
+        Run.id == run_id)).one_or_none()
     if row is None:
         raise NotFoundError(f"run {run_id} does not exist", field="run_id")
     return RunPhase(*row)

@@ -198,3 +198,37 @@ def test_a_run_tested_before_test_returns_were_kept_reads_them_as_unknown(tmp_pa
                                      env_id="CartPole-v1", config={}, test_score=412.5,
                                      genome_size=10, policy_params=10)
             assert (run.test_score, run.test_returns, run.frames_test) == (412.5, None, None)
+
+
+def test_a_run_stored_before_0018_stands_where_its_state_says_after_upgrading(tmp_path):
+    """0018 keeps a state's generation and phase in columns of their own (the queue reads
+    them for every chunk); a run stored before has them filled in from its state."""
+    from datetime import UTC, datetime
+
+    from sqlalchemy import MetaData, Table
+    from sqlalchemy.orm import Session
+
+    from backend import crud
+
+    row = dict(status="running", seed=0, tags=[], notes="", generations_done=7,
+               frames_total=0, pause_requested=False, algorithm="ga", encoding="direct",
+               env_id="CartPole-v1", config={}, genome_size=1, policy_params=1)
+    with postgres_database() as postgres:
+        for url in (f"sqlite:///{tmp_path / 'old.db'}", postgres):
+            upgrade(url, "0017")
+            engine = create_engine(url)
+            runs = Table("runs", MetaData(), autoload_with=engine)
+            now = datetime.now(UTC)
+            with engine.begin() as connection:
+                connection.execute(runs.insert(), [
+                    dict(row, name="started", created_at=now, updated_at=now,
+                         state={"generation": 7, "phase": "validate", "elite": None}),
+                    dict(row, name="queued", created_at=now, updated_at=now, state=None)])
+                started, queued = (r.id for r in connection.execute(
+                    runs.select().order_by(runs.c.id)))
+            upgrade(url)
+            with Session(engine) as session:
+                assert tuple(crud.run_phase(session, started))[2:] == (7, "validate")
+                assert tuple(crud.run_phase(session, queued))[2:] == (None, None)
+                assert crud.active_runs(session) == [(started, True, None), (queued, False, None)]
+            engine.dispose()

@@ -198,3 +198,19 @@ def test_a_config_stored_before_test_chunk_episodes_existed_tests_in_one_job():
     del stored["test_chunk_episodes"]
     assert RunConfig.from_stored(stored).test_chunk_episodes is None
     assert RunConfig().test_chunk_episodes == 25  # new runs fan out
+
+
+@pytest.mark.parametrize("size", [1, 3, 8, 40])
+def test_a_chunk_cut_alone_is_the_chunk_the_whole_cut_gives(size):
+    """A chunk job cuts its own piece (``EvaluationTask.chunk``), not the whole task: the
+    piece must be the same, and a chunk past the last is an error, not an empty task."""
+    from worker.evolution.registry import build_algorithm
+
+    algorithm = build_algorithm(make_config(population_size=10))
+    task = algorithm.ask(algorithm.init())
+    pieces = task.chunks(size)
+    assert task.n_chunks(size) == len(pieces) == -(-10 // size)
+    assert [task.chunk(k, size) for k in range(len(pieces))] == pieces
+    assert sum((p.genomes for p in pieces), []) == task.genomes
+    with pytest.raises(IndexError):
+        task.chunk(len(pieces), size)

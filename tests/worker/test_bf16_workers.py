@@ -90,8 +90,10 @@ def test_a_bf16_runs_jobs_wait_on_their_own_queue_which_portable_workers_do_not_
         assert set(bf16.job_ids) == {f"hne-{fresh}-start", tasks.job_id(started, 0, "evaluate",
                                                                           "chunk0"),
                                      tasks.job_id(started, 0, "evaluate", "chunk1")}
-        # The gather waits on its chunks, in the bf16 queue's deferred registry.
-        assert tasks.job_id(started, 0, "evaluate", "gather") in bf16.deferred_job_registry
+        # Its gather, enqueued once every chunk is stored, goes the same way.
+        assert tasks.ensure_gather(ctx, started, 0, "evaluate", config.numerics)
+        assert bf16.job_ids[-1] == tasks.job_id(started, 0, "evaluate", "gather")
+        assert portable.job_ids == []
 
 
 def test_a_portable_process_refuses_to_play_a_bf16_run_and_marks_it_failed(tmp_path):

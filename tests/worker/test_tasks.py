@@ -8,6 +8,7 @@ import time
 import pytest
 from fastapi.testclient import TestClient
 from redis import Redis
+from rq.exceptions import NoSuchJobError
 from rq.job import Job, JobStatus
 from sqlalchemy import text
 
@@ -15,7 +16,7 @@ from backend import crud
 from backend.main import create_app
 from backend.settings import Settings
 from harness.processes import redis_server
-from worker import phases, tasks
+from worker import phases, reconciling, tasks
 from worker.evolution.config import RunConfig
 from worker.evolution.evaluation import Evaluator
 from worker.evolution.registry import build_algorithm
@@ -105,8 +106,8 @@ def test_runs_that_differ_only_in_seed_or_budget_share_one_evaluator(tmp_path):
 
 @pytest.fixture
 def started_run(tmp_path):
-    """A run started on a real Redis (its first phase's chunks and gather enqueued), with the
-    jobs left for the test to run or break: (worker context, run id)."""
+    """A run started on a real Redis (its first phase's chunks enqueued), with the jobs left
+    for the test to run or break: (worker context, run id)."""
     database_url = f"sqlite:///{tmp_path / 'hne.db'}"
     with redis_server(tmp_path) as redis_url:
         app = create_app(Settings(database_url=database_url))
@@ -114,31 +115,79 @@ def started_run(tmp_path):
             ctx = tasks.configure(Settings(database_url=database_url, redis_url=redis_url),
                                   Redis.from_url(redis_url))
             run_id = client.post("/api/v1/runs", json={"config": CONFIG}).json()["id"]
-            tasks.start_run(run_id)  # enqueues chunk0, chunk1 and the deferred gather
+            tasks.start_run(run_id)  # enqueues chunk0 and chunk1
             yield ctx, run_id
 
 
-def test_a_gather_left_deferred_with_every_chunk_stored_is_released_by_the_reconciler(
-        started_run):
-    """A worker killed after storing the last chunk but before telling RQ leaves the gather
-    deferred for ever (RQ releases it only when every dependency job finishes)."""
+def _job(ctx, run_id: int, part: str) -> Job | None:
+    try:
+        return Job.fetch(tasks.job_id(run_id, 0, "evaluate", part), connection=ctx.connection)
+    except NoSuchJobError:
+        return None
+
+
+def test_the_job_that_stores_a_phases_last_chunk_enqueues_its_gather(started_run):
+    """Not an RQ dependency: RQ reads every dependency's status each time one finishes,
+    O(chunks²) a phase (worker/reconciling.py)."""
     ctx, run_id = started_run
-    for k in (0, 1):  # both chunks stored by a worker killed before reporting to RQ
+    assert _job(ctx, run_id, "gather") is None
+    assert tasks.evaluate_chunk(run_id, 0, "evaluate", 1) == "stored"
+    assert _job(ctx, run_id, "gather") is None
+    assert tasks.evaluate_chunk(run_id, 0, "evaluate", 0) == "stored"
+    assert _job(ctx, run_id, "gather").get_status(refresh=True) == JobStatus.QUEUED
+    assert ctx.queue().job_ids[-1] == tasks.job_id(run_id, 0, "evaluate", "gather")
+    # Played again (a duplicate), the last chunk does not enqueue a second gather.
+    assert tasks.evaluate_chunk(run_id, 0, "evaluate", 0) == "duplicate dropped"
+    assert ctx.queue().job_ids.count(tasks.job_id(run_id, 0, "evaluate", "gather")) == 1
+
+
+def test_a_gather_lost_after_the_last_chunk_was_stored_is_enqueued_by_the_reconciler(
+        started_run):
+    """The last chunk's worker killed between its commit and its enqueue, or Redis emptied
+    then: every chunk is stored, and no gather exists."""
+    ctx, run_id = started_run
+    for k in (0, 1):
         assert tasks.evaluate_chunk(run_id, 0, "evaluate", k) == "stored"
-    gather = Job.fetch(tasks.job_id(run_id, 0, "evaluate", "gather"), connection=ctx.connection)
-    assert gather.get_status(refresh=True) == JobStatus.DEFERRED
-    # While a chunk job is still live (queued here), it will release the gather.
-    assert not any("still deferred" in a for a in tasks.reconcile())
-    for k in (0, 1):  # ...but its worker died mid-report: started, no heartbeat
-        chunk = Job.fetch(tasks.job_id(run_id, 0, "evaluate", f"chunk{k}"),
-                          connection=ctx.connection)
-        chunk.worker_name = "dead-1-abcdef"
-        chunk.save()
-        chunk.set_status(JobStatus.STARTED)
+    _job(ctx, run_id, "gather").delete()
     actions = tasks.reconcile()
-    assert any("it was still deferred" in a for a in actions), actions
-    assert gather.get_status(refresh=True) == JobStatus.QUEUED
+    assert f"run {run_id}: enqueued evaluate 0: the gather (every chunk is stored)" in actions
+    assert tasks.reconcile() == [f"run {run_id}: evaluate 0: all 0 pending job(s) alive"]
     assert tasks.gather(run_id, 0, "evaluate").startswith("enqueued validate 0")
+
+
+def test_a_gather_an_older_version_left_deferred_on_its_chunks_is_renewed(started_run):
+    """Gathers were once RQ dependents of their chunks. One still deferred in a Redis that
+    outlived an upgrade, its chunks' worker killed before telling RQ, would wait for ever."""
+    ctx, run_id = started_run
+    chunks = [_job(ctx, run_id, f"chunk{k}") for k in (0, 1)]
+    ctx.queue().enqueue_call("worker.tasks.gather", args=(run_id, 0, "evaluate"),
+                             job_id=tasks.job_id(run_id, 0, "evaluate", "gather"),
+                             depends_on=chunks)
+    assert _job(ctx, run_id, "gather").get_status(refresh=True) == JobStatus.DEFERRED
+    for k in (0, 1):  # stored by a worker killed before reporting to RQ
+        assert tasks.evaluate_chunk(run_id, 0, "evaluate", k) == "stored"
+    assert _job(ctx, run_id, "gather").get_status(refresh=True) == JobStatus.QUEUED
+    assert not _job(ctx, run_id, "gather").dependency_ids
+
+
+def test_a_chunk_stored_while_the_reconciler_looked_at_it_is_not_enqueued_again(
+        started_run, monkeypatch):
+    """Its job is finished (not live) by the time it is looked at, but its result was not
+    stored when the reconciler read which chunks are: read again, it is not lost. At 1,250
+    chunks a reconcile takes seconds, and re-enqueued a few finished chunks every round."""
+    ctx, run_id = started_run
+    real = reconciling.live_many
+
+    def chunk_finishes_meanwhile(job_ids, connection):
+        if tasks.job_id(run_id, 0, "evaluate", "chunk0") in job_ids:
+            assert tasks.evaluate_chunk(run_id, 0, "evaluate", 0) == "stored"
+            _job(ctx, run_id, "chunk0").set_status(JobStatus.FINISHED)
+        return real(job_ids, connection)
+
+    monkeypatch.setattr(reconciling, "live_many", chunk_finishes_meanwhile)
+    assert tasks.reconcile() == [f"run {run_id}: evaluate 0: all 2 pending job(s) alive"]
+    assert ctx.queue().job_ids == [tasks.job_id(run_id, 0, "evaluate", f"chunk{k}")
+                                   for k in (0, 1)]  # as start_run left it: nothing renewed
 
 
 def test_a_phase_is_parsed_once_per_worker_for_its_chunks_the_reconciler_and_its_gather(
@@ -200,12 +249,9 @@ def test_a_job_taken_by_a_worker_killed_before_it_started_is_enqueued_again(star
     # First seen taken: its worker may be starting it this very moment.
     assert tasks.reconcile() == [f"run {run_id}: evaluate 0: all 2 pending job(s) alive"]
     time.sleep(tasks.TAKEN_GRACE_S)
-    assert tasks.reconcile() == [f"run {run_id}: enqueued evaluate 0: 1 chunk(s) and the gather"]
+    assert tasks.reconcile() == [f"run {run_id}: enqueued evaluate 0: 1 chunk(s)"]
     assert connection.lpos(queue.key, taken) is not None
     assert connection.lpos(queue.intermediate_queue_key, taken) is None
-    gather = Job.fetch(tasks.job_id(run_id, 0, "evaluate", "gather"), connection=connection)
-    assert gather.get_status(refresh=True) == JobStatus.DEFERRED
-    assert taken in gather.dependency_ids
     # The renewed job is judged afresh when a worker takes it in turn.
     connection.lrem(queue.key, 0, taken)
     connection.rpush(queue.intermediate_queue_key, taken)

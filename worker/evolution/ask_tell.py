@@ -60,11 +60,18 @@ class EvaluationTask(BaseModel):
 
     def chunks(self, size: int) -> list[EvaluationTask]:
         """The task cut into pieces of at most ``size`` genomes (results concatenate back)."""
-        return [
-            self.model_copy(update={"genomes": self.genomes[i:i + size],
-                                    "seeds": self.seeds[i:i + size]})
-            for i in range(0, len(self.genomes), size)
-        ]
+        return [self.chunk(k, size) for k in range(self.n_chunks(size))]
+
+    def n_chunks(self, size: int) -> int:
+        return -(-len(self.genomes) // size)
+
+    def chunk(self, k: int, size: int) -> EvaluationTask:
+        """Piece ``k`` of ``chunks(size)``, cut alone: a chunk job of a 10,000-genome phase
+        copies its 8 genomes, not the 1,250 pieces (py-spy: a quarter of such a job's time)."""
+        if not 0 <= k < self.n_chunks(size):
+            raise IndexError(f"chunk {k} of a task of {self.n_chunks(size)}")
+        return self.model_copy(update={"genomes": self.genomes[k * size:(k + 1) * size],
+                                       "seeds": self.seeds[k * size:(k + 1) * size]})
 
 
 class PhaseState(BaseModel):
