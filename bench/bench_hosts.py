@@ -4,8 +4,10 @@ hosts in network namespaces of their own (harness/hosts.py, harness/partitions.p
 Each schedule is a fresh lab (its own Postgres data directory, Redis, API and three workers
 started as the README starts them on other machines, one on a clock minutes off), one run, and
 every fault in a seeded order: a host's link down; a host partitioned from Redis, and from
-Postgres (packets dropped both ways); a host paused past its heartbeat; Redis restarted with
-its data lost; Postgres SIGKILLed and restarted; the API SIGKILLed. Recovery: from a fault's
+Postgres (packets dropped both ways); a host's link degraded (5% of packets lost each way,
+200 ± 100 ms added to its round trips with the services); a host paused past its heartbeat;
+Redis restarted with its data lost; Postgres SIGKILLed and restarted; the API SIGKILLed.
+Recovery: from a fault's
 end to the next generation stored and (a host's fault) that host's next chunk accepted. The
 database's recorded history (harness/history.py) is checked for lost, duplicated and late
 chunks, and the run's generations against the in-process run.
@@ -89,15 +91,17 @@ def main() -> None:
         f"{'within' if max(recoveries) <= RECOVERY_LIMIT_S else 'NOT within'} "
         f"{RECOVERY_LIMIT_S:.0f} s (longest {max(recoveries):.1f} s, median "
         f"{statistics.median(recoveries):.1f} s). A host's fault is held "
-        "7–10 s (past the 6 s heartbeat TTL, so its chunk runs again elsewhere); *late chunks "
+        "7–10 s (past the 6 s heartbeat TTL: cut off or paused, its chunk runs again elsewhere; "
+        "degraded, it stays alive and plays on slowly); *late chunks "
         "refused* counts the chunks a woken or healed host then offered for a phase the run "
         "had left (crud.store_chunk's fence; without it they are accepted a second time, and "
         "the history check fails the schedule). The run: CartPole-v1 capped at "
         f"{CONFIG['env']['max_episode_frames']} steps, N = {CONFIG['population_size']}, "
         f"chunks of {CONFIG['chunk_size']}, cancelled once the last fault is recovered from; "
-        "its stored generations are compared with as many of the in-process run. Delay and "
-        "loss (`tc netem`) are not among the faults: this kernel has no netem qdisc and no tc "
-        "classifiers.")
+        "its stored generations are compared with as many of the in-process run. This kernel "
+        "has no netem qdisc, so *degrade* is made otherwise: the loss by nftables (`numgen "
+        "random mod 100 < 5 drop` on both ends' input), the delay by the lab's relay "
+        "(harness/relay.py, after Toxiproxy) on the host's traffic to the services.")
     write_section("hosts", "Worker hosts in network namespaces: partitions, pauses, skewed "
                   "clocks", body)
 

@@ -2,12 +2,13 @@
 checked twice: the run must equal the in-process run bit for bit, and the database's recorded
 history (harness/history.py) must show every chunk and generation accepted exactly once.
 
-A host's fault lasts longer than a worker's heartbeat TTL (``ALIVE_TTL_S``), so the host is
-judged dead and its chunk runs again elsewhere; then it is healed and wakes up, maybe holding
-that chunk, which it finishes and offers to the database after the run has moved on (the
-fence, ``crud.store_chunk``, must refuse it). A fault is recovered from when, after its end,
-the run has stored another generation and (a host's fault) that host has had a chunk
-accepted again; ``RECOVERY_LIMIT_S`` bounds that.
+The host faults are harness/link_faults.py's. Each lasts longer than a worker's heartbeat TTL
+(``ALIVE_TTL_S``). Cut, partitioned or paused, the host is judged dead and its chunk runs again
+elsewhere (degraded, slow and lossy, it stays alive and plays on, slowly); then it is healed
+and wakes up, maybe holding that chunk, which it finishes and offers to the database after the
+run has moved on (the fence, ``crud.store_chunk``, must refuse it). A fault is recovered
+from when, after its end, the run has stored another generation and (a host's fault) that
+host has had a chunk accepted again; ``RECOVERY_LIMIT_S`` bounds that.
 
 Used by tests/worker/test_hosts.py (one schedule) and bench/bench_hosts.py (more, one table).
 """
@@ -23,9 +24,9 @@ import httpx
 from redis import Redis
 from rq import Worker
 
-from harness import history
+from harness import history, link_faults
 from harness.chaos import RunReader, wait_for_end
-from harness.hosts import Host, Lab, pause
+from harness.hosts import Host, Lab
 from harness.reference import in_process
 from worker.runner import ALIVE_TTL_S
 
@@ -39,7 +40,7 @@ CONFIG = {"env": {"id": "CartPole-v1", "max_episode_frames": 20}, "population_si
           "truncation": 4, "elite_candidates": 2, "validation_episodes": 2,
           "episodes_per_individual": 1, "max_generations": 100_000, "chunk_size": 2,
           "validation_chunk_size": 2, "eval_slots": 1, "seed": 35}
-HOST_FAULTS = ("link_down", "partition_redis", "partition_postgres", "pause")
+HOST_FAULTS = ("link_down", "partition_redis", "partition_postgres", "degrade", "pause")
 SERVER_FAULTS = ("restart_redis", "restart_postgres", "kill_api")
 FAULTS = HOST_FAULTS + SERVER_FAULTS
 SKEW_S = (120.0, 600.0)  # one host's clock is off by this much, ahead or behind (seeded)
@@ -126,14 +127,16 @@ def inject(lab: Lab, name: str, rng: random.Random) -> Fault:
     host = _pick_host(lab, rng)
     fault = Fault(name, host.slot, held_s=rng.uniform(*HOLD_S))
     if name == "pause":
-        pause(host.worker.pid, fault.held_s)
+        link_faults.pause(host.worker.pid, fault.held_s)
     else:
         if name == "link_down":
-            lab.link(host, up=False)
+            link_faults.cut(lab, host)
+        elif name == "degrade":
+            link_faults.degrade(lab, host)
         else:
-            lab.partition(host, name.removeprefix("partition_"))
+            link_faults.partition(lab, host, name.removeprefix("partition_"))
         time.sleep(fault.held_s)
-        lab.heal(host)
+        link_faults.heal(lab, host)
     fault.healed_at = time.monotonic()
     return fault
 

@@ -4,7 +4,8 @@ Three worker "machines" and the server side in network namespaces of their own
 (harness/hosts.py), the workers started as the README starts one on another machine, one of
 them on a clock minutes off. One seeded schedule (harness/partitions.py) lands every fault: a
 host's link down, a host partitioned from Redis and from Postgres (its packets dropped), a
-host paused (SIGSTOP) past its heartbeat, Redis restarted with its data lost, Postgres killed
+host's link degraded (5% loss each way, 200 ± 100 ms added to its round trips), a host paused
+(SIGSTOP) past its heartbeat, Redis restarted with its data lost, Postgres killed
 and restarted, the API killed. The run's generations must equal the in-process run bit for
 bit, the database's recorded history must hold every chunk and generation exactly once (a
 chunk accepted twice or after its phase ended fails it: that is what a woken worker's late
