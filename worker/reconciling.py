@@ -98,9 +98,10 @@ def enqueue_phase(run_id: int) -> str:
     lost = [k for k, is_live in zip(missing, alive, strict=True) if not is_live]
     if lost:  # a chunk stored since `missing` was read has a finished job: not lost
         lost = sorted(set(lost) & set(_missing(ctx, run_id, g, phase, n_chunks)))
-    for k in lost:
-        _ensure(ctx, job_id(run_id, g, phase, f"chunk{k}"), CHUNK_TASK, (run_id, g, phase, k),
-                config.numerics, renew=True)
+    # Each asked again as it is enqueued: another enqueuer of this phase (its gather's
+    # ``enqueue_phase``, a second reconciler) may have made it live since.
+    lost = [k for k in lost if _ensure(ctx, job_id(run_id, g, phase, f"chunk{k}"), CHUNK_TASK,
+                                       (run_id, g, phase, k), config.numerics)]
     gather_new = not missing and ensure_gather(ctx, run_id, g, phase, config.numerics)
     if (lost or gather_new) and not _still_active(ctx, run_id):
         # Cancelled or deleted while these were enqueued: its route dropped the run's jobs

@@ -211,6 +211,6 @@ def test_a_chunk_cut_alone_is_the_chunk_the_whole_cut_gives(size):
     pieces = task.chunks(size)
     assert task.n_chunks(size) == len(pieces) == -(-10 // size)
     assert [task.chunk(k, size) for k in range(len(pieces))] == pieces
-    assert sum((p.genomes for p in pieces), []) == task.genomes
+    assert list(itertools.chain.from_iterable(p.genomes for p in pieces)) == task.genomes
     with pytest.raises(IndexError):
         task.chunk(len(pieces), size)
