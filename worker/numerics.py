@@ -20,6 +20,14 @@ MKL honours ``MKL_CBWR=AVX2`` on Intel CPUs only: on an AMD CPU it runs its AUTO
 and an HNE genome decoded on an AMD EPYC gave other bits than on the Intel Xeon that wrote it
 (tests/fixtures/elites/digests.json holds both). The CPU's vendor is therefore part of the
 profile, and ``mkl_cbwr`` says which branch MKL really runs.
+
+Within one vendor the model can matter too: HNE's factored forward (worker/evolution/
+factored.py) gave the same bits on AMD EPYC families 23 and 25 (Zen, Zen 3: AVX2 only) and other
+bits on family 26 (Zen 5, with AVX-512), all under the same pinned profile, and MKL names its
+branch AUTO on each (``mkl_serv_cbwr_get_auto_branch``), so the profile cannot tell them apart.
+Every committed elite and the studies' elites replayed identically on all three
+(tests/fixtures/factored_forward.json keeps a digest per model). ``cpu_model`` records the
+model with every result, so that a replay on another model says its returns may differ.
 """
 
 from __future__ import annotations
@@ -136,10 +144,21 @@ def cpu_vendor() -> str:
     return platform.processor() or platform.machine()
 
 
+def cpu_model() -> str:
+    """The CPU's family and model as Linux numbers them (``family 26 model 2``), or the
+    machine type where the system does not say."""
+    family, model = _cpuinfo("cpu family"), _cpuinfo("model\t")
+    if family is None or model is None:
+        import platform
+
+        return platform.machine()
+    return f"family {family} model {model}"
+
+
 def numerics_profile() -> dict[str, str]:
     """What this process's results depend on besides the genome: recorded with every elite.
-    Compare two with ``profile_differences``: documents written before ``cpu_vendor`` existed
-    lack it."""
+    Compare two with ``profile_differences``: documents written before ``cpu_vendor`` or
+    ``cpu_model`` existed lack them."""
     import torch
 
     vendor = cpu_vendor()
@@ -152,6 +171,7 @@ def numerics_profile() -> dict[str, str]:
         "mkl_cbwr": cbwr,
         "onednn_max_cpu_isa": os.environ.get("ONEDNN_MAX_CPU_ISA", "native"),
         "cpu_vendor": vendor,
+        "cpu_model": cpu_model(),
     }
 
 

@@ -20,6 +20,7 @@ from worker.evolution.config import RunConfig, upgrade_stored
 from worker.evolution.encoding import build_encoding
 from worker.evolution.evaluation import Evaluator
 from worker.evolution.factored import COLS, ROWS
+from worker.numerics import cpu_model as numerics_cpu_model
 from worker.numerics import cpu_vendor
 
 FIXTURE = Path(__file__).resolve().parents[1] / "fixtures" / "factored_forward.json"
@@ -126,13 +127,9 @@ def _forward_digest() -> str:
 def cpu_model() -> str:
     """The CPU's vendor, family and model: the factored forward's bits differ between two AMD
     EPYC models of the same AVX2 profile (seen 2026-12-21: the digest recorded on one failed
-    on family 25 model 1), so a digest is kept per model, not per vendor."""
-    found = {}
-    with open("/proc/cpuinfo", encoding="ascii", errors="replace") as cpuinfo:
-        for line in cpuinfo:
-            key, _, value = line.partition(":")
-            found.setdefault(key.strip(), value.strip())
-    return f"{cpu_vendor()} family {found.get('cpu family', '?')} model {found.get('model', '?')}"
+    on family 25 model 1; 2026-12-24: family 26 model 2 has its own), so a digest is kept per
+    model, not per vendor."""
+    return f"{cpu_vendor()} {numerics_cpu_model()}"
 
 
 def test_the_factored_forward_keeps_the_bits_it_was_recorded_with():

@@ -112,6 +112,25 @@ def test_hne_run_writes_an_elite_that_replays_to_its_recorded_returns(tmp_path: 
     assert elite["config"]["encoding"] == "hyper"
     replay = _hne("replay", str(out / "elite.json"))
     assert replay.returncode == 0 and "matches the recorded" in replay.stdout, replay.stdout
+    assert "note:" not in replay.stdout  # the same machine: nothing in the profile differs
+
+
+def test_a_replay_on_another_cpu_model_says_its_returns_may_differ(tmp_path: Path):
+    from worker.numerics import cpu_model
+
+    out = tmp_path / "hne"
+    done = _hne("evolve", "--encoding", "hyper", "--seed", "2", "--generations", "1",
+                "--population", "6", "--truncation", "2", "--validation-episodes", "2",
+                "--quiet", "--out", str(out))
+    assert done.returncode == 0, done.stderr
+    elite = json.loads((out / "elite.json").read_text())
+    assert elite["numerics"]["cpu_model"] == cpu_model()
+    elite["numerics"]["cpu_model"] = "family 1 model 1"
+    (out / "elite.json").write_text(json.dumps(elite))
+    replay = _hne("replay", str(out / "elite.json"))
+    assert replay.returncode == 0, replay.stdout + replay.stderr
+    assert (f"note: recorded with cpu_model family 1 model 1, replayed with {cpu_model()}: "
+            "returns may differ") in replay.stdout, replay.stdout
 
 
 def test_bad_flag_value_is_a_clear_error_naming_the_field(tmp_path: Path):

@@ -31,6 +31,18 @@ def test_the_profile_names_the_cpu_vendor_and_the_mkl_branch_that_really_runs():
     assert profile["mkl_cbwr"] == ("AVX2" if intel else "AUTO (AVX2 is for Intel CPUs only)")
 
 
+def test_the_profile_names_the_cpu_model_as_linux_numbers_it():
+    from worker.numerics import cpu_model, numerics_profile
+
+    with open("/proc/cpuinfo", encoding="ascii", errors="replace") as cpuinfo:
+        lines = [line.split(":", 1) for line in cpuinfo if ":" in line]
+    first = {}
+    for key, value in lines:
+        first.setdefault(key.strip(), value.strip())
+    assert cpu_model() == f"family {first['cpu family']} model {first['model']}"
+    assert numerics_profile()["cpu_model"] == cpu_model()
+
+
 def test_profiles_differ_only_in_keys_both_record():
     from worker.numerics import profile_differences
 
