@@ -245,6 +245,20 @@ def final_score_table(finals_by_group: dict[str, list[float]], test: Test = DEFA
                                      names=(first, second), margin=margin,
                                      plan_effect=plan_effect)}
              for first, second in itertools.combinations(tested, 2)]
+    family = adjust(pairs)
+    note = (f"not tested against the others, {MIN_RUNS_FOR_TEST} runs per group being the "
+            f"least a test needs: {', '.join(f'{n!r} (1 run)' for n in alone)}"
+            if alone else None)
+    return _finite({"test": test, "ci_level": DEFAULT_CI_LEVEL, "ci_method": CI_METHOD,
+                    "ci_method_text": CI_METHOD_TEXT, "adjustment": ADJUSTMENT, "alpha": ALPHA,
+                    "power": POWER, "margin": margin, "plan_effect": plan_effect,
+                    "groups": groups, "pairs": pairs, "adjusted_over": family, "note": note})
+
+
+def adjust(pairs: list[dict[str, Any]]) -> int:
+    """Holm-adjust ``pairs`` as one family, in place: each pair's ``p_adjusted``, its TOST's
+    ``p_adjusted`` and its ``verdict``. Returns the family's size (the pairs with a p-value).
+    The tables of several environments are adjusted together (``adjust_tables``)."""
     for pair, adjusted in zip(pairs, holm([p["p_value"] for p in pairs]), strict=True):
         pair["p_adjusted"] = adjusted
     tost = [p["equivalence"] for p in pairs if p["equivalence"] is not None]
@@ -252,13 +266,16 @@ def final_score_table(finals_by_group: dict[str, list[float]], test: Test = DEFA
         equivalence["p_adjusted"] = adjusted
     for pair in pairs:
         pair["verdict"] = verdict(pair)
-    note = (f"not tested against the others, {MIN_RUNS_FOR_TEST} runs per group being the "
-            f"least a test needs: {', '.join(f'{n!r} (1 run)' for n in alone)}"
-            if alone else None)
-    return _finite({"test": test, "ci_level": DEFAULT_CI_LEVEL, "ci_method": CI_METHOD,
-                    "ci_method_text": CI_METHOD_TEXT, "adjustment": ADJUSTMENT, "alpha": ALPHA,
-                    "power": POWER, "margin": margin, "plan_effect": plan_effect,
-                    "groups": groups, "pairs": pairs, "note": note})
+    return sum(p["p_value"] is not None for p in pairs)
+
+
+def adjust_tables(tables: list[dict[str, Any]]) -> None:
+    """Re-adjust the pairs of several ``final_score_table``s as one family, in place: p-values
+    are corrected over every pair shown, not per table (a page of five games' tables at
+    α = 0.05 each would find a difference somewhere far more often than 5% of the time)."""
+    family = adjust([pair for table in tables for pair in table["pairs"]])
+    for table in tables:
+        table["adjusted_over"] = family
 
 
 def _finite(value: Any) -> Any:

@@ -96,6 +96,17 @@ def test_the_summary_aggregates_methods_across_environments_on_normalised_scores
                             ".map(t => t.name)")
     assert profile == ["GA-DNE", "RS"]
     browser.screenshot("summary")
+    # The compare page over the same runs: a table per environment, no pooled curve or table.
+    page = browser.open(f"#/compare?groups={groups}&by=method")
+    page.wait_for_selector("#environments-note")
+    assert "2 environments (Acrobot-v1, CartPole-v1)" in page.inner_text("#environments-note")
+    assert "share no axis" in page.inner_text("#no-curves")
+    titles = page.locator("section.environment-scores > h2:first-child").all_inner_texts()
+    assert titles == ["Final scores: Acrobot-v1", "Final scores: CartPole-v1"]
+    for i in range(2):
+        rows = page.locator(f"#scores-env-{i} table.final-scores tbody tr td:first-child")
+        assert rows.all_inner_texts() == ["GA-DNE", "RS"]
+        assert "over the 2 pairs shown" in page.inner_text(f"#adjustment-env-{i}")
     browser.assert_no_console_errors()
 
 

@@ -4,7 +4,12 @@ Holm-adjusted tests, equivalence and power for every pair (backend/comparison.py
 aggregates per environment and across environments (backend/aggregates.py), and Atari-5's
 prediction of the 57-game median where all five of its games were run (backend/atari5.py). A
 run that repeats another of its group (the same config and seed: a clone) is left out and named
-in ``repeats``: it is the same sample again, not an independent one."""
+in ``repeats``: it is the same sample again, not an independent one.
+
+Scores are compared within an environment only. Runs on several environments are scored each
+at its environment's budget, tested in one table per environment (``by_environment``, Holm over
+the pairs of all of them), and put on one scale only by the aggregates' normalisation: no curve,
+interval or test pools raw scores of different games."""
 
 from __future__ import annotations
 
@@ -22,8 +27,10 @@ router = APIRouter(tags=["compare"])
 MAX_RUNS = 500
 
 
-def _margin(body: CompareRequest, groups: dict[str, list[float]]) -> float | None:
-    """The equivalence margin in score points, from the request's margin and unit."""
+def _margin(body: CompareRequest, groups: dict[str, list[float]], where: str = ""
+            ) -> float | None:
+    """The equivalence margin in score points, from the request's margin and unit (``where``:
+    the environment, when the runs are on several, each with its own reference mean)."""
     if body.margin is None or body.margin_unit == "points":
         return body.margin
     if body.reference is None:
@@ -31,12 +38,78 @@ def _margin(body: CompareRequest, groups: dict[str, list[float]]) -> float | Non
                                   field="reference")
     if body.reference not in groups:
         raise InvalidRequestError(f"reference: {body.reference!r} is not one of the compared "
-                                  f"groups ({', '.join(sorted(groups))})", field="reference")
+                                  f"groups{where} ({', '.join(sorted(groups))})",
+                                  field="reference")
     mean = abs(sum(groups[body.reference]) / len(groups[body.reference]))
     if mean == 0:
-        raise InvalidRequestError(f"reference: {body.reference!r} has mean 0, so a percent "
-                                  "margin is 0; give the margin in points", field="reference")
+        raise InvalidRequestError(f"reference: {body.reference!r} has mean 0{where}, so a "
+                                  "percent margin is 0; give the margin in points",
+                                  field="reference")
     return body.margin / 100.0 * mean
+
+
+def _scored(records: dict[str, list[scoring.RunScores]], at_frames: int | None, env: str,
+            environments: int) -> dict[str, Any]:
+    """One environment's runs scored at its budget (``scoring.at_equal_frames``)."""
+    try:
+        return scoring.at_equal_frames(records, at_frames)
+    except comparison.ComparisonError as exc:
+        where = f" (on {env})" if environments > 1 else ""
+        raise InvalidRequestError(f"at_frames: {exc}{where}", field="at_frames") from None
+
+
+def _table(body: CompareRequest, scored: dict[str, Any], where: str = "") -> dict[str, Any]:
+    """The final-score table of one environment's scored runs, with how they were scored."""
+    finals = {name: [r["score"] for r in runs] for name, runs in scored["runs"].items()}
+    margin = _margin(body, finals, where)
+    try:
+        table = comparison.final_score_table(
+            finals, test=body.test, margin=margin, plan_effect=body.plan_effect)
+    except comparison.ComparisonError as exc:
+        raise NotReadyError(str(exc), field="runs") from None
+    table.update(at_frames=scored["at_frames"], tolerance=scored["tolerance"],
+                 score=scored["score"], runs=scored["runs"], frames_note=scored["note"],
+                 margin_unit=body.margin_unit, margin_given=body.margin,
+                 reference=body.reference)
+    return table
+
+
+def _one_environment(body: CompareRequest, records: dict[str, list[scoring.RunScores]],
+                     scored: dict[str, Any]) -> dict[str, Any]:
+    """Curves and the final-score table of runs that share one environment."""
+    result: dict[str, Any] = {"curves": None, "curves_note": None}
+    # Runs whose curves share no frame range (a few long Atari generations each) still have
+    # final scores to test: the curves are then null, with the reason beside them.
+    try:
+        result["curves"] = curves.group_curves(
+            {name: [(r.frames, r.scores) for r in runs] for name, runs in records.items()},
+            points=body.points)
+    except comparison.ComparisonError as exc:
+        result["curves_note"] = str(exc)
+    result.update(final_scores=_table(body, scored), final_scores_note=None,
+                  by_environment=None)
+    return result
+
+
+def _several_environments(body: CompareRequest, scored: dict[str, dict[str, Any]]
+                          ) -> dict[str, Any]:
+    """Runs on several environments: no curve or table pools their raw scores (BattleZone's
+    thousands beside Double Dunk's −20s would make a mean, an interval and a test of nothing).
+    Each environment gets its own table at its own budget, the pairs of all of them are
+    Holm-adjusted as one family, and the aggregates compare normalised scores."""
+    names = ", ".join(scored)
+    tables = {env: _table(body, env_scored, f" on {env}") for env, env_scored in scored.items()}
+    comparison.adjust_tables(list(tables.values()))
+    return {"curves": None,
+            "curves_note": f"the runs are on {len(scored)} environments ({names}), whose scores "
+                           "share no axis; compare one environment's runs for its curve",
+            "final_scores": None,
+            "final_scores_note": f"the runs are on {len(scored)} environments ({names}): each "
+                                 "is scored at its own frame budget and tested in its own table "
+                                 "(by_environment), with Holm's adjustment over the pairs of "
+                                 "all of them; raw scores of different environments are not "
+                                 "pooled",
+            "by_environment": tables}
 
 
 @router.post("/compare", dependencies=[ReadAccess], responses=errors(404, 409))
@@ -49,44 +122,28 @@ def compare(body: CompareRequest, session: SessionDep) -> dict[str, Any]:
     members, repeats = crud.without_repeats(chosen)
     if sum(len(v) for v in members.values()) > MAX_RUNS:
         raise InvalidRequestError(f"runs: at most {MAX_RUNS} runs at once", field="runs")
-    records: dict[str, list[scoring.RunScores]] = {}
-    envs: dict[int, str] = {}
+    # Runs grouped by environment first: a game's scores are compared with that game's only,
+    # each environment at its own frame budget (the fewest frames any of its runs used).
+    records: dict[str, dict[str, list[scoring.RunScores]]] = {}
     for name, runs in members.items():
         for run in runs:
             frames, scores = crud.elite_curve(session, run.id)
             if len(frames) == 0:
                 raise NotReadyError(f"runs: run {run.id} has no generations yet",
                                     field="runs")
-            records.setdefault(name, []).append(
+            records.setdefault(run.config["env"]["id"], {}).setdefault(name, []).append(
                 scoring.RunScores(run.id, run.seed, frames, scores, run.test_score))
-            envs[run.id] = run.config["env"]["id"]
-    try:
-        scored = scoring.at_equal_frames(records, body.at_frames)
-    except comparison.ComparisonError as exc:
-        raise InvalidRequestError(f"at_frames: {exc}", field="at_frames") from None
-    finals = {name: [r["score"] for r in runs] for name, runs in scored["runs"].items()}
-    # Runs whose curves share no frame range (a few long Atari generations each) still have
-    # final scores to test: the curves are then null, with the reason beside them.
-    result: dict[str, Any] = {"curves": None, "curves_note": None}
-    try:
-        result["curves"] = curves.group_curves(
-            {name: [(r.frames, r.scores) for r in runs] for name, runs in records.items()},
-            points=body.points)
-    except comparison.ComparisonError as exc:
-        result["curves_note"] = str(exc)
-    try:
-        result["final_scores"] = comparison.final_score_table(
-            finals, test=body.test, margin=_margin(body, finals), plan_effect=body.plan_effect)
-    except comparison.ComparisonError as exc:
-        raise NotReadyError(str(exc), field="runs") from None
-    result["final_scores"].update(
-        at_frames=scored["at_frames"], tolerance=scored["tolerance"], score=scored["score"],
-        runs=scored["runs"], frames_note=scored["note"], margin_unit=body.margin_unit,
-        margin_given=body.margin, reference=body.reference)
-    by_env: dict[str, dict[str, list[float]]] = {}
-    for name, runs in scored["runs"].items():
-        for r in runs:
-            by_env.setdefault(envs[r["run"]], {}).setdefault(name, []).append(r["score"])
+    environments = sorted(records)
+    scored = {env: _scored(records[env], body.at_frames, env, len(environments))
+              for env in environments}
+    result: dict[str, Any] = {"environments": environments}
+    if len(environments) == 1:
+        result.update(_one_environment(body, records[environments[0]],
+                                       scored[environments[0]]))
+    else:
+        result.update(_several_environments(body, scored))
+    by_env = {env: {name: [r["score"] for r in runs] for name, runs in scored[env]["runs"].items()}
+              for env in environments}
     result["aggregates"] = {"per_environment": aggregates.per_environment(by_env),
                             "across_environments": aggregates.across_environments(by_env),
                             "atari5": atari5.predicted_medians(by_env)}

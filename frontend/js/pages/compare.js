@@ -9,7 +9,7 @@ import { api } from "../api.js";
 import { compareBands } from "../charts.js";
 import { clear, errorBox, h, plot } from "../dom.js";
 import { configDiff } from "../config_diff.js";
-import { aggregateSections, finalScoreSections } from "./compare_stats.js";
+import { aggregateSections, scoreSections } from "./compare_stats.js";
 
 const list = (value) => (value || "").split(",").map((s) => s.trim()).filter(Boolean);
 const positive = (value) => (Number(value) > 0 ? Number(value) : null);
@@ -120,7 +120,7 @@ export async function comparePage(view, params) {
   if (result.repeats_note) {  // runs of one config and seed are one sample, not two
     tables.append(h("p", { class: "warning", id: "repeats" }, `Repeats left out: ${result.repeats_note}.`));
   }
-  tables.append(...finalScoreSections(result.final_scores), ...aggregateSections(result.aggregates));
+  tables.append(...scoreSections(result), ...aggregateSections(result.aggregates));
   tables.append(await configSection(members));
   return null;
 }
@@ -156,13 +156,16 @@ function download(name, type, text) {
 }
 
 // The comparison for a paper: the figure (PNG, SVG: Plotly's own export) and the data (the
-// API's answer as JSON; every run's score at the common budget as CSV, one row a seed).
+// API's answer as JSON; every run's score at its environment's budget as CSV, one row a seed).
 function exportBar(chart, result) {
   const image = (format) => () => window.Plotly.downloadImage(chart, { format, filename: "comparison", width: 1000, height: 560 });
   const csv = () => {
-    const rows = [["group", "run", "seed", "score", "frames", "final_frames", "test_score", "unequal"]];
-    for (const [group, entries] of Object.entries((result.final_scores || {}).runs || {})) {
-      for (const e of entries) rows.push([group, e.run, e.seed, e.score, e.frames, e.final_frames, e.test_score ?? "", e.unequal]);
+    const rows = [["group", "run", "seed", "score", "frames", "final_frames", "test_score", "unequal", "environment"]];
+    const tables = result.final_scores ? [[result.environments[0], result.final_scores]] : Object.entries(result.by_environment);
+    for (const [env, finals] of tables) {
+      for (const [group, entries] of Object.entries(finals.runs)) {
+        for (const e of entries) rows.push([group, e.run, e.seed, e.score, e.frames, e.final_frames, e.test_score ?? "", e.unequal, env]);
+      }
     }
     const quote = (v) => (/[",\n]/.test(String(v)) ? `"${String(v).replace(/"/g, '""')}"` : String(v));
     download("comparison-scores.csv", "text/csv", rows.map((r) => r.map(quote).join(",")).join("\n") + "\n");

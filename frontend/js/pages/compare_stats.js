@@ -19,12 +19,12 @@ const VERDICTS = {
   inconclusive: (p) => (p.equivalence ? "inconclusive: neither a difference nor equivalence shown" : "no difference found (not parity: set a margin)"),
 };
 
-function budget(finals) {
+function budget(finals, key) {
   const kind = finals.score === "test" ? "its final test's mean" : "its elite's validation mean";
   return [
-    h("p", { class: "muted", id: "budget" }, `Every run is scored at ${fmtFrames(finals.at_frames)} frames `
+    h("p", { class: "muted", id: `budget${key}` }, `Every run is scored at ${fmtFrames(finals.at_frames)} frames `
       + `(${finals.at_frames.toLocaleString()}: its last generation within ${Math.round(finals.tolerance * 100)}% above) by ${kind}.`),
-    finals.frames_note ? h("p", { class: "warning", id: "frames-note" }, `Frames: ${finals.frames_note}.`) : "",
+    finals.frames_note ? h("p", { class: "warning", id: `frames-note${key}` }, `Frames: ${finals.frames_note}.`) : "",
   ];
 }
 
@@ -36,9 +36,10 @@ function perSeed(finals) {
   return table("per-seed", ["group", "run", "seed", "score", "scored at frames", "frames used", "final test", "flag"], rows);
 }
 
-export function finalScoreSections(finals) {
+// One environment's table (`key` tells the ids of several apart; `title` names it).
+export function finalScoreSections(finals, { title = "Final scores", key = "" } = {}) {
   const level = Math.round(finals.ci_level * 100);
-  const family = finals.pairs.filter((p) => p.p_adjusted !== null).length;
+  const family = finals.adjusted_over ?? finals.pairs.filter((p) => p.p_adjusted !== null).length;
   const groups = table("final-scores", ["group", "n", "mean", "std", `${level}% CI (${finals.ci_method}-interval)`],
     Object.entries(finals.groups).map(([name, g]) => h("tr", {}, h("td", {}, name), num(g.n),
       num(fmtNumber(g.mean, 2)), num(fmtNumber(g.std, 2)), num(interval(g.ci_low, g.ci_high)))));
@@ -58,16 +59,27 @@ export function finalScoreSections(finals) {
       + (finals.margin_unit === "percent" ? ` (${finals.margin_given}% of |mean| of ${finals.reference})` : "")
       + `: a pair is equivalent when two one-sided Welch tests (TOST) reject a larger difference, Holm-adjusted over the pairs.`;
   return [
-    h("h2", {}, "Final scores"), ...budget(finals), groups,
-    h("p", { class: "muted", id: "ci-method" }, `Intervals: ${finals.ci_method_text}; a difference of means: Welch's interval.`),
-    finals.note ? h("p", { class: "muted", id: "no-test" }, `Some groups are ${finals.note}.`) : "",
+    h("h2", {}, title), ...budget(finals, key), groups,
+    h("p", { class: "muted", id: `ci-method${key}` }, `Intervals: ${finals.ci_method_text}; a difference of means: Welch's interval.`),
+    finals.note ? h("p", { class: "muted", id: `no-test${key}` }, `Some groups are ${finals.note}.`) : "",
     h("h3", {}, "Per-seed scores"), perSeed(finals),
     h("h2", {}, `Pairwise tests (${finals.test === "welch" ? "Welch t-test" : "Mann–Whitney U"})`),
-    finals.pairs.length ? pairs : h("p", { class: "muted", id: "no-pairs" }, "The significance test needs at least two groups with two runs or more each."),
-    h("p", { class: "muted", id: "adjustment" }, `p (${finals.adjustment}): Holm-adjusted over the ${family} pair${family === 1 ? "" : "s"} shown; `
+    finals.pairs.length ? pairs : h("p", { class: "muted", id: `no-pairs${key}` }, "The significance test needs at least two groups with two runs or more each."),
+    h("p", { class: "muted", id: `adjustment${key}` }, `p (${finals.adjustment}): Holm-adjusted over the ${family} pair${family === 1 ? "" : "s"} shown; `
       + `verdicts use the adjusted values at α = ${finals.alpha}. Detectable: the smallest difference a two-sided t-test at α = ${finals.alpha} `
       + `finds with ${Math.round(finals.power * 100)}% power at these n, in score points (pooled SD × d).`),
-    h("p", { class: "muted", id: "margin" }, margin),
+    h("p", { class: "muted", id: `margin${key}` }, margin),
+  ];
+}
+
+// Runs on several environments (the endpoint's `by_environment`): a table per environment at
+// its own budget, Holm over the pairs of all of them; no table pools different games' scores.
+export function scoreSections(result) {
+  if (result.final_scores) return finalScoreSections(result.final_scores);
+  return [
+    h("p", { class: "warning", id: "environments-note" }, `Final scores: ${result.final_scores_note}.`),
+    ...Object.entries(result.by_environment).map(([env, finals], i) => h("section", { class: "environment-scores", id: `scores-env-${i}` },
+      ...finalScoreSections(finals, { title: `Final scores: ${env}`, key: `-env-${i}` }))),
   ];
 }
 
