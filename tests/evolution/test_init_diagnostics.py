@@ -68,3 +68,30 @@ def test_a_continuous_policy_is_probed_without_an_action_count():
 def test_a_population_smaller_than_the_probe_is_probed_whole():
     config = make_config(population_size=5, truncation=2, elite_candidates=2)
     assert _probe(config).policies == 5
+
+
+def test_probing_in_blocks_gives_the_bits_of_one_observation_at_a_time():
+    """The probe shows the observations to blocks of copies of the policy: 33 of them (four
+    whole conv blocks and one observation alone) give the exact figures of a policy shown
+    each observation by itself."""
+    from worker.evolution.init_diagnostics import probe
+    from worker.evolution.policies import PolicyBatch
+
+    config = make_config(env={"id": "MinAtar/SpaceInvaders-v1"}, encoding="hyper")
+    evaluator = Evaluator(config, vectorised_env=False)
+    params = evaluator.decoder.policy_params(build_algorithm(config).init().population[:1])[0]
+    arch = evaluator.architecture
+    screens = observations(config.env, 5, 33)
+    alone = PolicyBatch(arch, 1, torch.device("cpu"), numerics=config.numerics)
+    alone.set_row(0, params)
+    per_layer, actions = [], []
+    for screen in screens:
+        pre: list[torch.Tensor] = []
+        actions.append(int(alone.forward(screen[None], pre).argmax(dim=1)[0]))
+        per_layer.append([p.reshape(-1) for p in pre])
+    layers = [torch.stack([obs[i] for obs in per_layer]) for i in range(len(per_layer[0]))]
+    found = probe(arch, params, screens, 64, config.numerics)
+    assert found.mean_abs_preactivation == [float(p.abs().mean()) for p in layers]
+    assert found.distinct_actions == len(set(actions))
+    output = layers[-1]  # which observation gave which outputs
+    assert found.output_ratio == float(output.std(dim=0).mean()) / float(output.mean(dim=0).std())

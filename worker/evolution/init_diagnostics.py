@@ -30,7 +30,7 @@ from .genome import Genome
 from .hyper_layout import HyperLayout
 from .mutation_scale import layer_steps, target_sigmas
 from .observation_norm import ObservationNorm, ObservationStats
-from .policies import PolicyBatch
+from .policies import CONV_BLOCK, PolicyBatch
 from .reports import InitialPolicies, LayerProbe, LayerStep, MutationSteps
 from .seeding import PURPOSE_DIAGNOSTICS, derive_seed, env_seed
 
@@ -70,16 +70,22 @@ def probe(architecture: PolicyArchitecture, params: torch.Tensor, observations: 
           observation_norm: ObservationNorm | None = None) -> PolicyProbe:
     """Show one policy (its flat weights) every observation and measure it; through the
     normaliser generation 0 reads them with, if the run normalises them."""
-    policy = PolicyBatch(architecture, 1, torch.device("cpu"), numerics=numerics,
+    # The observations go through in blocks of copies of the policy: a row's bits do not
+    # depend on the rows beside it (policies.py), and one observation at a time padded every
+    # conv to a whole block (12 s for two Nature-DQNs under load, 8x the work).
+    rows = min(CONV_BLOCK, len(observations))
+    policy = PolicyBatch(architecture, rows, torch.device("cpu"), numerics=numerics,
                          observation_norm=observation_norm)
-    policy.set_row(0, params)
-    actions, layers = [], []
-    for observation in observations:
+    for row in range(rows):
+        policy.set_row(row, params)
+    actions: list[int] = []
+    blocks: list[list[torch.Tensor]] = []
+    for start in range(0, len(observations), rows):
         pre: list[torch.Tensor] = []
-        out = policy.forward(observation[None], pre)
-        actions.append(int(out.argmax(dim=1)[0]))
-        layers.append([p.reshape(-1) for p in pre])
-    per_layer = [torch.stack([obs[i] for obs in layers]) for i in range(len(layers[0]))]
+        out = policy.forward(observations[start:start + rows], pre)
+        actions.extend(int(a) for a in out.argmax(dim=1))
+        blocks.append([p.reshape(p.shape[0], -1) for p in pre])
+    per_layer = [torch.cat([block[i] for block in blocks]) for i in range(len(blocks[0]))]
     output = per_layer[-1]  # (observations, actions)
     across_actions = float(output.mean(dim=0).std()) if output.shape[1] > 1 else 0.0
     spread = float(output.std(dim=0).mean())
