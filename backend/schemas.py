@@ -315,7 +315,8 @@ class CompareRequest(_Body):
     at_frames: int | None = Field(
         None, ge=1, le=10**15, description="Score every run at this many training frames: "
         "its last generation within 5% above it (backend/scoring.py). Default: the fewest "
-        "frames any compared run used, so that every run is compared on one budget.")
+        "frames any compared run of the environment used, so that the runs of each "
+        "environment are compared on one budget (several environments: each its own).")
     margin: float | None = Field(
         None, gt=0, le=1e12, description="Equivalence margin: each pair gets a TOST of "
         "|mean a − mean b| < margin (Holm-adjusted over the pairs), so parity can be claimed "

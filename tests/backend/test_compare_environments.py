@@ -42,8 +42,14 @@ def test_runs_on_two_environments_get_a_table_each_at_its_own_budget_and_one_hol
         absent = client.post("/api/v1/compare", json={
             "groups": ["ga", "ga-only-here"], "margin": 10, "margin_unit": "percent",
             "reference": "ga-only-here"})
-        one = client.post("/api/v1/compare", json={"runs": [
-            r["run"] for r in body["by_environment"]["CartPole-v1"]["runs"]["ga"]]}).json()
+        points = client.post("/api/v1/compare", json={"groups": ["ga", "rs"], "margin": 5})
+        plan = client.post("/api/v1/compare", json={"groups": ["ga", "rs"], "plan_effect": 5})
+        asked = client.post("/api/v1/compare", json={"groups": ["ga", "rs"],
+                                                     "at_frames": min(map(min, frames.values()))})
+        cartpole = {g: [r["run"] for r in runs]
+                    for g, runs in body["by_environment"]["CartPole-v1"]["runs"].items()}
+        one = client.post("/api/v1/compare", json={"runs": cartpole["ga"] + cartpole["rs"]})
+        one = one.json()
     assert body["environments"] == ["Acrobot-v1", "CartPole-v1"]
     assert body["final_scores"] is None and body["curves"] is None
     assert "2 environments (Acrobot-v1, CartPole-v1)" in body["final_scores_note"]
@@ -54,9 +60,11 @@ def test_runs_on_two_environments_get_a_table_each_at_its_own_budget_and_one_hol
         assert table["at_frames"] == min(frames[env]), env
         assert set(table["groups"]) == {"ga", "rs"} and table["adjusted_over"] == 2
         scores = {g: [r["score"] for r in runs] for g, runs in table["runs"].items()}
-        shown = body["aggregates"]["per_environment"][env]["iqm"]
-        assert set(shown) == {"ga", "rs"}
         assert len(scores["ga"]) == len(scores["rs"]) == 2
+        # The aggregates read the scores this environment's table was scored with.
+        shown = body["aggregates"]["per_environment"][env]["profile"]
+        assert (shown["taus"][0], shown["taus"][-1]) == (min(scores["ga"] + scores["rs"]),
+                                                         max(scores["ga"] + scores["rs"]))
     assert tables["Acrobot-v1"]["at_frames"] != tables["CartPole-v1"]["at_frames"]
     raw = [tables[env]["pairs"][0]["p_value"] for env in body["environments"]]
     adjusted = [tables[env]["pairs"][0]["p_adjusted"] for env in body["environments"]]
@@ -68,14 +76,26 @@ def test_runs_on_two_environments_get_a_table_each_at_its_own_budget_and_one_hol
     assert absent.status_code == 422
     assert absent.json()["detail"][0]["field"] == "reference"
     assert "on Acrobot-v1" in absent.json()["detail"][0]["message"]
-    # Runs of one environment keep the one table and the curves.
+    # A margin or an effect in score points means something else on each environment.
+    for response, field in ((points, "margin_unit"), (plan, "plan_effect")):
+        assert response.status_code == 422, response.json()
+        assert response.json()["detail"][0]["field"] == field
+        assert "2 environments (Acrobot-v1, CartPole-v1)" in response.json()["detail"][0][
+            "message"]
+    assert "at the " in asked.json()["final_scores_note"]
+    assert all(t["at_frames"] == min(map(min, frames.values()))
+               for t in asked.json()["by_environment"].values())
+    # Runs of one environment keep the one table and the curves, as before.
     assert one["environments"] == ["CartPole-v1"] and one["by_environment"] is None
-    assert one["final_scores"]["adjusted_over"] == 0 and one["curves"] is not None
+    assert one["final_scores"]["groups"] == tables["CartPole-v1"]["groups"]
+    assert one["final_scores"]["adjusted_over"] == 1 and one["curves"] is not None
+    pair = one["final_scores"]["pairs"][0]
+    assert pair["p_adjusted"] == pair["p_value"] == tables["CartPole-v1"]["pairs"][0]["p_value"]
     json.dumps(body, allow_nan=False)
 
 
 @pytest.mark.atari
-def test_atari5_is_predicted_from_real_runs_of_the_five_games_each_at_its_own_budget(tmp_path):
+def test_atari5_is_predicted_from_real_runs_of_the_five_games_through_the_api(tmp_path):
     """Atari-5 end to end: a real (tiny) run of each game through the engine and the API."""
     with make_client(f"sqlite:///{tmp_path / 'atari5.db'}") as client:
         for game in ATARI_5:

@@ -18,6 +18,7 @@ from scipy import stats
 
 from backend.comparison import (
     ComparisonError,
+    adjust_tables,
     compare_final_scores,
     final_score_table,
     holm,
@@ -305,6 +306,27 @@ def test_unknown_test_raises() -> None:
 
 
 # --- final_score_table ---------------------------------------------------------------------
+
+
+def test_tables_of_several_environments_are_adjusted_as_one_family() -> None:
+    """Alone, each table's one pair is significant (adjusted p = raw p < 0.05) and equivalent
+    within a wide margin; as one family of two, Holm doubles the smaller p-values, and the
+    verdicts follow the family's adjusted values."""
+    a = final_score_table({"ga": [10.0, 11.0, 12.0, 13.0], "rs": [7.0, 8.0, 9.0, 10.5]},
+                          margin=20.0)
+    b = final_score_table({"ga": [5.0, 6.0, 7.0, 8.0], "rs": [2.6, 3.4, 4.4, 5.6]},
+                          margin=20.0)
+    raw = [a["pairs"][0]["p_value"], b["pairs"][0]["p_value"]]
+    tost = [a["pairs"][0]["equivalence"]["p_value"], b["pairs"][0]["equivalence"]["p_value"]]
+    assert all(0.025 < p < 0.05 for p in raw), raw
+    assert [t["pairs"][0]["verdict"] for t in (a, b)] == ["both", "both"]
+    assert [t["adjusted_over"] for t in (a, b)] == [1, 1]
+    adjust_tables([a, b])
+    assert [t["pairs"][0]["p_adjusted"] for t in (a, b)] == holm(raw)
+    assert [t["pairs"][0]["equivalence"]["p_adjusted"] for t in (a, b)] == holm(tost)
+    assert all(t["pairs"][0]["p_adjusted"] > 0.05 for t in (a, b))
+    assert [t["pairs"][0]["verdict"] for t in (a, b)] == ["equivalent", "equivalent"]
+    assert [t["adjusted_over"] for t in (a, b)] == [2, 2]
 
 
 def test_table_summarises_groups_and_tests_every_sorted_pair() -> None:

@@ -66,7 +66,7 @@ def _table(body: CompareRequest, scored: dict[str, Any], where: str = "") -> dic
         table = comparison.final_score_table(
             finals, test=body.test, margin=margin, plan_effect=body.plan_effect)
     except comparison.ComparisonError as exc:
-        raise NotReadyError(str(exc), field="runs") from None
+        raise NotReadyError(f"{exc}{where}", field="runs") from None
     table.update(at_frames=scored["at_frames"], tolerance=scored["tolerance"],
                  score=scored["score"], runs=scored["runs"], frames_note=scored["note"],
                  margin_unit=body.margin_unit, margin_given=body.margin,
@@ -98,14 +98,25 @@ def _several_environments(body: CompareRequest, scored: dict[str, dict[str, Any]
     Each environment gets its own table at its own budget, the pairs of all of them are
     Holm-adjusted as one family, and the aggregates compare normalised scores."""
     names = ", ".join(scored)
+    scales = (f"the runs are on {len(scored)} environments ({names}), and a score point "
+              "means something else on each")
+    if body.margin is not None and body.margin_unit == "points":
+        raise InvalidRequestError(f"margin_unit: {scales}; give the margin in percent of a "
+                                  "reference group (each environment's own mean)",
+                                  field="margin_unit")
+    if body.plan_effect is not None:
+        raise InvalidRequestError(f"plan_effect: {scales}; plan the seeds on one "
+                                  "environment's runs", field="plan_effect")
+    budget = (f"at the {body.at_frames:,} frames asked for" if body.at_frames is not None
+              else "each at its own frame budget (the fewest frames one of its runs used)")
     tables = {env: _table(body, env_scored, f" on {env}") for env, env_scored in scored.items()}
     comparison.adjust_tables(list(tables.values()))
     return {"curves": None,
             "curves_note": f"the runs are on {len(scored)} environments ({names}), whose scores "
                            "share no axis; compare one environment's runs for its curve",
             "final_scores": None,
-            "final_scores_note": f"the runs are on {len(scored)} environments ({names}): each "
-                                 "is scored at its own frame budget and tested in its own table "
+            "final_scores_note": f"the runs are on {len(scored)} environments ({names}), "
+                                 f"scored {budget} and tested in a table each "
                                  "(by_environment), with Holm's adjustment over the pairs of "
                                  "all of them; raw scores of different environments are not "
                                  "pooled",

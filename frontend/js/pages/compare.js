@@ -1,5 +1,5 @@
 // Compare: runs or groups, mean ± 95% t-interval bands against frames (the paper's Fig. 3
-// comparison), every run scored at one frame budget, and the statistics the backend computes:
+// comparison), every run scored at its environment's frame budget, and the statistics the backend computes:
 // per-group t-intervals, Holm-adjusted pairwise tests, equivalence (TOST) for a margin, the
 // detectable effect and a seed planner, and rliable's aggregates (compare_stats.js draws them).
 // The URL (#/compare?groups=a,b&runs=1,2&test=welch&by=method&margin=10&unit=percent&ref=a
