@@ -27,7 +27,8 @@ def _field_error(index: int, message: str, part: str = "field") -> InvalidReques
 
 
 def _checked(fields: list[Any], mode: str, samples: int | None) -> None:
-    """Each field swept once, never the seed, and given what its mode needs."""
+    """Each field swept once, never the seed or the environment, and given what its mode
+    needs."""
     seen: set[str] = set()
     for i, f in enumerate(fields):
         if f.field in seen:
@@ -35,6 +36,10 @@ def _checked(fields: list[Any], mode: str, samples: int | None) -> None:
         if f.field == "seed" or f.field.startswith("seed."):
             raise _field_error(i, "the seed is not swept: give seeds (runs per point, with "
                                "seeds seed, seed+1, ...)")
+        if f.field in ("env", "env.id"):
+            raise _field_error(i, "the environment is not swept: a sweep ranks its points by "
+                               "score, and scores of different environments do not compare; "
+                               "make a sweep per environment")
         seen.add(f.field)
         bounded = f.low is not None or f.high is not None
         if mode == "grid" and not f.values:

@@ -138,6 +138,8 @@ def test_a_random_sweep_draws_the_same_points_from_the_same_seed(database_url):
     ({"fields": [{"field": "sigma", "values": [0.1, -1.0]}]}, "fields.0.values"),
     ({"fields": [{"field": "sigma", "low": 0.01, "high": 0.1}]}, "fields.0.values"),
     ({"fields": [{"field": "seed", "values": [1, 2]}]}, "fields.0.field"),
+    ({"fields": [{"field": "sigma", "values": [0.1]},
+                 {"field": "env.id", "values": ["CartPole-v1", "Acrobot-v1"]}]}, "fields.1.field"),
     ({"fields": [{"field": "max_generations.x", "values": [1]}]}, "fields.0.field"),
     ({"fields": [{"field": "sigma", "values": [0.1]}, {"field": "sigma", "values": [1]}]},
      "fields.1.field"),
