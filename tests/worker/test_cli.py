@@ -102,13 +102,18 @@ def test_run_killed_mid_way_resumes_to_results_identical_to_an_uninterrupted_one
         (reference / "elite.json").read_text())
 
 
+def _hne_elite(out: Path, generations: int, population: int, validation: int) -> dict:
+    """An HNE run's elite document, written by ``hne evolve`` into ``out``."""
+    done = _hne("evolve", "--encoding", "hyper", "--seed", "2", "--generations",
+                str(generations), "--population", str(population), "--truncation", "3",
+                "--validation-episodes", str(validation), "--quiet", "--out", str(out))
+    assert done.returncode == 0, done.stderr
+    return json.loads((out / "elite.json").read_text())
+
+
 def test_hne_run_writes_an_elite_that_replays_to_its_recorded_returns(tmp_path: Path):
     out = tmp_path / "hne"
-    done = _hne("evolve", "--encoding", "hyper", "--seed", "2", "--generations", "2",
-                "--population", "12", "--truncation", "3", "--validation-episodes", "4",
-                "--quiet", "--out", str(out))
-    assert done.returncode == 0, done.stderr
-    elite = json.loads((out / "elite.json").read_text())
+    elite = _hne_elite(out, generations=2, population=12, validation=4)
     assert elite["config"]["encoding"] == "hyper"
     replay = _hne("replay", str(out / "elite.json"))
     assert replay.returncode == 0 and "matches the recorded" in replay.stdout, replay.stdout
@@ -119,11 +124,7 @@ def test_a_replay_on_another_cpu_model_says_its_returns_may_differ(tmp_path: Pat
     from worker.numerics import cpu_model
 
     out = tmp_path / "hne"
-    done = _hne("evolve", "--encoding", "hyper", "--seed", "2", "--generations", "1",
-                "--population", "6", "--truncation", "2", "--validation-episodes", "2",
-                "--quiet", "--out", str(out))
-    assert done.returncode == 0, done.stderr
-    elite = json.loads((out / "elite.json").read_text())
+    elite = _hne_elite(out, generations=1, population=6, validation=2)
     assert elite["numerics"]["cpu_model"] == cpu_model()
     elite["numerics"]["cpu_model"] = "family 1 model 1"
     (out / "elite.json").write_text(json.dumps(elite))
