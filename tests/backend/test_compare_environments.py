@@ -15,6 +15,11 @@ from worker.evolution.presets import ATARI_5
 ENVS = {"CartPole-v1": {}, "Acrobot-v1": {"max_episode_frames": 120}}
 
 
+def _tables(body: dict) -> dict:
+    """Each environment's final-score table."""
+    return {env: entry["final_scores"] for env, entry in body["by_environment"].items()}
+
+
 def _runs(client, env: str, group: str, algorithm: str, seeds=(1, 2)) -> list[int]:
     ids = []
     for seed in seeds:
@@ -35,7 +40,7 @@ def test_runs_on_two_environments_get_a_table_each_at_its_own_budget_and_one_hol
         body = client.post("/api/v1/compare", json={"groups": ["ga", "rs"]}).json()
         frames = {env: [client.get(f"/api/v1/runs/{r['run']}").json()["frames_total"]
                         for runs in table["runs"].values() for r in runs]
-                  for env, table in body["by_environment"].items()}
+                  for env, table in _tables(body).items()}
         margin = client.post("/api/v1/compare", json={
             "groups": ["ga", "rs"], "margin": 10, "margin_unit": "percent", "reference": "ga"})
         _runs(client, "CartPole-v1", "ga-only-here", "ga")
@@ -47,14 +52,14 @@ def test_runs_on_two_environments_get_a_table_each_at_its_own_budget_and_one_hol
         asked = client.post("/api/v1/compare", json={"groups": ["ga", "rs"],
                                                      "at_frames": min(map(min, frames.values()))})
         cartpole = {g: [r["run"] for r in runs]
-                    for g, runs in body["by_environment"]["CartPole-v1"]["runs"].items()}
+                    for g, runs in _tables(body)["CartPole-v1"]["runs"].items()}
         one = client.post("/api/v1/compare", json={"runs": cartpole["ga"] + cartpole["rs"]})
         one = one.json()
     assert body["environments"] == ["Acrobot-v1", "CartPole-v1"]
     assert body["final_scores"] is None and body["curves"] is None
     assert "2 environments (Acrobot-v1, CartPole-v1)" in body["final_scores_note"]
     assert "share no axis" in body["curves_note"]
-    tables = body["by_environment"]
+    tables = _tables(body)
     for env, table in tables.items():
         # Each environment's budget is the fewest frames one of its own runs used.
         assert table["at_frames"] == min(frames[env]), env
@@ -66,11 +71,14 @@ def test_runs_on_two_environments_get_a_table_each_at_its_own_budget_and_one_hol
         assert (shown["taus"][0], shown["taus"][-1]) == (min(scores["ga"] + scores["rs"]),
                                                          max(scores["ga"] + scores["rs"]))
     assert tables["Acrobot-v1"]["at_frames"] != tables["CartPole-v1"]["at_frames"]
+    for env, entry in body["by_environment"].items():  # each environment's own curves
+        assert set(entry["curves"]["groups"]) == {"ga", "rs"}, env
+        assert entry["curves"]["frames"][-1] == min(frames[env]), env
     raw = [tables[env]["pairs"][0]["p_value"] for env in body["environments"]]
     adjusted = [tables[env]["pairs"][0]["p_adjusted"] for env in body["environments"]]
     assert adjusted == holm(raw)  # one family over both tables, not one per table
     # A percent margin is taken of the reference group's mean on each environment.
-    for env, table in margin.json()["by_environment"].items():
+    for env, table in _tables(margin.json()).items():
         ga = table["groups"]["ga"]["mean"]
         assert table["margin"] == pytest.approx(0.1 * abs(ga)), env
     assert absent.status_code == 422
@@ -84,7 +92,7 @@ def test_runs_on_two_environments_get_a_table_each_at_its_own_budget_and_one_hol
             "message"]
     assert "at the " in asked.json()["final_scores_note"]
     assert all(t["at_frames"] == min(map(min, frames.values()))
-               for t in asked.json()["by_environment"].values())
+               for t in _tables(asked.json()).values())
     # Runs of one environment keep the one table and the curves, as before.
     assert one["environments"] == ["CartPole-v1"] and one["by_environment"] is None
     assert one["final_scores"]["groups"] == tables["CartPole-v1"]["groups"]
@@ -110,8 +118,8 @@ def test_atari5_is_predicted_from_real_runs_of_the_five_games_through_the_api(tm
     assert body["environments"] == sorted(f"ALE/{g}-v5" for g in ATARI_5)
     predicted = body["aggregates"]["atari5"]["groups"]["GA"]
     finals = {env.split("/")[1][:-3]: table["runs"]["GA"][0]["score"]
-              for env, table in body["by_environment"].items()}
-    assert all(table["score"] == "test" for table in body["by_environment"].values())
+              for env, table in _tables(body).items()}
+    assert all(table["score"] == "test" for table in _tables(body).values())
     assert {g: predicted["games"][g]["mean"] for g in ATARI_5} == finals
     assert predicted["predicted_median"] == pytest.approx(
         predict({g: human_normalised(g, finals[g]) for g in ATARI_5}), rel=1e-12)

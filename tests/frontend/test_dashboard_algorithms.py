@@ -73,9 +73,10 @@ def test_the_summary_aggregates_methods_across_environments_on_normalised_scores
         browser, system):
     """The Deep GA and random search, two seeds each on CartPole and Acrobot: the summary puts
     both environments on one scale (0 random, 1 solved) and draws the IQM, the probability of
-    improvement and a performance profile, without intervals at 4 scores per method."""
+    improvement and a performance profile, without intervals at 4 scores per method. The
+    compare page over the same runs draws each environment apart: no pooled curve or table."""
     tiny = {"population_size": 8, "truncation": 3, "elite_candidates": 2,
-            "validation_episodes": 2, "max_generations": 1}
+            "validation_episodes": 2, "max_generations": 3}
     ids = [system.create_run(preset="cartpole-quick", group=f"summary {env} {algorithm}",
                              repeats=2, config={**tiny, "env": {"id": env},
                                                 "algorithm": algorithm})["siblings"]
@@ -102,8 +103,13 @@ def test_the_summary_aggregates_methods_across_environments_on_normalised_scores
     assert "2 environments (Acrobot-v1, CartPole-v1)" in page.inner_text("#environments-note")
     assert "share no axis" in page.inner_text("#no-curves")
     titles = page.locator("section.environment-scores > h2:first-child").all_inner_texts()
-    assert titles == ["Final scores: Acrobot-v1", "Final scores: CartPole-v1"]
-    for i in range(2):
+    assert titles == ["Acrobot-v1", "CartPole-v1"]
+    answer = system.api.post("/compare", json={"groups": groups.split(","), "by": "method"})
+    for i, entry in enumerate(answer.json()["by_environment"].values()):
+        assert entry["curves"] is not None, entry["curves_note"]  # 3 generations a run
+        # A band and a mean per method, on the environment's own chart.
+        page.wait_for_function(f"() => document.getElementById('compare-chart-env-{i}')"
+                               "?.data?.length === 6")
         rows = page.locator(f"#scores-env-{i} table.final-scores tbody tr td:first-child")
         assert rows.all_inner_texts() == ["GA-DNE", "RS"]
         assert "over the 2 pairs shown" in page.inner_text(f"#adjustment-env-{i}")

@@ -7,9 +7,9 @@ run that repeats another of its group (the same config and seed: a clone) is lef
 in ``repeats``: it is the same sample again, not an independent one.
 
 Scores are compared within an environment only. Runs on several environments are scored each
-at its environment's budget, tested in one table per environment (``by_environment``, Holm over
-the pairs of all of them), and put on one scale only by the aggregates' normalisation: no curve,
-interval or test pools raw scores of different games."""
+at its environment's budget, drawn and tested per environment (``by_environment``: curves and a
+table each, Holm over the pairs of all tables), and put on one scale only by the aggregates'
+normalisation: no curve, interval or test pools raw scores of different games."""
 
 from __future__ import annotations
 
@@ -74,29 +74,32 @@ def _table(body: CompareRequest, scored: dict[str, Any], where: str = "") -> dic
     return table
 
 
+def _curves(body: CompareRequest, records: dict[str, list[scoring.RunScores]]
+            ) -> dict[str, Any]:
+    """One environment's group curves, or null with the reason: runs whose curves share no
+    frame range (a few long Atari generations each) still have final scores to test."""
+    try:
+        return {"curves": curves.group_curves(
+            {name: [(r.frames, r.scores) for r in runs] for name, runs in records.items()},
+            points=body.points), "curves_note": None}
+    except comparison.ComparisonError as exc:
+        return {"curves": None, "curves_note": str(exc)}
+
+
 def _one_environment(body: CompareRequest, records: dict[str, list[scoring.RunScores]],
                      scored: dict[str, Any]) -> dict[str, Any]:
     """Curves and the final-score table of runs that share one environment."""
-    result: dict[str, Any] = {"curves": None, "curves_note": None}
-    # Runs whose curves share no frame range (a few long Atari generations each) still have
-    # final scores to test: the curves are then null, with the reason beside them.
-    try:
-        result["curves"] = curves.group_curves(
-            {name: [(r.frames, r.scores) for r in runs] for name, runs in records.items()},
-            points=body.points)
-    except comparison.ComparisonError as exc:
-        result["curves_note"] = str(exc)
-    result.update(final_scores=_table(body, scored), final_scores_note=None,
-                  by_environment=None)
-    return result
+    return {**_curves(body, records), "final_scores": _table(body, scored),
+            "final_scores_note": None, "by_environment": None}
 
 
-def _several_environments(body: CompareRequest, scored: dict[str, dict[str, Any]]
-                          ) -> dict[str, Any]:
+def _several_environments(body: CompareRequest,
+                          records: dict[str, dict[str, list[scoring.RunScores]]],
+                          scored: dict[str, dict[str, Any]]) -> dict[str, Any]:
     """Runs on several environments: no curve or table pools their raw scores (BattleZone's
     thousands beside Double Dunk's −20s would make a mean, an interval and a test of nothing).
-    Each environment gets its own table at its own budget, the pairs of all of them are
-    Holm-adjusted as one family, and the aggregates compare normalised scores."""
+    Each environment gets its own curves and table at its own budget, the pairs of all tables
+    are Holm-adjusted as one family, and the aggregates compare normalised scores."""
     names = ", ".join(scored)
     scales = (f"the runs are on {len(scored)} environments ({names}), and a score point "
               "means something else on each")
@@ -109,18 +112,20 @@ def _several_environments(body: CompareRequest, scored: dict[str, dict[str, Any]
                                   "environment's runs", field="plan_effect")
     budget = (f"at the {body.at_frames:,} frames asked for" if body.at_frames is not None
               else "each at its own frame budget (the fewest frames one of its runs used)")
-    tables = {env: _table(body, env_scored, f" on {env}") for env, env_scored in scored.items()}
-    comparison.adjust_tables(list(tables.values()))
+    by_environment = {env: {**_curves(body, records[env]),
+                            "final_scores": _table(body, env_scored, f" on {env}")}
+                      for env, env_scored in scored.items()}
+    comparison.adjust_tables([entry["final_scores"] for entry in by_environment.values()])
     return {"curves": None,
             "curves_note": f"the runs are on {len(scored)} environments ({names}), whose scores "
-                           "share no axis; compare one environment's runs for its curve",
+                           "share no axis; each environment's curve is drawn on its own",
             "final_scores": None,
             "final_scores_note": f"the runs are on {len(scored)} environments ({names}), "
                                  f"scored {budget} and tested in a table each "
                                  "(by_environment), with Holm's adjustment over the pairs of "
                                  "all of them; raw scores of different environments are not "
                                  "pooled",
-            "by_environment": tables}
+            "by_environment": by_environment}
 
 
 @router.post("/compare", dependencies=[ReadAccess], responses=errors(404, 409))
@@ -152,7 +157,7 @@ def compare(body: CompareRequest, session: SessionDep) -> dict[str, Any]:
         result.update(_one_environment(body, records[environments[0]],
                                        scored[environments[0]]))
     else:
-        result.update(_several_environments(body, scored))
+        result.update(_several_environments(body, records, scored))
     by_env = {env: {name: [r["score"] for r in runs] for name, runs in scored[env]["runs"].items()}
               for env in environments}
     result["aggregates"] = {"per_environment": aggregates.per_environment(by_env),

@@ -161,7 +161,8 @@ function exportBar(chart, result) {
   const image = (format) => () => window.Plotly.downloadImage(chart, { format, filename: "comparison", width: 1000, height: 560 });
   const csv = () => {
     const rows = [["group", "run", "seed", "score", "frames", "final_frames", "test_score", "unequal", "environment"]];
-    const tables = result.final_scores ? [[result.environments[0], result.final_scores]] : Object.entries(result.by_environment);
+    const tables = result.final_scores ? [[result.environments[0], result.final_scores]]
+      : Object.entries(result.by_environment).map(([env, entry]) => [env, entry.final_scores]);
     for (const [env, finals] of tables) {
       for (const [group, entries] of Object.entries(finals.runs)) {
         for (const e of entries) rows.push([group, e.run, e.seed, e.score, e.frames, e.final_frames, e.test_score ?? "", e.unequal, env]);

@@ -1,7 +1,7 @@
 // The compare page's statistics, drawn from the compare endpoint's `final_scores` and
 // `aggregates` as the backend computed them (backend/comparison.py, scoring.py, aggregates.py,
 // atari5.py): nothing is recomputed here, and every interval says the method that drew it.
-import { profileChart } from "../charts.js";
+import { compareBands, profileChart } from "../charts.js";
 import { fmtFrames, fmtNumber, h, plot } from "../dom.js";
 
 const fmtP = (p) => (p === null || p === undefined ? "–" : p < 1e-4 ? p.toExponential(2) : p.toFixed(4));
@@ -72,14 +72,22 @@ export function finalScoreSections(finals, { title = "Final scores", key = "" } 
   ];
 }
 
-// Runs on several environments (the endpoint's `by_environment`): a table per environment at
-// its own budget, Holm over the pairs of all of them; no table pools different games' scores.
+// Runs on several environments (the endpoint's `by_environment`): each environment's curves and
+// table at its own budget, Holm over the pairs of all tables; nothing pools different games.
 export function scoreSections(result) {
   if (result.final_scores) return finalScoreSections(result.final_scores);
   return [
     h("p", { class: "warning", id: "environments-note" }, `Final scores: ${result.final_scores_note}.`),
-    ...Object.entries(result.by_environment).map(([env, finals], i) => h("section", { class: "environment-scores", id: `scores-env-${i}` },
-      ...finalScoreSections(finals, { title: `Final scores: ${env}`, key: `-env-${i}` }))),
+    ...Object.entries(result.by_environment).map(([env, entry], i) => {
+      const chart = h("div", { class: "chart", id: `compare-chart-env-${i}` });
+      if (entry.curves) {
+        requestAnimationFrame(() => plot(chart, compareBands(entry)));
+      } else {
+        chart.append(h("p", { class: "muted" }, `No common curve: ${entry.curves_note}.`));
+      }
+      return h("section", { class: "environment-scores", id: `scores-env-${i}` }, h("h2", {}, env), chart,
+        ...finalScoreSections(entry.final_scores, { title: `Final scores: ${env}`, key: `-env-${i}` }));
+    }),
   ];
 }
 
