@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import pytest
 import torch
 
 from tests.factories import make_config
@@ -70,18 +71,24 @@ def test_a_population_smaller_than_the_probe_is_probed_whole():
     assert _probe(config).policies == 5
 
 
-def test_probing_in_blocks_gives_the_bits_of_one_observation_at_a_time():
-    """The probe shows the observations to blocks of copies of the policy: 33 of them (four
-    whole conv blocks and one observation alone) give the exact figures of a policy shown
-    each observation by itself."""
+@pytest.mark.parametrize(("overrides", "count"), [
+    ({"env": {"id": "MinAtar/SpaceInvaders-v1"}, "encoding": "hyper"}, 33),  # a last block of 1
+    ({"env": {"id": "MinAtar/SpaceInvaders-v1"}}, 37),  # of 5
+    # A 600x600 layer is stored output-major and computed row by row (ROW_MAJOR_MIN_WEIGHTS).
+    ({"env": {"id": "LunarLander-v3"}, "policy": {"hidden_sizes": [600, 600]}}, 12),
+    ({"env": {"id": "LunarLander-v3"}, "numerics": "legacy"}, 12),
+])
+def test_probing_in_blocks_gives_the_bits_of_one_observation_at_a_time(overrides, count):
+    """The probe shows the observations to full blocks of copies of the policy (the last one
+    padded): its figures are those of the policy shown each observation by itself."""
     from worker.evolution.init_diagnostics import probe
     from worker.evolution.policies import PolicyBatch
 
-    config = make_config(env={"id": "MinAtar/SpaceInvaders-v1"}, encoding="hyper")
+    config = make_config(**overrides)
     evaluator = Evaluator(config, vectorised_env=False)
     params = evaluator.decoder.policy_params(build_algorithm(config).init().population[:1])[0]
     arch = evaluator.architecture
-    screens = observations(config.env, 5, 33)
+    screens = observations(config.env, 5, count)
     alone = PolicyBatch(arch, 1, torch.device("cpu"), numerics=config.numerics)
     alone.set_row(0, params)
     per_layer, actions = [], []

@@ -98,7 +98,7 @@ def test_the_summary_aggregates_methods_across_environments_on_normalised_scores
     assert profile == ["GA-DNE", "RS"]
     browser.screenshot("summary")
     # The compare page over the same runs: a table per environment, no pooled curve or table.
-    page = browser.open(f"#/compare?groups={groups}&by=method")
+    page = browser.open(f"#/compare?groups={groups}&by=method&each=1")
     page.wait_for_selector("#environments-note")
     assert "2 environments (Acrobot-v1, CartPole-v1)" in page.inner_text("#environments-note")
     assert "share no axis" in page.inner_text("#no-curves")
@@ -107,9 +107,13 @@ def test_the_summary_aggregates_methods_across_environments_on_normalised_scores
     answer = system.api.post("/compare", json={"groups": groups.split(","), "by": "method"})
     for i, entry in enumerate(answer.json()["by_environment"].values()):
         assert entry["curves"] is not None, entry["curves_note"]  # 3 generations a run
-        # A band and a mean per method, on the environment's own chart.
+        # A band and a mean per method and each of the environment's 4 runs, on its own chart.
         page.wait_for_function(f"() => document.getElementById('compare-chart-env-{i}')"
-                               "?.data?.length === 6")
+                               "?.data?.length === 6 + 4")
+        names = page.evaluate(f"() => document.getElementById('compare-chart-env-{i}').data"
+                              ".slice(0, 4).map(t => t.name)")
+        runs = entry["final_scores"]["runs"]
+        assert sorted(names) == sorted(f"#{r['run']}" for g in runs.values() for r in g)
         rows = page.locator(f"#scores-env-{i} table.final-scores tbody tr td:first-child")
         assert rows.all_inner_texts() == ["GA-DNE", "RS"]
         assert "over the 2 pairs shown" in page.inner_text(f"#adjustment-env-{i}")

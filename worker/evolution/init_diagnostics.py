@@ -70,10 +70,12 @@ def probe(architecture: PolicyArchitecture, params: torch.Tensor, observations: 
           observation_norm: ObservationNorm | None = None) -> PolicyProbe:
     """Show one policy (its flat weights) every observation and measure it; through the
     normaliser generation 0 reads them with, if the run normalises them."""
-    # The observations go through in blocks of copies of the policy: a row's bits do not
-    # depend on the rows beside it (policies.py), and one observation at a time padded every
-    # conv to a whole block (12 s for two Nature-DQNs under load, 8x the work).
-    rows = min(CONV_BLOCK, len(observations))
+    # The observations go through in full blocks of copies of the policy (the last padded
+    # with its last observation): under fp32 and bf16 a row's bits do not depend on the rows
+    # beside it (policies.py), and one observation at a time padded every conv to a whole
+    # block (12 s for two Nature-DQNs under load, 8x the work). 'legacy' batches round by
+    # their size, so there each observation still goes alone.
+    rows = 1 if numerics == "legacy" else min(CONV_BLOCK, len(observations))
     policy = PolicyBatch(architecture, rows, torch.device("cpu"), numerics=numerics,
                          observation_norm=observation_norm)
     for row in range(rows):
@@ -81,10 +83,14 @@ def probe(architecture: PolicyArchitecture, params: torch.Tensor, observations: 
     actions: list[int] = []
     blocks: list[list[torch.Tensor]] = []
     for start in range(0, len(observations), rows):
+        block = observations[start:start + rows]
+        live = len(block)
+        if live < rows:  # the forward takes a full batch
+            block = np.concatenate([block, np.repeat(block[-1:], rows - live, axis=0)])
         pre: list[torch.Tensor] = []
-        out = policy.forward(observations[start:start + rows], pre)
-        actions.extend(int(a) for a in out.argmax(dim=1))
-        blocks.append([p.reshape(p.shape[0], -1) for p in pre])
+        out = policy.forward(block, pre)
+        actions.extend(int(a) for a in out.argmax(dim=1)[:live])
+        blocks.append([p.reshape(rows, -1)[:live] for p in pre])
     per_layer = [torch.cat([block[i] for block in blocks]) for i in range(len(blocks[0]))]
     output = per_layer[-1]  # (observations, actions)
     across_actions = float(output.mean(dim=0).std()) if output.shape[1] > 1 else 0.0

@@ -105,8 +105,8 @@ export async function comparePage(view, params) {
     return null;
   }
   const members = Object.entries(result.groups).flatMap(([group, ids]) => ids.map((id) => ({ id, group })));
+  const runs = state.each && (result.curves || result.by_environment) ? await runCurves(members) : null;
   if (result.curves) {
-    const runs = state.each ? await runCurves(members) : null;
     await plot(chart, compareBands(result, runs));
     chart.dataset.groups = String(Object.keys(result.curves.groups).length);
     chart.dataset.runs = String(runs ? runs.length : 0);
@@ -120,7 +120,7 @@ export async function comparePage(view, params) {
   if (result.repeats_note) {  // runs of one config and seed are one sample, not two
     tables.append(h("p", { class: "warning", id: "repeats" }, `Repeats left out: ${result.repeats_note}.`));
   }
-  tables.append(...scoreSections(result), ...aggregateSections(result.aggregates));
+  tables.append(...scoreSections(result, runs), ...aggregateSections(result.aggregates));
   tables.append(await configSection(members));
   return null;
 }

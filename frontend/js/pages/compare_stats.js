@@ -74,19 +74,22 @@ export function finalScoreSections(finals, { title = "Final scores", key = "" } 
 
 // Runs on several environments (the endpoint's `by_environment`): each environment's curves and
 // table at its own budget, Holm over the pairs of all tables; nothing pools different games.
-export function scoreSections(result) {
+// `runs` (each run's own curve, or null) are drawn on the chart of their environment.
+export function scoreSections(result, runs = null) {
   if (result.final_scores) return finalScoreSections(result.final_scores);
   return [
     h("p", { class: "warning", id: "environments-note" }, `Final scores: ${result.final_scores_note}.`),
     ...Object.entries(result.by_environment).map(([env, entry], i) => {
       const chart = h("div", { class: "chart", id: `compare-chart-env-${i}` });
+      const ids = new Set(Object.values(entry.final_scores.runs).flat().map((r) => r.run));
+      const mine = runs && runs.filter((r) => ids.has(r.run));
       if (entry.curves) {
-        requestAnimationFrame(() => plot(chart, compareBands(entry)));
+        requestAnimationFrame(() => plot(chart, compareBands(entry, mine)));
       } else {
         chart.append(h("p", { class: "muted" }, `No common curve: ${entry.curves_note}.`));
       }
       return h("section", { class: "environment-scores", id: `scores-env-${i}` }, h("h2", {}, env), chart,
-        ...finalScoreSections(entry.final_scores, { title: `Final scores: ${env}`, key: `-env-${i}` }));
+        ...finalScoreSections(entry.final_scores, { title: "Final scores", key: `-env-${i}` }));
     }),
   ];
 }
