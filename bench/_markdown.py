@@ -19,6 +19,10 @@ orientation only.
 
 
 def describe_machine() -> str:
+    """The CPU by name and by model (``numerics.cpu_model``: two AMD EPYC models of one name
+    round HNE's factored forward differently), its cores, Python and torch."""
+    from worker.numerics import cpu_model
+
     cpu = platform.processor() or platform.machine()
     try:
         for line in Path("/proc/cpuinfo").read_text().splitlines():
@@ -29,7 +33,7 @@ def describe_machine() -> str:
         pass
     import torch
 
-    return (f"{cpu}, {os.cpu_count()} cores, Python {platform.python_version()}, "
+    return (f"{cpu} ({cpu_model()}), {os.cpu_count()} cores, Python {platform.python_version()}, "
             f"torch {torch.__version__} ({torch.backends.cpu.get_cpu_capability()} kernels), "
             f"{torch.get_num_threads()} torch thread(s)")
 
