@@ -689,8 +689,9 @@ def report(system, browser, study: Study, runs: dict[str, list[int]], workers: i
             + ". "
             f"Budget: **{study.budget:,} training frames per run** (validation included; the "
             f"final test episodes are not counted), {study.seeds} seeds per method, "
-            + (arm_settings(curves, runs) if any(
-                key in arm for arm in study.methods.values() for key in ARM_FIELDS) else
+            + (arm_settings(curves, runs) if curves and (any(
+                key in arm for arm in study.methods.values() for key in ARM_FIELDS)
+                or all(arm.get("algorithm") == "es" for arm in study.methods.values())) else
                f"N = {c['population_size']}, T = {c.get('truncation')}, sigma = {c['sigma']}, "
                f"C = {stored['elite_candidates']}, E = {stored['validation_episodes']}"
                + (f"; ES: mirrored pairs of the same N, noise {study.es['sigma']}, Adam "
