@@ -67,7 +67,7 @@ def chunks_playing(settings: Settings, run_id: int) -> list[dict[str, Any]]:
     from redis.exceptions import RedisError
 
     try:
-        entries = _queue(settings).connection.hvals(progress_key(run_id))
+        entries = rq_queue(settings).connection.hvals(progress_key(run_id))
     except RedisError:
         return []
     fresh_after = time.time() - PROGRESS_STALE_S
@@ -84,7 +84,7 @@ def run_job_prefix(run_id: int) -> str:
     return f"{JOB_PREFIX}-{run_id}-"  # RQ ids allow letters, digits, _ and -
 
 
-def _queue(settings: Settings, name: str = QUEUE_NAME):
+def rq_queue(settings: Settings, name: str = QUEUE_NAME):
     from redis import Redis
     from rq import Queue
 
@@ -93,7 +93,7 @@ def _queue(settings: Settings, name: str = QUEUE_NAME):
 
 def connection(settings: Settings):
     """The queue's Redis connection (``settings.redis_url`` must be set)."""
-    return _queue(settings).connection
+    return rq_queue(settings).connection
 
 
 def _enqueue(settings: Settings, task: str, args: tuple, job_id: str, numerics: str | None,
@@ -104,7 +104,7 @@ def _enqueue(settings: Settings, task: str, args: tuple, job_id: str, numerics: 
     from redis.exceptions import RedisError
 
     try:
-        _queue(settings, queue_name(numerics)).enqueue_call(task, args=args, job_id=job_id,
+        rq_queue(settings, queue_name(numerics)).enqueue_call(task, args=args, job_id=job_id,
                                                             **options)
     except RedisError as exc:
         log.warning("%s not queued (the reconciler enqueues it later): %s", job_id, exc)
@@ -143,7 +143,7 @@ def drop_jobs(settings: Settings, run_id: int) -> int:
         prefix = run_job_prefix(run_id)
         dropped = 0
         for name in QUEUE_NAMES:
-            queue = _queue(settings, name)
+            queue = rq_queue(settings, name)
             waiting = [*queue.get_job_ids(), *DeferredJobRegistry(queue=queue).get_job_ids()]
             for job_id in waiting:
                 if job_id.startswith(prefix):
@@ -158,29 +158,11 @@ def drop_jobs(settings: Settings, run_id: int) -> int:
         return 0
 
 
-FAILED_SHOWN = 50
-TRACEBACK_CHARS = 4000
-
-
 def run_in_process(task: str, *args: Any) -> Any:
     """Run a job function in this process, found by its dotted name as a worker finds it: what
     a server without a queue does instead of enqueueing (the API imports no worker code)."""
     module, name = task.rsplit(".", 1)
     return getattr(importlib.import_module(module), name)(*args)
-
-
-def _beat_time(value: bytes | None) -> str | None:
-    """When a worker's liveness key was last renewed (its value: a Unix time; an older
-    worker's "1" says only that it is alive, so now), or None when it has expired."""
-    from datetime import UTC, datetime
-
-    if value is None:
-        return None
-    try:
-        when = datetime.fromtimestamp(float(value), UTC)
-    except ValueError:
-        when = datetime.now(UTC)
-    return when.isoformat()
 
 
 def job_run_id(job_id: str) -> int | None:
@@ -199,7 +181,7 @@ def live_workers(settings: Settings, numerics: str | None = None) -> int:
     from rq import Worker
 
     try:
-        queue = _queue(settings, queue_name(numerics))
+        queue = rq_queue(settings, queue_name(numerics))
         listed = (Worker.all(queue=queue) if numerics is not None
                   else Worker.all(connection=queue.connection))
         return sum(bool(queue.connection.exists(alive_key(w.name))) for w in listed)
@@ -223,56 +205,3 @@ def admitter(settings: Settings) -> Callable[[str, str], None]:
             "a worker first", field=field)
 
     return admit
-
-
-def status(settings: Settings) -> dict:
-    """Workers, queue lengths and failed jobs, as the queue page shows them."""
-    if not settings.redis_url:
-        return {"available": False, "reason": "REDIS_URL is not set", "workers": [],
-                "queues": {}, "failed_jobs": []}
-    from redis.exceptions import RedisError
-    from rq import Worker
-    from rq.job import Job
-    from rq.registry import DeferredJobRegistry, FailedJobRegistry, StartedJobRegistry
-
-    from . import telemetry  # it reads this module's prefix and connections
-
-    try:
-        queues = {name: _queue(settings, name) for name in QUEUE_NAMES}
-        connection = queues[QUEUE_NAME].connection
-        workers = []
-        for worker in Worker.all(connection=connection):
-            job = worker.get_current_job()
-            beat = _beat_time(connection.get(alive_key(worker.name)))
-            rq_beat = worker.last_heartbeat.isoformat() if worker.last_heartbeat else None
-            workers.append({
-                "name": worker.name, "hostname": worker.hostname, "pid": worker.pid,
-                "queues": worker.queue_names(),
-                "state": worker.get_state(), "current_job": job.id if job else None,
-                "run_id": job_run_id(job.id) if job else None,
-                "last_heartbeat": beat or rq_beat,
-                "alive": beat is not None,
-                "metrics": telemetry.worker_metrics(connection, worker.name),
-            })
-        failed_ids = [job_id for q in queues.values()
-                      for job_id in FailedJobRegistry(queue=q).get_job_ids()]
-        failed = []
-        for job_id in failed_ids[:FAILED_SHOWN]:
-            try:
-                job = Job.fetch(job_id, connection=connection)
-            except Exception:  # expired between the listing and the fetch
-                continue
-            failed.append({"id": job.id, "function": job.func_name, "args": list(job.args),
-                           "ended_at": job.ended_at.isoformat() if job.ended_at else None,
-                           "traceback": (job.exc_info or "")[-TRACEBACK_CHARS:]})
-        return {
-            "available": True, "workers": workers, "failed_jobs": failed,
-            "queues": {name: {
-                "queued": q.count,
-                "started": StartedJobRegistry(queue=q).count,
-                "deferred": DeferredJobRegistry(queue=q).count,
-                "failed": FailedJobRegistry(queue=q).count} for name, q in queues.items()},
-        }
-    except RedisError as exc:
-        return {"available": False, "reason": f"Redis: {exc}", "workers": [], "queues": {},
-                "failed_jobs": []}

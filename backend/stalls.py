@@ -26,7 +26,7 @@ def judge(progress: list[dict[str, Any]], queue: dict[str, Any],
           now: datetime | None = None) -> list[dict[str, Any]]:
     """One entry per active run: idle time, the bound it is held to, stalled and why.
 
-    ``progress``: rows of ``crud.active_progress``; ``queue``: what ``queue.status`` says."""
+    ``progress``: rows of ``crud.active_progress``; ``queue``: what ``queue_status.status`` says."""
     now = now or datetime.now(UTC)
     live = [w for w in queue.get("workers", []) if w.get("alive")]
     judged = []

@@ -12,6 +12,7 @@ from pathlib import Path
 import pytest
 from playwright.sync_api import TimeoutError as PlaywrightTimeout
 
+from backend.queue_status import QUEUE_FIELDS
 from harness.processes import wait_for
 from harness.system import SCREENSHOTS
 from worker.evolution.elite_file import load_elite
@@ -707,6 +708,10 @@ def test_the_workers_page_shows_the_worker_and_the_queue(browser, system):
     assert "hne" in page.inner_text("table.workers")  # the queue it reads
     assert page.locator("table.queues tbody tr").count() == 2  # portable runs' and bf16 runs'
     assert "hne-bf16" in page.inner_text("table.queues")
+    # Its columns and their meanings are the API's (queue_status.QUEUE_FIELDS).
+    headers = page.locator("table.queues thead th")
+    assert headers.all_inner_texts() == ["queue", *QUEUE_FIELDS]
+    assert headers.nth(3).get_attribute("title") == QUEUE_FIELDS["abandoned"]
     # System metrics over time, a sample each 10 s from the worker's heartbeat thread.
     page.wait_for_function("() => /^\\d+% /.test(document.querySelector("
                            "\"table.workers td[data-metric='cpu_percent']\")?.textContent)",

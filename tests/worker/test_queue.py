@@ -257,8 +257,8 @@ def test_queue_status_lists_workers_queue_lengths_and_failed_jobs(system):
     wait_for(lambda: [w for w in client.get("/api/v1/queue").json()["workers"]
                       if w["name"].startswith("w-status-") and w["alive"]])
     body = client.get("/api/v1/queue").json()
-    assert body["available"] and set(body["queues"]["hne"]) == {"queued", "started",
-                                                                 "deferred", "failed"}
+    assert body["available"] and list(body["queues"]["hne"]) == list(body["queue_fields"]) == [
+        "queued", "started", "abandoned", "deferred", "failed"]
     worker = next(w for w in body["workers"] if w["name"].startswith("w-status-"))
     assert worker["state"] in ("idle", "busy") and worker["last_heartbeat"]
     assert worker["name"] == f"w-status-{worker['pid']}-{worker['name'].rsplit('-', 1)[1]}"

@@ -13,8 +13,9 @@ from worker.evolution.environments import ENVIRONMENTS
 from worker.evolution.presets import PRESETS
 from worker.evolution.registry import ALGORITHMS, ENCODINGS
 
-from ... import crud, queue, stalls
+from ... import crud, stalls
 from ...deps import ReadAccess, SessionDep, SettingsDep
+from ...queue_status import status as read_queue
 from ...schemas import (
     CURVE_FIELDS,
     GENERATION_FIELDS,
@@ -74,7 +75,7 @@ def environments() -> list[EnvironmentPublic]:
 def queue_status(settings: SettingsDep, session: SessionDep) -> dict[str, Any]:
     """Workers (name, host, state, current job, last heartbeat), queue lengths, failed jobs,
     and every active run with how long it has stored nothing, and whether it is stalled."""
-    body = queue.status(settings)
+    body = read_queue(settings)
     body["runs"] = stalls.judge(crud.active_progress(session), body)
     return body
 
