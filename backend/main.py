@@ -17,7 +17,7 @@ from worker.evolution.config import entry_message
 from worker.evolution.exceptions import EvolutionError
 from worker.evolution.identity import engine_identity
 
-from . import api_docs, crud
+from . import api_docs, api_player, crud
 from .api import api_router, responses
 from .changes import fan_out, redis_publisher
 from .db import make_engine, session_factory
@@ -148,6 +148,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             upgrade(settings.resolved_database_url)
         with app.state.sessions() as session:  # what worker hosts must match (crud/deployment)
             crud.record_head(session, engine_identity())
+        api_player.rescue_dead_apis(app.state.sessions, settings)
         await app.state.feed.start()
         yield
         await app.state.feed.stop()

@@ -25,6 +25,7 @@ REPLAY_TASK = "worker.tasks.replay"
 # Without a queue the API plays a replay itself, in its thread pool: (sessions, replay id).
 LOCAL_REPLAY_TASK = "worker.replaying.execute_replay"
 REPLAY_TIMEOUT_S = 3600
+MAX_REPLAY_RESCUES = 3  # times a replay whose player died is played again before it fails
 JOB_PREFIX = "hne"
 
 log = logging.getLogger(__name__)

@@ -24,6 +24,7 @@ TIERS = {
                   "worker/test_bf16_workers.py::test_bf16_runs_play_on_bf16_workers_only",
                   "backend/test_streams.py::test_a_generation_stored_by_a_worker_process",
                   "backend/test_streams.py::test_streams_over_the_cap",
+                  "backend/test_api_player.py::test_a_replay_whose_api_is_killed",
                   "test_collection.py"),
     "atari": ("evolution/test_atari.py", "evolution/test_ale_vector.py"),
 }

@@ -10,8 +10,9 @@ from rq import Queue, Worker
 from rq.job import JobStatus
 from rq.worker_registration import clean_worker_registry
 
-from backend import crud
+from backend import api_player, crud
 from backend.queue import (
+    MAX_REPLAY_RESCUES,
     QUEUE_NAMES,
     REPLAY_TASK,
     REPLAY_TIMEOUT_S,
@@ -37,7 +38,6 @@ JOB_TIMEOUT_S = 24 * 3600  # Atari chunks can take long; lost ones are found by 
 RESULT_TTL_S = 600
 FAILURE_TTL_S = SHOWN_FOR_S  # a failed job's traceback stays on the queue page a week
 REPLAY_GRACE_S = 5  # a replay queued this long without a live job was lost with Redis
-MAX_REPLAY_RESCUES = 3  # times a replay whose player died is played again before it fails
 # A heartbeat missing this long is a death: a flushed or restarted Redis loses every worker's
 # heartbeat key until its next beat (worker.runner.HEARTBEAT_S), and that is no death.
 PLAYER_GRACE_S = 6.0
@@ -189,12 +189,15 @@ def _rescue_replays(ctx: WorkerContext) -> list[str]:
     """Running replays whose player is gone, queued and enqueued again: nothing else would
     ever finish them. After ``MAX_REPLAY_RESCUES`` such losses a replay fails with the reason
     instead (one that kills every worker that plays it, out of memory say, must not go round
-    for ever). A replay without a player (the API's own, or one started by an older version)
-    is left alone: nothing says whether it still plays."""
+    for ever). A replay without a player (a plain ``rq worker``'s, or one started by an older
+    version) is left alone: nothing says whether it still plays; so is one an API plays
+    itself (``backend.api_player``)."""
     with ctx.sessions() as session:
         running = crud.played_replays(session)
     actions = []
     for replay_id, player, numerics in running:
+        if api_player.is_api(player):  # no heartbeat: an API starting on its host judges it
+            continue
         reason = _player_gone(ctx, replay_id, player)
         if reason is None:
             continue

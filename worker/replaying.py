@@ -20,7 +20,8 @@ log = logging.getLogger("hne.replay")
 def execute_replay(sessions: sessionmaker[Session], replay_id: int, render: bool = True,
                    player: str | None = None) -> str:
     """Play the replay and store its outcome; ``player``: the worker incarnation playing it,
-    written on its row so that the reconciler plays it again should this worker die."""
+    written on its row so that the reconciler plays it again should this worker die (or the
+    API process playing it itself, judged by the next API on its host: backend.api_player)."""
     from worker.evolution.elite_file import EliteDocument
     from worker.evolution.evaluation import Evaluator
     from worker.evolution.recording import record_episode

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import socket
+import subprocess
 import time
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -83,3 +85,13 @@ def evolve_into(sessions: sessionmaker[Session], run_id: int, pace_s: float = 0.
         state = new_state
     evaluator.close()
     return stored
+
+
+def dead_api_player() -> str:
+    """A replay player's name (``backend.api_player``) of an API process on this host that is
+    gone: a process started and reaped here, its pid free."""
+    from backend import api_player
+
+    gone = subprocess.Popen(["true"])
+    gone.wait()
+    return f"{api_player.PREFIX}{socket.gethostname()}:{gone.pid}:0ld0ne"

@@ -20,7 +20,7 @@ from backend.queue import alive_key, gone_key, replay_job_id
 from backend.schemas import ReplayCreate
 from backend.settings import Settings
 from harness.processes import redis_server
-from tests.backend.factories import evolve_into
+from tests.backend.factories import dead_api_player, evolve_into
 from worker import phases, reconciling, tasks
 from worker.context import WorkerContext
 from worker.evolution.config import RunConfig
@@ -304,17 +304,19 @@ def test_the_reconciler_plays_again_only_replays_whose_player_died_or_whose_job_
     """Each running replay as the reconciler meets it: its player's heartbeat gone past the
     grace, or gone just now (a flushed Redis loses every heartbeat until the next beat); its
     job failed on its live player, or failed on another incarnation; a live player with its
-    job started or gone; the API's own (no player). Only the first and the third go back on
-    the queue."""
+    job started or gone; a plain rq worker's (no player); a dead API process's (no heartbeat
+    to judge: an API starting on its host does, backend.api_player). Only the first and the
+    third go back on the queue."""
     ctx, run_id = evolved_run
     players = {"dead": "w-dead", "just-gone": "w-gone", "failed": "w-live",
                "failed-elsewhere": "w-live", "started": "w-live", "no-job": "w-live",
-               "api": None}
+               "no-player": None, "dead-api": dead_api_player()}
     ids = {name: _new_replay(ctx, run_id, player, started=True)
            for name, player in players.items()}
     ctx.connection.set(alive_key("w-live"), 1)
     grace_ms = int(reconciling.PLAYER_GRACE_S * 1000)  # first seen missing long ago:
-    ctx.connection.set(gone_key("w-dead"), 1, px=reconciling.GONE_MARK_MS - grace_ms - 1000)
+    for dead in ("w-dead", players["dead-api"]):
+        ctx.connection.set(gone_key(dead), 1, px=reconciling.GONE_MARK_MS - grace_ms - 1000)
     for name, status, worker in (
             ("dead", JobStatus.STARTED, "w-dead"), ("just-gone", JobStatus.STARTED, "w-gone"),
             ("failed", JobStatus.FAILED, "w-live"),

@@ -11,11 +11,11 @@ from typing import Annotated
 
 from fastapi import APIRouter, BackgroundTasks, Path, Request, Response, status
 
-from ... import crud
+from ... import api_player, crud
 from ...deps import MAX_ID, ReadAccess, SessionDep, SettingsDep, WriteAccess
 from ...exceptions import NotFoundError
 from ...models import Replay
-from ...queue import LOCAL_REPLAY_TASK, admitter, enqueue_replay, run_in_process
+from ...queue import admitter, enqueue_replay
 from ...schemas import ReplayCreate, ReplayPublic
 from ...settings import API_PREFIX
 from ..responses import errors
@@ -46,8 +46,7 @@ def create_replay(body: ReplayCreate, request: Request, session: SessionDep,
     replay = crud.create_replay(session, body, settings, admitter(settings))
     numerics = replay.document["config"].get("numerics")
     if not enqueue_replay(settings, replay.id, numerics):  # no queue: the API plays it
-        background.add_task(run_in_process, LOCAL_REPLAY_TASK, request.app.state.sessions,
-                            replay.id)
+        background.add_task(api_player.play, request.app.state.sessions, replay.id)
     return _public(replay)
 
 
