@@ -106,7 +106,7 @@ def _enqueue(settings: Settings, task: str, args: tuple, job_id: str, numerics: 
 
     try:
         rq_queue(settings, queue_name(numerics)).enqueue_call(task, args=args, job_id=job_id,
-                                                            **options)
+                                                              **options)
     except RedisError as exc:
         log.warning("%s not queued (the reconciler enqueues it later): %s", job_id, exc)
         return False

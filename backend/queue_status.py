@@ -35,14 +35,17 @@ def _started(registry: StartedJobRegistry) -> dict[str, int]:
     that nothing runs again (its work is done): counted as started, it showed work that no one
     was doing for a day. RQ fails it when its timeout passes; work it had not stored is run
     again by the reconciler long before."""
-    from rq.job import Job
+    from rq.job import Job, JobStatus
 
     connection = registry.connection
-    job_ids = sorted(set(registry.get_job_ids()))
+    job_ids = sorted(set(registry.get_job_ids()))  # an entry an execution; a job may have two
     with connection.pipeline(transaction=False) as pipeline:
         for job_id in job_ids:
-            pipeline.hget(Job.key_for(job_id), "worker_name")
-        workers = [(name or b"").decode() for name in pipeline.execute()]
+            pipeline.hmget(Job.key_for(job_id), "status", "worker_name")
+        rows = [[(v or b"").decode() for v in row] for row in pipeline.execute()]
+    # Only jobs still marked started: an entry left by a job that finished, failed or was
+    # enqueued anew since is no job in progress (RQ's own clean-up skips those too).
+    workers = [worker for status, worker in rows if status == JobStatus.STARTED]
     named = sorted({name for name in workers if name})
     with connection.pipeline(transaction=False) as pipeline:
         for name in named:
@@ -76,7 +79,7 @@ def status(settings: Settings) -> dict:
     from rq.job import Job
     from rq.registry import DeferredJobRegistry, FailedJobRegistry, StartedJobRegistry
 
-    from . import telemetry  # it reads this module's prefix and connections
+    from . import telemetry
 
     try:
         queues = {name: rq_queue(settings, name) for name in QUEUE_NAMES}

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import socket
 import subprocess
 import time
 from collections.abc import Iterator
@@ -88,10 +87,12 @@ def evolve_into(sessions: sessionmaker[Session], run_id: int, pace_s: float = 0.
 
 
 def dead_api_player() -> str:
-    """A replay player's name (``backend.api_player``) of an API process on this host that is
-    gone: a process started and reaped here, its pid free."""
+    """A replay player's name (``backend.api_player``) of an API process on this machine that
+    is gone: a process started and reaped here."""
     from backend import api_player
 
-    gone = subprocess.Popen(["true"])
+    gone = subprocess.Popen(["sleep", "60"])
+    player = api_player.name(gone.pid)
+    gone.kill()
     gone.wait()
-    return f"{api_player.PREFIX}{socket.gethostname()}:{gone.pid}:0ld0ne"
+    return player

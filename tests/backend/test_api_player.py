@@ -3,33 +3,44 @@ API starts on its host (backend/api_player.py)."""
 
 from __future__ import annotations
 
-import os
 import signal
-import socket
+import subprocess
+from datetime import UTC, datetime, timedelta
 
 import httpx
-from sqlalchemy import create_engine, text
+from sqlalchemy import create_engine, text, update
 
-from backend import api_player
+from backend import api_player, crud
+from backend.models import Replay
+from backend.schemas import ReplayCreate
+from backend.settings import Settings
 from harness.processes import free_port, start_api, stop, wait_for, wait_healthy
 from tests.backend.factories import dead_api_player, evolve_into, make_client, tiny_config
 
 SEEDS = 20
 
 
-def test_an_api_process_is_known_dead_only_when_its_pid_is_free_or_taken_by_this_one():
-    """A live pid is never judged dead (another API, or an unrelated process that reused it),
-    nor a name from another host: a live player must never lose its replay."""
+def test_an_api_process_is_known_dead_only_when_its_pid_is_free_or_reused():
+    """Judged only on its own machine and pid namespace: a process this one cannot see
+    (another machine or container of the same hostname) is never taken for dead, so a live
+    player never loses its replay."""
     me = api_player.name()
-    host = socket.gethostname()
     assert not api_player.known_dead(me)
-    assert api_player.known_dead(me.rsplit(":", 1)[0] + ":0ther")  # our pid, another process
     assert api_player.known_dead(dead_api_player())
-    assert not api_player.known_dead(f"{api_player.PREFIX}{host}:{os.getppid()}:0ther")
-    assert not api_player.known_dead(f"{api_player.PREFIX}elsewhere:{os.getpid()}:0ther")
-    for malformed in (f"{api_player.PREFIX}{host}", f"{api_player.PREFIX}{host}:x:y",
-                      f"{host}:{os.getpid()}:0ther", "w-1-4242-9f3a1c"):
-        assert not api_player.known_dead(malformed), malformed
+    machine, pid, started = me.rsplit(":", 2)
+    assert api_player.known_dead(f"{machine}:{pid}:{int(started) - 1}")  # our pid, reused
+    sleeper = subprocess.Popen(["sleep", "60"])
+    try:
+        alive = api_player.name(sleeper.pid)
+        assert not api_player.known_dead(alive)
+    finally:
+        sleeper.kill()
+        sleeper.wait()
+    assert api_player.known_dead(alive)
+    elsewhere = dead_api_player().replace(machine.split(":")[2], "another-boot")
+    for unjudged in (elsewhere, f"{machine}:x:y", machine, me.removeprefix(api_player.PREFIX),
+                     "w-1-4242-9f3a1c"):
+        assert not api_player.known_dead(unjudged), unjudged
 
 
 def test_a_replay_whose_api_is_killed_is_played_again_when_an_api_starts_and_matches_one_unharmed(
@@ -80,3 +91,34 @@ def test_a_replay_whose_api_is_killed_is_played_again_when_an_api_starts_and_mat
     assert len(played["returns"]) == SEEDS
     assert (played["returns"], played["frames"]) == (again["returns"], again["frames"])
     assert "died while it played it; played again" in (tmp_path / "api-2.log").read_text()
+
+
+def test_a_replay_left_queued_without_a_queue_is_played_when_an_api_starts(tmp_path):
+    """An API killed after it accepted a replay but before it began playing it left the
+    replay queued, and without a queue nothing else ever plays one."""
+    database_url = f"sqlite:///{tmp_path / 'hne.db'}"
+    with make_client(database_url) as client:
+        run_id = client.post("/api/v1/runs", json={"config": tiny_config()}).json()["id"]
+        evolve_into(client.app.state.sessions, run_id)
+        with client.app.state.sessions() as session:
+            left = crud.create_replay(session, ReplayCreate(run_id=run_id, episodes=2),
+                                      client.app.state.settings, lambda *_: None).id
+            fresh = crud.create_replay(session, ReplayCreate(run_id=run_id, episodes=2),
+                                       client.app.state.settings, lambda *_: None).id
+            session.execute(update(Replay).where(Replay.id == left).values(
+                created_at=datetime.now(UTC) - timedelta(seconds=api_player.QUEUED_GRACE_S)))
+            session.commit()
+    with make_client(database_url) as client:
+        played = wait_for(lambda: (r := client.get(f"/api/v1/replays/{left}").json())[
+            "status"] in ("completed", "failed") and r, what=f"replay {left} played at start")
+        waiting = client.get(f"/api/v1/replays/{fresh}").json()
+    assert played["status"] == "completed" and played["matches_recorded"] is True
+    assert waiting["status"] == "queued"  # within the grace: its own API may yet play it
+
+
+def test_a_rescue_that_fails_is_logged_and_the_api_starts_anyway(caplog):
+    def sessions():
+        raise RuntimeError("the database is away")
+
+    assert api_player.rescue_dead_apis(sessions, Settings()) == []
+    assert "not rescued: RuntimeError: the database is away" in caplog.text

@@ -6,6 +6,7 @@ import pytest
 from redis import Redis
 from rq import Queue
 from rq.executions import Execution
+from rq.job import Job, JobStatus
 
 from backend.queue import QUEUE_NAME, alive_key
 from backend.queue_status import QUEUE_FIELDS, status
@@ -40,9 +41,14 @@ def test_a_job_started_by_a_worker_whose_heartbeat_is_gone_counts_as_abandoned_n
     _started_by(queue, "hne-1-0-evaluate-chunk1", "w-killed")
     _started_by(queue, "hne-1-0-evaluate-chunk2", "w-killed")
     queue.enqueue_call("builtins.print", job_id="hne-1-0-evaluate-chunk3")
+    # Entries left by jobs no longer started: one that finished since, one enqueued anew.
+    _started_by(queue, "hne-1-0-evaluate-chunk4", "w-killed")
+    Job.fetch("hne-1-0-evaluate-chunk4", connection=connection).set_status(JobStatus.FINISHED)
+    _started_by(queue, "hne-1-0-evaluate-chunk5", "w-killed")
+    queue.enqueue_call("builtins.print", job_id="hne-1-0-evaluate-chunk5")
     connection.set(alive_key("w-live"), 1, ex=6)
     body = status(Settings(redis_url=redis_url))
-    assert body["queues"][QUEUE_NAME] == {"queued": 1, "started": 1, "abandoned": 2,
+    assert body["queues"][QUEUE_NAME] == {"queued": 2, "started": 1, "abandoned": 2,
                                           "deferred": 0, "failed": 0}
     assert list(body["queues"][QUEUE_NAME]) == list(body["queue_fields"]) == list(QUEUE_FIELDS)
     connection.delete(alive_key("w-live"))  # killed too
