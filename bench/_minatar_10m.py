@@ -110,5 +110,11 @@ def primary(verdicts: dict[str, str | None], adjusted: dict[str, float] | None =
     else:
         outcome = (f"**At {BUDGET:,} steps the GA beats random search on none of these "
                    "games**: the plan's question is answered no at this budget.")
+    if not pending:  # the correction's reading, beside the plan's, whatever either says
+        strict_won = [g for g in GAMES if strict(g) == "yes"]
+        outcome += (f" Read at the second look's α = {alpha / 2:g}, it beats random search on "
+                    f"{', '.join(strict_won) or 'none'} of these games: on "
+                    f"{2 + len(strict_won)} of the 5"
+                    + (", so not clearly on 3." if 2 + len(strict_won) < 3 else "."))
     return table(["game", "GA-DNE vs RS (Welch, Holm over the game's pairs)", "p (Holm)",
                   f"GA-DNE > RS at α = {alpha / 2:g}"], rows) + "\n\n" + outcome

@@ -100,6 +100,13 @@ def test_the_10m_follow_up_changes_only_the_budget_and_answers_yes_with_one_game
     assert "| Freeway | GA-DNE > RS | 0.01 | yes |" in minatar_10m.primary(
         one, {**ps, "Freeway": 0.01})
     assert "| Asterix | RS > GA-DNE | 0.01 | no |" in minatar_10m.primary(one, ps)
+    # The outcome gives both readings: the plan's (α = 0.05) and the stricter one.
+    assert "on 3 of MinAtar's 5 games" in minatar_10m.primary(one, ps) and (
+        "at the second look's α = 0.025, it beats random search on none of these games: on 2 of"
+        " the 5, so not clearly on 3.") in minatar_10m.primary(one, ps)
+    assert "α = 0.025, it beats random search on Freeway of these games: on 3 of the 5." in \
+        minatar_10m.primary(one, {**ps, "Freeway": 0.01})
+    assert "second look" not in minatar_10m.primary({"Freeway": "a>b"}, ps)  # interim
 
 
 def test_the_plan_names_its_seeds_budget_and_criterion():
