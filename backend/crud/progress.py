@@ -141,17 +141,22 @@ def advance_run(session: Session, run_id: int, generation: int, phase: str,
     if tuple(run_phase(session, run_id)[2:]) != (generation, phase):
         session.rollback()
         return False
-    state = run.state if has_checkpoints(session, run_id) else None
-    run.state = new_state
-    prune_checkpoints(session, run_id, [state, new_state],
-                      report.elite if isinstance(report, GenerationReport) else None)
-    if isinstance(report, GenerationReport):
-        add_generation(session, run, report, numerics)
-    elif isinstance(report, TestReport):
-        add_test(run, report)
-    session.execute(delete(ChunkResult).where(
-        ChunkResult.run_id == run_id, ChunkResult.generation == generation,
-        ChunkResult.phase == phase))
+    try:
+        state = run.state if has_checkpoints(session, run_id) else None
+        run.state = new_state
+        prune_checkpoints(session, run_id, [state, new_state],
+                          report.elite if isinstance(report, GenerationReport) else None)
+        if isinstance(report, GenerationReport):
+            add_generation(session, run, report, numerics)
+        elif isinstance(report, TestReport):
+            add_test(run, report)
+        session.execute(delete(ChunkResult).where(
+            ChunkResult.run_id == run_id, ChunkResult.generation == generation,
+            ChunkResult.phase == phase))
+    except IntegrityError:  # SQLite has no FOR UPDATE: a duplicate gather that read the
+        # phase before the first one committed meets its rows at an autoflush, not the commit
+        session.rollback()
+        return False
     if new_state.get("phase") == "done" and run.status == RunStatus.RUNNING:
         transition(run, RunStatus.COMPLETED)
     elif (run.pause_requested and run.status == RunStatus.RUNNING

@@ -57,6 +57,29 @@ def test_a_repeated_gather_of_a_stored_phase_counts_nothing_twice(database_url):
         assert len(client.get(f"/api/v1/runs/{run_id}/elites").json()) == 3
 
 
+def test_a_duplicate_gather_that_read_the_phase_before_the_first_committed_counts_nothing(
+        database_url, monkeypatch):
+    """SQLite takes no row lock: two gathers of one phase on two workers both passed the
+    phase check, and the second's rows met the first's unique keys at an autoflush, which
+    raised instead of dropping the duplicate (seen once in `make test`)."""
+    from backend import crud
+    from backend.crud import progress
+
+    with make_client(database_url) as client:
+        run_id, reports = _run_with_results(client, tiny_config())
+        with client.app.state.sessions() as session:
+            phase = progress.run_phase(session, run_id)
+            # As the duplicate read it: still in generation 1's validation.
+            monkeypatch.setattr(progress, "run_phase", lambda *_: phase._replace(
+                generation=1, phase="validate"))
+            assert not crud.advance_run(session, run_id, 1, "validate", {"generation": 2,
+                                        "phase": "evaluate"}, reports[1])
+        monkeypatch.undo()
+        run = client.get(f"/api/v1/runs/{run_id}").json()
+        assert client.get(f"/api/v1/runs/{run_id}/generations").json()["total"] == 3
+    assert run["status"] == "completed" and run["generations_done"] == 3
+
+
 def test_long_runs_are_downsampled_keeping_the_first_and_last(database_url):
     with make_client(database_url) as client:
         run_id, _ = _run_with_results(client, tiny_config(max_generations=9))
