@@ -14,9 +14,7 @@ from sqlalchemy.orm import Session, defer
 from worker.evolution.observation_norm import ObservationStats
 from worker.evolution.reports import GenerationReport, TestReport
 
-from ..exceptions import (
-    NotFoundError,
-)
+from ..exceptions import NotFoundError
 from ..models import ChunkResult, Generation, Run, utcnow
 from ..status import RunStatus
 from .checkpoints import has_checkpoints, prune_checkpoints
@@ -130,10 +128,9 @@ def advance_run(session: Session, run_id: int, generation: int, phase: str,
     """Move a run past one phase, atomically: new state, its report, its chunks dropped.
 
     False when the run is no longer in that phase (another gather got there first): the
-    caller's duplicate work is dropped, never counted twice.
+    caller's duplicate work is dropped, never counted twice. The stored state is read only
+    where the run has vectors to prune: a GA's is every genome's seed list (worker/phases.py).
     """
-    # The stored state is read only where the run has vectors to prune: a GA's is every
-    # genome's seed list, long and parsed for nothing (worker/phases.py).
     run = session.scalar(select(Run).options(defer(Run.state)).where(
         Run.id == run_id).with_for_update())
     if run is None:
@@ -153,17 +150,19 @@ def advance_run(session: Session, run_id: int, generation: int, phase: str,
         session.execute(delete(ChunkResult).where(
             ChunkResult.run_id == run_id, ChunkResult.generation == generation,
             ChunkResult.phase == phase))
-    except IntegrityError:  # SQLite has no FOR UPDATE: a duplicate gather that read the
-        # phase before the first one committed meets its rows at an autoflush, not the commit
-        session.rollback()
-        return False
-    if new_state.get("phase") == "done" and run.status == RunStatus.RUNNING:
-        transition(run, RunStatus.COMPLETED)
-    elif (run.pause_requested and run.status == RunStatus.RUNNING
-          and new_state.get("phase") == "evaluate"):  # pause between generations
-        transition(run, RunStatus.PAUSED)
-        run.pause_requested = False
-    return _commit_unless_duplicate(session)
+        if new_state.get("phase") == "done" and run.status == RunStatus.RUNNING:
+            transition(run, RunStatus.COMPLETED)
+        elif (run.pause_requested and run.status == RunStatus.RUNNING
+              and new_state.get("phase") == "evaluate"):  # pause between generations
+            transition(run, RunStatus.PAUSED)
+            run.pause_requested = False
+        session.commit()
+    except IntegrityError:  # a duplicate that read the phase before the first one committed
+        session.rollback()  # (SQLite has no FOR UPDATE), if the run moved on; else a real error
+        if tuple(run_phase(session, run_id)[2:]) != (generation, phase):
+            return False
+        raise
+    return True
 
 
 def request_pause(session: Session, run_id: int) -> Run:

@@ -12,6 +12,7 @@ from pathlib import Path
 import pytest
 import torch
 from safetensors.torch import load
+from sqlalchemy.exc import IntegrityError
 
 from backend import crud
 from backend.schemas import ReplayCreate
@@ -68,12 +69,19 @@ def test_a_duplicate_gather_that_read_the_phase_before_the_first_committed_count
     with make_client(database_url) as client:
         run_id, reports = _run_with_results(client, tiny_config())
         with client.app.state.sessions() as session:
-            phase = progress.run_phase(session, run_id)
-            # As the duplicate read it: still in generation 1's validation.
-            monkeypatch.setattr(progress, "run_phase", lambda *_: phase._replace(
-                generation=1, phase="validate"))
+            still = progress.run_phase(session, run_id)._replace(generation=1, phase="validate")
+            read = [still]
+            real = progress.run_phase  # the duplicate's first read: still in generation 1's
+            monkeypatch.setattr(progress, "run_phase",  # validation; later ones as they are
+                                lambda *a: read.pop() if read else real(*a))
             assert not crud.advance_run(session, run_id, 1, "validate", {"generation": 2,
                                         "phase": "evaluate"}, reports[1])
+        # A violation while the run is still in the phase is no duplicate: it is raised.
+        with client.app.state.sessions() as session:
+            monkeypatch.setattr(progress, "run_phase", lambda *_: still)
+            with pytest.raises(IntegrityError):
+                crud.advance_run(session, run_id, 1, "validate", {"generation": 2,
+                                 "phase": "evaluate"}, reports[1])
         monkeypatch.undo()
         run = client.get(f"/api/v1/runs/{run_id}").json()
         assert client.get(f"/api/v1/runs/{run_id}/generations").json()["total"] == 3
