@@ -19,10 +19,10 @@ import torch
 from gymnasium.envs.classic_control.cartpole import CartPoleVectorEnv
 
 from worker.evolution import loop
+from worker.evolution.algorithms import build_algorithm
 from worker.evolution.ask_tell import Phase
 from worker.evolution.evaluation import Evaluator
 from worker.evolution.presets import get_preset
-from worker.evolution.registry import build_algorithm
 
 from _markdown import table, write_section
 

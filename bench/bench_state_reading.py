@@ -22,10 +22,10 @@ import time
 
 from bench_decode import median_ms
 
+from worker.evolution.algorithms import build_algorithm
 from worker.evolution.config import RunConfig
 from worker.evolution.genome import Genome
 from worker.evolution.population import PopulationState
-from worker.evolution.registry import build_algorithm
 from worker.phases import without_gc
 
 from _markdown import table, write_section

@@ -21,13 +21,13 @@ import subprocess
 import sys
 import time
 
+from worker.evolution.algorithms import build_algorithm
 from worker.evolution.config import RunConfig
 from worker.evolution.environments import ENVIRONMENTS
 from worker.evolution.episode_priors import PRIORS
 from worker.evolution.evaluation import Evaluator
 from worker.evolution.loop import evaluate_task
 from worker.evolution.presets import defaults_for_env
-from worker.evolution.registry import build_algorithm
 
 POPULATION = 64
 ATARI = ("ALE/Frostbite-v5",)  # the paper's game; other Atari games fall back to a rough guess

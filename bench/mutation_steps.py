@@ -22,10 +22,10 @@ import sys
 
 import torch
 
+from worker.evolution.algorithms import build_algorithm
 from worker.evolution.config import RunConfig
 from worker.evolution.evaluation import Evaluator
 from worker.evolution.init_diagnostics import mutation_steps
-from worker.evolution.registry import build_algorithm
 
 from _markdown import RESULTS, RESULTS_HEADER, table, write_section
 

@@ -63,7 +63,7 @@ from _markdown import RESULTS, RESULTS_HEADER, table, write_section
 ROOT = Path(__file__).resolve().parents[1]
 OUT = ROOT / "docs" / "results"
 # HNE-relu is H as every HNE run before hyper.form existed (relu, the paper's sizes); HNE is
-# today's default form (worker/evolution/config.py), sized for the policy.
+# today's default form (worker/evolution/config/hyper.py), sized for the policy.
 # These studies ran before hyper.mutation_scale existed: their HNE arms keep its 'absolute'
 # (one sigma on H and z), so that a rerun reproduces them; the preregistered parity study
 # (bench/preregister.py) compares it with the new default, 'policy'.

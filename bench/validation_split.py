@@ -1,7 +1,7 @@
 """Validation sized to the population, before and after: the same frame budget, N = 64, with
 the old defaults (C = 10 candidates x E = 30 episodes, episodes to the env's time limit) and
-with C and E unset (sized by worker/evolution/config.py's rule) and the env's default episode
-cap, on BipedalWalker-v3 (the paper's next env) and LunarLander-v3, 3 seeds each.
+with C and E unset (sized by worker/evolution/config/budget.py's rule) and the env's default
+episode cap, on BipedalWalker-v3 (the paper's next env) and LunarLander-v3, 3 seeds each.
 
 Each run evolves in this process's pool (two at a time), then its final elite is tested on
 fresh episodes (not counted in the budget). Writes its table into docs/RESULTS.md.

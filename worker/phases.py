@@ -21,9 +21,9 @@ from contextlib import contextmanager
 from backend import crud
 from backend.crud.runs import RunPhase
 from worker.context import PHASES_KEPT, ParsedPhase, WorkerContext
+from worker.evolution.algorithms import build_algorithm
 from worker.evolution.ask_tell import AlgorithmState
 from worker.evolution.config import RunConfig
-from worker.evolution.registry import build_algorithm
 
 
 def parsed_phase(ctx: WorkerContext, run_id: int, at: RunPhase) -> ParsedPhase | None:

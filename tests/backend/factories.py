@@ -13,9 +13,9 @@ from sqlalchemy.orm import Session, sessionmaker
 from backend.main import create_app
 from backend.settings import Settings
 from worker.evolution import loop
+from worker.evolution.algorithms import build_algorithm
 from worker.evolution.config import RunConfig
 from worker.evolution.evaluation import Evaluator
-from worker.evolution.registry import build_algorithm
 from worker.evolution.reports import GenerationReport
 
 

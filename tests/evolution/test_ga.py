@@ -5,12 +5,12 @@ import torch
 
 from tests.factories import make_config
 from worker.evolution import loop
+from worker.evolution.algorithms import build_algorithm
 from worker.evolution.ask_tell import Phase
 from worker.evolution.evaluation import Evaluator
 from worker.evolution.exceptions import AlgorithmStateError
 from worker.evolution.genome import Genome
 from worker.evolution.population import PopulationState
-from worker.evolution.registry import build_algorithm
 from worker.evolution.reports import GenerationReport
 
 
@@ -204,7 +204,7 @@ def test_a_config_stored_before_test_chunk_episodes_existed_tests_in_one_job():
 def test_a_chunk_cut_alone_is_the_chunk_the_whole_cut_gives(size):
     """A chunk job cuts its own piece (``EvaluationTask.chunk``), not the whole task: the
     piece must be the same, and a chunk past the last is an error, not an empty task."""
-    from worker.evolution.registry import build_algorithm
+    from worker.evolution.algorithms import build_algorithm
 
     algorithm = build_algorithm(make_config(population_size=10))
     task = algorithm.ask(algorithm.init())

@@ -161,7 +161,7 @@ def test_ga_records_h_and_z_mutations_with_their_own_sigmas():
     config = _hyper_config(seed=3, max_generations=3, hyper={"sigma_h": 0.01, "sigma_z": 0.2})
     reports = list(loop.run(config))
     elite = Genome.from_dict(reports[-1].elite)
-    from worker.evolution.registry import build_algorithm
+    from worker.evolution.algorithms import build_algorithm
 
     algorithm = build_algorithm(config)
     children = [algorithm._child([elite], 7, i) for i in range(1, 200)]

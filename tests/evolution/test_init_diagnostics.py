@@ -6,6 +6,7 @@ import pytest
 import torch
 
 from tests.factories import make_config
+from worker.evolution.algorithms import build_algorithm
 from worker.evolution.config import LEGACY_HYPER
 from worker.evolution.evaluation import Evaluator
 from worker.evolution.init_diagnostics import (
@@ -15,7 +16,6 @@ from worker.evolution.init_diagnostics import (
     initial_policies,
     observations,
 )
-from worker.evolution.registry import build_algorithm
 
 
 def _probe(config):

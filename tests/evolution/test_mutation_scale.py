@@ -10,6 +10,7 @@ import pytest
 import torch
 
 from tests.factories import make_atari_config, make_config
+from worker.evolution.algorithms import build_algorithm
 from worker.evolution.config import RunConfig
 from worker.evolution.decoding import Decoder
 from worker.evolution.encoding import build_encoding
@@ -23,7 +24,6 @@ from worker.evolution.mutation_scale import (
     probe_steps,
     target_sigmas,
 )
-from worker.evolution.registry import build_algorithm
 
 CHECK_SEEDS = [901, 902, 903, 904]  # not the derivation's probe seeds: an independent check
 INIT_SEEDS = range(5)

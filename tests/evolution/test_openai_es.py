@@ -10,13 +10,13 @@ import torch
 
 from tests.factories import make_config
 from worker.evolution import loop
+from worker.evolution.algorithms import build_algorithm
 from worker.evolution.ask_tell import Phase
 from worker.evolution.checkpoints import MemoryCheckpoints
 from worker.evolution.decoding import Decoder
 from worker.evolution.evaluation import EvaluationResult, Evaluator
 from worker.evolution.genome import Genome
 from worker.evolution.openai_es import ESState, OpenAIES, centred_ranks
-from worker.evolution.registry import build_algorithm
 
 ES = {"algorithm": "es", "population_size": 8, "es": {"sigma": 0.1, "learning_rate": 0.05}}
 

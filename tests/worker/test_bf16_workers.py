@@ -25,8 +25,8 @@ from backend.schemas import RunCreate
 from backend.settings import Settings
 from harness.processes import redis_server, start_worker, stop, wait_for
 from worker import tasks
+from worker.evolution.algorithms import build_algorithm
 from worker.evolution.config import RunConfig
-from worker.evolution.registry import build_algorithm
 from worker.numerics import cpu_has_amx
 
 _AMX = cpu_has_amx()

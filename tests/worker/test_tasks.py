@@ -23,9 +23,9 @@ from harness.processes import redis_server
 from tests.backend.factories import dead_api_player, evolve_into
 from worker import phases, reconciling, tasks
 from worker.context import WorkerContext
+from worker.evolution.algorithms import build_algorithm
 from worker.evolution.config import RunConfig
 from worker.evolution.evaluation import Evaluator
-from worker.evolution.registry import build_algorithm
 
 CONFIG = {"env": {"id": "CartPole-v1"}, "population_size": 8, "truncation": 2,
           "elite_candidates": 2, "validation_episodes": 2, "max_generations": 2,

@@ -61,9 +61,9 @@ def run(args: argparse.Namespace) -> int:
     import torch
 
     torch.set_num_threads(args.threads)
+    from worker.evolution.algorithms import build_algorithm
     from worker.evolution.config import RunConfig
     from worker.evolution.exceptions import EvolutionError
-    from worker.evolution.registry import build_algorithm
     from worker.run_files import RunDirectory
 
     if args.dry_run:

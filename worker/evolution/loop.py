@@ -4,13 +4,13 @@ from __future__ import annotations
 
 from collections.abc import Callable, Iterator
 
+from .algorithms import build_algorithm
 from .ask_tell import AlgorithmState, EvaluationTask
 from .checkpoints import Checkpoints, MemoryCheckpoints
 from .config import RunConfig
 from .evaluation import EvaluationProgress, EvaluationResult, Evaluator
 from .genome import Genome
 from .init_diagnostics import initial_policies
-from .registry import build_algorithm
 from .reports import GenerationReport, InitialPolicies, TestReport
 
 

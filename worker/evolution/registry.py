@@ -6,20 +6,14 @@ dashboard reads, the queue's adapter, ``hne evolve --resume`` and the run files.
 names an algorithm's class or state. Adding an algorithm is one engine module with ask/tell
 (``ask_tell.Algorithm``) and one entry below, plus its tests and presets.
 
-This module is torch-free (the API imports it); the algorithm's module loads when it is built.
+It is data and imports nothing of the engine, so that the config (which validates names
+against it) sits below the algorithms: ``algorithms.build_algorithm`` builds one from its
+``factory``, loading the algorithm's module then. Torch-free (the API imports it).
 """
 
 from __future__ import annotations
 
-import importlib
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
-
-if TYPE_CHECKING:
-    from .ask_tell import Algorithm
-    from .checkpoints import Checkpoints
-    from .config import RunConfig
-    from .encoding import Encoding
 
 
 @dataclass(frozen=True)
@@ -69,12 +63,3 @@ def describe() -> str:
     """The config field's description: every algorithm, one clause each."""
     return "; ".join(f"'{s.name}': {s.description}" for s in ALGORITHMS.values()) + "."
 
-
-def build_algorithm(config: RunConfig, encoding: Encoding | None = None,
-                    checkpoints: Checkpoints | None = None) -> Algorithm:
-    """The config's algorithm. ``checkpoints`` holds the dense vectors of an algorithm that
-    has them (OpenAI-ES's mean); the others ignore it."""
-    spec = ALGORITHMS[config.algorithm]
-    module, name = spec.factory.split(":")
-    cls = getattr(importlib.import_module(f".{module}", __package__), name)
-    return cls(config, encoding, checkpoints)
