@@ -25,7 +25,7 @@ from redis import Redis
 from rq import Worker
 
 from harness import history, link_faults
-from harness.chaos import RunReader, wait_for_end
+from harness.chaos.reading import RunReader, wait_for_end
 from harness.hosts import Host, Lab
 from harness.reference import in_process
 from worker.runner import ALIVE_TTL_S

@@ -77,3 +77,47 @@ def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item
         if where.startswith(TIERS["browser"]):
             item.add_marker(pytest.mark.xdist_group("browser"))
     items.sort(key=lambda item: FIRST.index(w) if (w := _where(item)) in FIRST else len(FIRST))
+
+
+# -- the suite's budget: what the long tests cost, printed on every run -----------------------
+
+LONG_S = 60.0  # a test that takes longer says in its docstring why (issue 53)
+_SPENT: dict[str, float] = {}
+_DOCS: dict[str, str] = {}
+
+
+@pytest.hookimpl(wrapper=True)
+def pytest_runtest_makereport(item: pytest.Item, call: pytest.CallInfo):
+    """The test's docstring travels with its report (user_properties cross pytest-xdist's
+    processes; the controller, which prints the summary, collects nothing itself)."""
+    report = yield
+    if report.when == "call":
+        function = getattr(item, "function", None)
+        report.user_properties.append(("doc", (function.__doc__ or "") if function else ""))
+    return report
+
+
+def pytest_runtest_logreport(report: pytest.TestReport) -> None:
+    """Each test's setup, call and teardown added up (in the pytest-xdist controller too,
+    which receives every process's reports)."""
+    _SPENT[report.nodeid] = _SPENT.get(report.nodeid, 0.0) + report.duration
+    for name, value in report.user_properties:
+        if name == "doc":
+            _DOCS[report.nodeid] = value
+
+
+def pytest_terminal_summary(terminalreporter, exitstatus: int, config: pytest.Config) -> None:
+    """After pytest's slowest-25: the tests over ``LONG_S`` and their sum, so that the share
+    of the budget they take shows in every run; any of them whose docstring does not say why
+    it needs that long is named."""
+    if not _SPENT:
+        return
+    long = sorted(((s, node) for node, s in _SPENT.items() if s > LONG_S), reverse=True)
+    write = terminalreporter.write_line
+    terminalreporter.section(f"tests over {LONG_S:.0f} s")
+    write(f"{len(long)} of {len(_SPENT)} tests took over {LONG_S:.0f} s: "
+          f"{sum(s for s, _ in long):.1f} s of the {sum(_SPENT.values()):.1f} s all tests took "
+          "(setup, call and teardown, summed over the processes)")
+    for seconds, node in long:
+        unexplained = "" if "60 s" in _DOCS.get(node, "") else "  (its docstring does not say why)"
+        write(f"{seconds:8.1f} s  {node}{unexplained}")

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import pytest
 
-from harness.chaos import wait_for_end
+from harness.chaos.reading import wait_for_end
 
 
 class ScriptedRun:
