@@ -32,7 +32,8 @@ TIERS = {
 # browser group, which shares one `hne up` and one Chromium, as one unit ahead of all), so
 # the last minutes are not one process playing a long test while the other idles. Files not
 # named keep their place after these; a file's own tests keep their order.
-FIRST = ("worker/test_chaos.py", "evolution/test_learning.py", "worker/test_queue.py",
+FIRST = ("worker/test_chaos.py", "backend/test_compare_environments.py",
+         "evolution/test_learning.py", "worker/test_hosts.py", "worker/test_queue.py",
          "worker/test_bf16_workers.py", "worker/test_up.py", "worker/test_supervision.py")
 
 

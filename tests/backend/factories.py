@@ -32,8 +32,11 @@ def make_client(database_url: str, **overrides) -> Iterator[TestClient]:
 
 
 def tiny_config(**overrides) -> dict:
-    """Overrides for a CartPole run that evolves in well under a second."""
-    base = {"env": {"id": "CartPole-v1"}, "population_size": 8, "truncation": 3,
+    """Overrides for a CartPole run that evolves in well under a second: episodes capped at
+    100 steps (a learnt policy's 500-step episodes cost five times that and pin nothing an
+    API test reads)."""
+    base = {"env": {"id": "CartPole-v1", "max_episode_frames": 100}, "population_size": 8,
+            "truncation": 3,
             "elite_candidates": 2, "validation_episodes": 3, "max_generations": 3,
             "seed": 1}
     base.update(overrides)

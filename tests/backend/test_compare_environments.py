@@ -12,7 +12,7 @@ from backend.comparison import holm
 from tests.backend.factories import evolve_into, make_client, tiny_config
 from worker.evolution.presets import ATARI_5
 
-ENVS = {"CartPole-v1": {}, "Acrobot-v1": {"max_episode_frames": 120}}
+ENVS = {"CartPole-v1": {"max_episode_frames": 100}, "Acrobot-v1": {"max_episode_frames": 120}}
 
 
 def _tables(body: dict) -> dict:
@@ -104,7 +104,11 @@ def test_runs_on_two_environments_get_a_table_each_at_its_own_budget_and_one_hol
 
 @pytest.mark.atari
 def test_atari5_is_predicted_from_real_runs_of_the_five_games_through_the_api(tmp_path):
-    """Atari-5 end to end: a real (tiny) run of each game through the engine and the API."""
+    """Atari-5 end to end: a real (tiny) run of each game through the engine and the API.
+
+    Over 60 s on a loaded machine: five Nature-CNN runs of the least a prediction needs (two
+    individuals, one validation and one test episode each of at most 100 frames, 25 of the
+    agent's steps), each step a forward of 1.7M weights; about 10 s a game on a free core."""
     with make_client(f"sqlite:///{tmp_path / 'atari5.db'}") as client:
         for game in ATARI_5:
             config = {"env": {"id": f"ALE/{game}-v5", "max_episode_frames": 100},

@@ -172,7 +172,9 @@ def _readme_snippet(name: str) -> str:
 def test_the_readmes_lines_play_a_downloaded_elite_in_plain_torch_as_it_was_recorded(
         database_url, tmp_path):
     with make_client(database_url) as client:
-        run_id, _ = _run_with_results(client, tiny_config(max_generations=2))
+        # Uncapped: the README's loop plays gymnasium's CartPole-v1 as it is made.
+        run_id, _ = _run_with_results(client, tiny_config(max_generations=2,
+                                                          env={"id": "CartPole-v1"}))
         document = load_elite(client.get(f"/api/v1/runs/{run_id}/elites/1").text)
         raw = client.get(f"/api/v1/runs/{run_id}/elites/1/weights.safetensors").content
     path = tmp_path / "elite.safetensors"

@@ -33,21 +33,28 @@ def test_deep_ga_solves_cartpole_within_30_generations_for_4_of_5_seeds():
 
 def _recent_elite_level(algorithm: str, seed: int) -> float:
     """The elite's validation mean averaged over a LunarLander run's last five generations (one
-    elite's five validation episodes are noisy; five elites' are a level), at 200,000 frames."""
+    elite's five validation episodes are noisy; five elites' are a level), at 140,000 frames."""
     config = RunConfig.model_validate({
         "env": {"id": "LunarLander-v3"}, "algorithm": algorithm, "population_size": 64,
         "truncation": 10, "sigma": 0.05, "elite_candidates": 5, "validation_episodes": 5,
-        "max_generations": 1_000, "max_frames": 200_000, "seed": seed})
+        "max_generations": 1_000, "max_frames": 140_000, "seed": seed})
     reports = list(loop.run(config))
     return sum(r.elite_validation_mean for r in reports[-5:]) / 5
 
 
 @pytest.mark.slow
 def test_the_deep_ga_lands_above_zero_where_random_search_on_the_same_frames_does_not():
-    """A random lander scores about -190 (bench/random_scores.py). Within 200,000 frames the
-    Deep GA's elites hold a level above 0 on both seeds; random search, which samples a fresh
-    population every generation, finds lucky elites but holds no level (its elites here: -74
-    and -96). The RS half is the control: without it this test could pass for any method."""
+    """A random lander scores about -190 (bench/random_scores.py). Within 140,000 frames the
+    Deep GA's elites hold a level above 0 on both seeds (129.1 and 26.2); random search, which
+    samples a fresh population every generation, finds lucky elites but holds no level (its
+    elites here: -37.8 and -93.4). The RS half is the control: without it this test could pass
+    for any method.
+
+    Over 60 s: four runs of 140,000 LunarLander frames. The budget is the least of 100,000,
+    120,000, 140,000 and 200,000 (tried) at which both margins hold by 25 points or more: at
+    200,000 (this test's budget before) the levels were 145.4, 34.5 and -73.8, -95.7; at
+    120,000 and at 100,000 random search's first seed is at -11.6 and -12.7, too close to
+    zero to call it no level."""
     ga = [_recent_elite_level("ga", seed) for seed in (1, 2)]
     rs = [_recent_elite_level("rs", seed) for seed in (1, 2)]
     assert min(ga) > 0 >= max(rs), (ga, rs)

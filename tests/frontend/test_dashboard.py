@@ -20,13 +20,18 @@ from worker.evolution.elite_file import load_elite
 HERE = Path(__file__).parent
 QUICK = {"population_size": 16, "truncation": 4, "elite_candidates": 3,
          "validation_episodes": 5, "max_generations": 3}
+# For runs a test needs finished and reads no score of: CartPole's episodes capped at 100
+# steps (a learnt policy's 500-step episodes cost five times that and show the page nothing
+# more).
+CAPPED = {"env": {"id": "CartPole-v1", "max_episode_frames": 100}}
 
 
 @pytest.fixture(scope="module")
 def finished_runs(system):
     """Three short runs in two groups (two DNE seeds, one HNE), run to completion."""
-    dne = system.create_run(preset="cartpole-quick", group="dne", repeats=2, config=QUICK)
-    hne = system.create_run(preset="cartpole-hne", group="hne", config=QUICK)
+    dne = system.create_run(preset="cartpole-quick", group="dne", repeats=2,
+                            config={**QUICK, **CAPPED})
+    hne = system.create_run(preset="cartpole-hne", group="hne", config={**QUICK, **CAPPED})
     ids = [*dne["siblings"], hne["id"]]
     for run_id in ids:
         assert system.wait_finished(run_id)["status"] == "completed"
@@ -222,8 +227,9 @@ def test_selected_runs_are_tagged_archived_and_deleted_together(browser, system)
 
 
 def test_the_run_page_says_how_far_the_generation_playing_now_is(browser, system):
-    # One long Atari chunk (8 Frostbite episodes, 2 at a time): seconds before it is stored.
-    run = system.create_run(config={"env": {"id": "ALE/Frostbite-v5", "max_episode_frames": 8000},
+    # One long Atari chunk (8 Frostbite episodes of 800 frames, 2 at a time: four rounds of
+    # 200 Nature-CNN steps): the first episodes end many seconds before the chunk is stored.
+    run = system.create_run(config={"env": {"id": "ALE/Frostbite-v5", "max_episode_frames": 800},
                                     "population_size": 8, "truncation": 2, "chunk_size": 8,
                                     "eval_slots": 2, "max_generations": 1})
     page = browser.open(f"#/runs/{run['id']}")
@@ -428,7 +434,7 @@ def test_an_elite_downloads_as_valid_genome_json(browser, finished_runs):
 def test_the_elites_table_shows_the_newest_25_and_on_request_every_generations(
         browser, system):
     run_id = system.create_run(preset="cartpole-quick", config={
-        **QUICK, "population_size": 8, "truncation": 2, "elite_candidates": 2,
+        **QUICK, **CAPPED, "population_size": 8, "truncation": 2, "elite_candidates": 2,
         "validation_episodes": 2, "max_generations": 28})["id"]
     assert system.wait_finished(run_id)["status"] == "completed"
     stored = [e["generation"] for e in system.api.get(f"/runs/{run_id}/elites").json()]

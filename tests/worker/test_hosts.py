@@ -36,6 +36,10 @@ pytestmark = pytest.mark.skipif(hosts.available() is not None,
 
 def test_worker_hosts_cut_off_paused_and_restarted_under_store_every_result_exactly_once(
         tmp_path):
+    """Over 60 s: eight faults one after another, each host fault held past a worker's
+    heartbeat TTL (so that its host is judged dead: 7 to 10 s) and each recovery a stored
+    generation plus, for a host, a chunk of its accepted again; the run itself is CartPole of
+    20 steps, a few tenths of a second a generation, cancelled after the last fault."""
     lab = hosts.Lab(tmp_path, hosts=3, skew_s=clock_skew(SEED))
     names = [lab.server, *(host.netns for host in lab.hosts)]
     try:

@@ -34,7 +34,11 @@ from harness.processes import (
 from worker.evolution import loop
 from worker.evolution.config import RunConfig
 
-CONFIG = {"env": {"id": "CartPole-v1"}, "population_size": 24, "truncation": 5,
+# CartPole capped at 100 steps: a generation is at most 48 episodes of 100 steps, the same for
+# each test's workers and its in-process reference (uncapped, a learnt policy's 500-step
+# episodes made each later generation five times that, and pinned nothing more).
+CONFIG = {"env": {"id": "CartPole-v1", "max_episode_frames": 100}, "population_size": 24,
+          "truncation": 5,
           "elite_candidates": 4, "validation_episodes": 6, "max_generations": 5,
           "chunk_size": 6, "seed": 7}
 
@@ -125,7 +129,7 @@ def _assert_identical_to_reference(client, run_id: int) -> None:
 
 
 # The kill lands in generation 0; one generation after the recovery shows the run going on
-# (the GA's SLOW has 4, whose last two cost ~100 s of uncapped CartPole and pinned nothing more).
+# (the GA's SLOW has 4, whose last two pinned nothing more).
 @pytest.mark.parametrize("config", [{**SLOW, "max_generations": 2}, ES_SLOW], ids=["ga", "es"])
 def test_a_worker_killed_mid_chunk_costs_time_not_results(system, config):
     client, add_worker, redis_url = system
@@ -427,8 +431,8 @@ def test_a_replay_whose_worker_is_killed_is_played_again_by_another_and_matches_
     """A killed worker's replay was left "running" for ever: nothing but its job knew it."""
     client, add_worker, _ = system
     victim = add_worker("victim")
-    run_id = client.post("/api/v1/runs", json={"config": {**CONFIG, "max_generations": 2}}
-                         ).json()["id"]
+    uncapped = {**CONFIG, "env": {"id": "CartPole-v1"}, "max_generations": 2}
+    run_id = client.post("/api/v1/runs", json={"config": uncapped}).json()["id"]
     wait_for(lambda: _finished(client, run_id))
     # The most seeds a server allows: a hundred of the elite's 500-step episodes, then a GIF.
     request = {"run_id": run_id, "seeds": list(range(DEFAULT_MAX_REPLAY_EPISODES))}
