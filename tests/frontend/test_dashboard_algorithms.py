@@ -52,7 +52,9 @@ def test_the_form_offers_es_with_its_own_section_and_an_es_run_draws_its_update_
 
 
 def test_compare_groups_the_chosen_runs_by_algorithm_and_encoding(browser, system):
-    ids = [system.create_run(preset=preset, config={**ES_QUICK, "seed": seed})["id"]
+    # CartPole capped at 100 steps: the page groups the runs and reads no score of theirs.
+    capped = {**ES_QUICK, "env": {"id": "CartPole-v1", "max_episode_frames": 100}}
+    ids = [system.create_run(preset=preset, config={**capped, "seed": seed})["id"]
            for preset in ("cartpole-quick", "cartpole-es", "cartpole-es-hne")
            for seed in (1, 2)]
     for run_id in ids:
