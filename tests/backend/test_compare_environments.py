@@ -12,7 +12,7 @@ from backend.comparison import holm
 from tests.backend.factories import evolve_into, make_client, tiny_config
 from worker.evolution.presets import ATARI_5
 
-ENVS = {"CartPole-v1": {"max_episode_frames": 100}, "Acrobot-v1": {"max_episode_frames": 120}}
+ENVS = {"CartPole-v1": {}, "Acrobot-v1": {"max_episode_frames": 120}}
 
 
 def _tables(body: dict) -> dict:

@@ -409,7 +409,11 @@ def test_the_runs_table_lists_runs_with_status_and_curves(browser, finished_runs
     page = browser.open("#/runs")
     for run_id in finished_runs:
         page.wait_for_selector(f"tr[data-run-id='{run_id}'] .badge:text('completed')")
-    page.wait_for_selector(f"tr[data-run-id='{finished_runs[0]}'] .spark path")
+    # Attached, not visible: a capped run's curve may be flat, a path of no height, which
+    # Playwright counts as hidden; its points are the run's generations, one each.
+    spark = page.wait_for_selector(f"tr[data-run-id='{finished_runs[0]}'] .spark path",
+                                   state="attached")
+    assert spark.get_attribute("d").count("L") == QUICK["max_generations"] - 1
     browser.screenshot("runs")
     page = browser.open("#/runs?group=hne")
     page.wait_for_selector(f"tr[data-run-id='{finished_runs[2]}']")
