@@ -68,8 +68,14 @@ def _unique_node_ids(items: list[pytest.Item]) -> None:
         raise pytest.UsageError(f"tests share a node id (xdist would run one of each): {shared}")
 
 
+# Every node id this session collected, before `-k` or `-m` leaves any out (this hook runs
+# ahead of theirs): tests/test_collection.py reads it.
+COLLECTED = pytest.StashKey[list[str]]()
+
+
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
     _unique_node_ids(items)
+    config.stash[COLLECTED] = [item.nodeid for item in items]
     for item in items:
         where = _where(item)
         for mark, prefixes in TIERS.items():

@@ -46,7 +46,10 @@ def test_an_api_process_is_known_dead_only_when_its_pid_is_free_or_reused():
 def test_a_replay_whose_api_is_killed_is_played_again_when_an_api_starts_and_matches_one_unharmed(
         tmp_path):
     """A server without a queue plays a replay in its own thread pool; killed mid-replay, the
-    replay stayed running for ever. The next API on the host plays it again."""
+    replay stayed running for ever. The next API on the host plays it again.
+
+    Over 60 s on a loaded machine: two API processes started one after the other (each a
+    Python start with the engine), and a replay played twice, once to be killed mid-way."""
     database_url = f"sqlite:///{tmp_path / 'hne.db'}"
     # Pendulum's 200-step episodes one at a time: seconds of play, time to freeze it there.
     with make_client(database_url) as client:

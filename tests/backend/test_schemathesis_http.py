@@ -83,6 +83,10 @@ def run_schemathesis(tmp_path, examples: int = EXAMPLES, seed: int = SEED
 
 
 def test_schemathesis_over_http_finds_no_failure_with_every_check_on(tmp_path):
+    """Near 60 s, over it on a loaded machine: every phase over every operation (30 examples
+    each, the coverage phase's boundary cases and the stateful chains) through a real HTTP
+    server, each request a round trip; fewer examples would leave operations' rarer branches
+    unvisited by the fixed seed."""
     done, junit = run_schemathesis(tmp_path)
     assert done.returncode == 0, done.stdout[-6000:]
     assert int(junit.get("failures", 0)) == 0 and int(junit.get("errors", 0)) == 0

@@ -20,9 +20,9 @@ from worker.evolution.elite_file import load_elite
 HERE = Path(__file__).parent
 QUICK = {"population_size": 16, "truncation": 4, "elite_candidates": 3,
          "validation_episodes": 5, "max_generations": 3}
-# For runs a test needs finished and reads no score of: CartPole's episodes capped at 100
-# steps (a learnt policy's 500-step episodes cost five times that and show the page nothing
-# more).
+# For runs a test needs finished and asks no level of (it reads their scores, if at all, as
+# numbers the page must show as stored): CartPole's episodes capped at 100 steps (a learnt
+# policy's 500-step episodes cost five times that and show the page nothing more).
 CAPPED = {"env": {"id": "CartPole-v1", "max_episode_frames": 100}}
 
 
@@ -51,6 +51,10 @@ def test_a_run_submitted_through_the_form_gains_points_live(browser, system):
     page = browser.open("#/new")
     page.select_option("#preset", "cartpole-quick")
     page.fill("[data-field='config.max_generations'] input", "12")
+    # Episodes capped at 100 steps through the form's nested env field: the page must grow
+    # by a few generations, which a learnt policy's 500-step episodes only make five times
+    # longer to come.
+    page.fill("[data-field='config.env.max_episode_frames'] input", "100")
     page.fill("#run-name", "from the form")
     page.fill("#run-tags", "quick, form")
     page.fill("#run-notes", "submitted by the browser test")
@@ -75,7 +79,9 @@ def test_a_run_submitted_through_the_form_gains_points_live(browser, system):
     # The histogram's generation follows the live run (it stayed at generation 0).
     assert page.evaluate("() => { const s = document.getElementById('histogram-generation');"
                          " return s.value === s.options[s.options.length - 1].value; }")
-    assert system.api.get(f"/runs/{run_id}").json()["name"] == "from the form"
+    stored = system.api.get(f"/runs/{run_id}").json()
+    assert stored["name"] == "from the form"
+    assert stored["config"]["env"]["max_episode_frames"] == 100
     assert page.locator("#run-page-tags .chip").all_inner_texts() == ["quick", "form"]
     assert page.inner_text("#run-page-notes") == "submitted by the browser test"
     system.api.post(f"/runs/{run_id}/cancel")  # the rest of the run is not needed
@@ -574,7 +580,7 @@ def test_compare_shows_adjusted_p_equivalence_detectable_effect_and_interval_met
 def test_a_clone_says_it_repeats_its_run_and_compare_counts_the_pair_once(
         browser, system, finished_runs):
     runs = [system.create_run(preset="cartpole-quick", group="repeats", config={
-        **QUICK, "seed": seed})["id"] for seed in (21, 22)]
+        **QUICK, **CAPPED, "seed": seed})["id"] for seed in (21, 22)]
     clone = system.api.post(f"/runs/{runs[0]}/clone").json()["id"]
     for run_id in (*runs, clone):
         assert system.wait_finished(run_id)["status"] == "completed"
