@@ -24,7 +24,8 @@ up: venv
 	$(VENV)/bin/hne up --port $(PORT)
 
 # Two pytest-xdist processes, one a core: the tests that wait on processes of the system
-# overlap the ones that compute. `loadgroup` keeps the browser tests in one process, where
+# overlap the ones that compute. Three were slower (1,245 s against 947 to 1,068 s for two,
+# the CPU 99% busy): the suite is bound by the CPU, mostly Python processes starting. `loadgroup` keeps the browser tests in one process, where
 # they share one `hne up` and one Chromium (tests/frontend/conftest.py). The slowest 25 and
 # the total are printed on every run, so a drift shows.
 XDIST  := -n 2 --dist loadgroup
@@ -33,8 +34,9 @@ test: venv
 	$(VENV)/bin/ruff check .
 	$(PY) -m pytest $(XDIST) --durations=25
 
-# The developer's quick answer (under 2 minutes): everything but the browser, the system's
-# processes, Atari and the learning tests (tests/conftest.py). CI runs `make test`, all of it.
+# The developer's quick answer (about 4 minutes on 2 cores; the aim is 2): everything but the
+# browser, the system's processes, Atari and the learning tests (tests/conftest.py). CI runs
+# `make test`, all of it.
 test-fast: venv
 	$(VENV)/bin/ruff check .
 	$(PY) -m pytest $(XDIST) -m "not browser and not processes and not atari and not slow" \
