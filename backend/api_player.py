@@ -24,9 +24,11 @@ import socket
 import threading
 from pathlib import Path
 
+from fastapi import BackgroundTasks
 from sqlalchemy.orm import Session, sessionmaker
 
 from . import crud
+from .models import Replay
 from .queue import LOCAL_REPLAY_TASK, MAX_REPLAY_RESCUES, enqueue_replay, run_in_process
 from .settings import Settings
 from .status import ReplayStatus
@@ -78,6 +80,14 @@ def known_dead(player: str) -> bool:
     if not is_api(player) or machine is None or where != f"{socket.gethostname()}:{machine}":
         return False
     return _started(pid) != started
+
+
+def hand_out(settings: Settings, sessions: sessionmaker[Session], background: BackgroundTasks,
+             replay: Replay) -> None:
+    """A replay just stored, to a worker by the queue, or, on a server without one (or with
+    Redis unreachable), to this process's thread pool after the response is sent."""
+    if not enqueue_replay(settings, replay.id, replay.document["config"].get("numerics")):
+        background.add_task(play, sessions, replay.id)
 
 
 def play(sessions: sessionmaker[Session], replay_id: int) -> None:

@@ -90,6 +90,15 @@ class HNEClient:
         which = "latest" if generation is None else str(generation)
         return self._call("GET", f"/runs/{run_id}/elites/{which}").text
 
+    def test(self, run_id: int, generation: int | None = None, episodes: int = 30) -> dict:
+        """Ask for a test of a generation's elite (default: the latest) on fresh seeds; the
+        one test of that (run, generation, episodes) if it was asked for before."""
+        body = {"episodes": episodes, **({} if generation is None else {"generation": generation})}
+        return self._call("POST", f"/runs/{run_id}/tests", json=body).json()
+
+    def test_of(self, run_id: int, test_id: int) -> dict:
+        return self._call("GET", f"/runs/{run_id}/tests/{test_id}").json()
+
     def sweep(self, body: dict, *, check: bool = False) -> dict:
         """Create a sweep (SweepCreate), or with ``check`` only its points and estimate."""
         return self._call("POST", "/sweeps-check" if check else "/sweeps", json=body).json()

@@ -22,6 +22,7 @@ from sqlalchemy import (
     Text,
     UniqueConstraint,
     false,
+    true,
 )
 from sqlalchemy.orm import DeclarativeBase, Mapped, mapped_column, relationship, validates
 from sqlalchemy.types import TypeDecorator
@@ -249,6 +250,28 @@ class Replay(Base):
     # How many times the reconciler queued it again after its player died (it gives up after
     # a few: a replay that kills every worker that plays it must not go round for ever).
     rescues: Mapped[int] = mapped_column(Integer, default=0, server_default="0")
+    # Whether the first episode is rendered to a GIF: a test of an elite (EliteTest) plays
+    # its episodes for their returns only (rows written before this column was: rendered).
+    render: Mapped[bool] = mapped_column(Boolean, default=True, server_default=true())
+
+
+class EliteTest(Base):
+    """A test of one generation's elite: ``episodes`` episodes on seeds that took no part in
+    choosing it (worker/evolution/episode_seeds.py), played as a replay (so on the queue, and
+    played again should its player die) and kept for ever, one per (run, generation, episodes).
+    What a comparison scores a run by at its budget (backend/scoring.py)."""
+
+    __tablename__ = "elite_tests"
+    __table_args__ = (UniqueConstraint("run_id", "generation", "episodes",
+                                       name="uq_elite_tests_run_generation_episodes"),)
+
+    id: Mapped[int] = mapped_column(Integer, primary_key=True)
+    run_id: Mapped[int] = mapped_column(ForeignKey("runs.id", ondelete="CASCADE"), index=True)
+    generation: Mapped[int] = mapped_column(Integer)
+    episodes: Mapped[int] = mapped_column(Integer)
+    replay_id: Mapped[int] = mapped_column(ForeignKey("replays.id", ondelete="CASCADE"))
+    created_at: Mapped[datetime] = mapped_column(UTCDateTime(), default=utcnow)
+    replay: Mapped[Replay] = relationship(lazy="joined")
 
 
 class Checkpoint(Base):

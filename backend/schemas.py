@@ -317,6 +317,11 @@ class CompareRequest(_Body):
         "its last generation within 5% above it (backend/scoring.py). Default: the fewest "
         "frames any compared run of the environment used, so that the runs of each "
         "environment are compared on one budget (several environments: each its own).")
+    test_episodes: int | None = Field(
+        None, ge=1, le=10_000, description="Episodes each run's elite is tested on at its "
+        "scored generation (fresh seeds; the tests missing are played first, and the verdict "
+        "waits for them). Default: the most test episodes any compared run's config asks for, "
+        "else 30. At most the server's replay limit.")
     margin: float | None = Field(
         None, gt=0, le=1e12, description="Equivalence margin: each pair gets a TOST of "
         "|mean a − mean b| < margin (Holm-adjusted over the pairs), so parity can be claimed "
@@ -427,6 +432,35 @@ class ReplayPublic(BaseModel):
     error: str | None
     video_url: str | None = Field(None, description="The first episode as an animated GIF.")
     video_frames: int | None = None
+    created_at: datetime
+    finished_at: datetime | None
+
+
+class EliteTestCreate(_Body):
+    generation: int | None = Field(None, ge=0, le=MAX_ID, description="The generation whose "
+                                   "elite is tested (default: the latest stored).")
+    episodes: int = Field(30, ge=1, le=10_000, description="Test episodes, on seeds derived "
+                          "from the run's seed and the generation that none of the training "
+                          "or validation episodes up to it used. At most the server's replay "
+                          "limit.")
+
+
+class EliteTestPublic(BaseModel):
+    """A test of one generation's elite: played once per (run, generation, episodes)."""
+
+    id: int
+    run_id: int
+    generation: int
+    episodes: int
+    status: str = Field(description="queued, running, completed or failed (its replay's).")
+    mean: float | None = Field(description="The mean return over the test's episodes.")
+    returns: list[float] | None
+    seeds: list[int]
+    frames: int | None
+    error: str | None
+    replay_id: int = Field(description="The replay that plays it (/replays/{id}).")
+    validation_mean: float | None = Field(description="The elite's validation mean at that "
+                                          "generation (biased upwards: it chose the elite).")
     created_at: datetime
     finished_at: datetime | None
 
@@ -543,11 +577,21 @@ class SweepBest(BaseModel):
                       "interval.")
 
 
+class LeftOut(BaseModel):
+    run: int
+    reason: str = Field(description="Why its test has no score (it failed, or cannot be "
+                        "played here).")
+
+
 class SweepScoring(BaseModel):
-    score: Literal["test", "validation"] | None = Field(
-        description="What each run is scored by: its final test mean, or its elite's "
-        "validation mean at the budget (backend/scoring.py); null before any run completed.")
+    score: Literal["test"] | None = Field(
+        description="What each run is scored by: the mean of a test of its elite at the "
+        "budget, on fresh seeds (backend/scoring.py); null before any run completed.")
     at_frames: int | None
+    test_episodes: int | None = Field(description="Episodes of each run's test.")
+    pending: list[int] = Field(description="Completed runs whose test has not landed yet "
+                               "(no best point until none is).")
+    left_out: list[LeftOut] = Field(description="Completed runs whose test has no score.")
     note: str | None
     ci_level: float
     ci_method_text: str

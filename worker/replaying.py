@@ -33,6 +33,7 @@ def execute_replay(sessions: sessionmaker[Session], replay_id: int, render: bool
         if replay is None:
             return f"skipped: replay {replay_id} is not queued"
         stored, seeds = replay.document, list(replay.seeds)
+        render = render and replay.render  # a test of an elite plays for its returns only
     evaluator = None
     try:  # from here every error is the replay's outcome, stored where the client reads it
         document = EliteDocument.model_validate(stored)

@@ -5,6 +5,7 @@ from fastapi import APIRouter
 from ..settings import API_PREFIX
 from .routes import (
     compare,
+    elite_tests,
     elites,
     events,
     generations,
@@ -18,7 +19,8 @@ from .routes import (
 __all__ = ["API_PREFIX", "api_router"]
 
 api_router = APIRouter(prefix=API_PREFIX)
-for module in (meta, runs, sweeps, generations, lineage, elites, replays, compare, events):
+for module in (meta, runs, sweeps, generations, lineage, elites, elite_tests, replays, compare,
+               events):
     api_router.include_router(module.router)
 api_router.include_router(runs.checks)
 api_router.include_router(sweeps.checks)

@@ -5,11 +5,13 @@
 - ``results``: generations, elites and weight statistics;
 - ``progress``: the queue's bookkeeping (state, chunks, the step past a phase, pause/resume);
 - ``replays``: replays, from validation to their stored returns and video;
+- ``elite_tests``: tests of any generation's elite on fresh seeds, each played as a replay;
 - ``lineage``: an elite's ancestry and a generation's family tree;
 - ``checkpoints``: an ES run's dense vectors (its means and Adam moments), by digest;
 - ``deployment``: the head's engine identity, which worker hosts compare with their own;
 - ``sweeps``: a sweep's points, runs and admission; ``sweep_costs``: its estimate and caps;
-  ``sweep_scores``: its points scored.
+  ``sweep_scores``: its points scored;
+- ``tested_scores``: runs scored at a budget by tests of their elites, the missing ones asked for.
 
 Callers use ``crud.<function>``; what each module defines is re-exported here.
 """
@@ -18,6 +20,13 @@ from ..exceptions import NotFoundError
 from .checkpoints import checkpoint_bytes, put_checkpoint, run_checkpoints
 from .costs import cost_estimate, measured_speed
 from .deployment import head_identity, record_head
+from .elite_tests import (
+    elite_tests,
+    get_elite_test,
+    get_elite_test_by_id,
+    request_elite_test,
+    run_elite_tests,
+)
 from .lineage import elite_lineage, generation_family
 from .progress import (
     ChunkStored,
@@ -86,6 +95,7 @@ from .sweeps import (
     sweep_runs,
     sweep_status,
 )
+from .tested_scores import scored_at_budget, test_episodes
 
 __all__ = [
     "SORTABLE",
@@ -112,9 +122,12 @@ __all__ = [
     "elite_curve",
     "elite_document",
     "elite_lineage",
+    "elite_tests",
     "finish_replay",
     "generation_family",
     "get_elite",
+    "get_elite_test",
+    "get_elite_test_by_id",
     "get_replay",
     "get_run",
     "get_sweep",
@@ -134,14 +147,17 @@ __all__ = [
     "put_checkpoint",
     "queued_replays",
     "record_head",
+    "request_elite_test",
     "request_pause",
     "rescue_replay",
     "resolve_config",
     "resume",
     "resume_sweep",
     "run_checkpoints",
+    "run_elite_tests",
     "run_phase",
     "run_status",
+    "scored_at_budget",
     "set_status",
     "start_replay",
     "status_counts",
@@ -153,6 +169,7 @@ __all__ = [
     "sweep_points",
     "sweep_runs",
     "sweep_status",
+    "test_episodes",
     "update_run",
     "without_repeats",
 ]

@@ -249,10 +249,12 @@ def without_repeats(members: dict[str, list[Run]]
     return kept, repeats
 
 
-def elite_curve(session: Session, run_id: int) -> tuple[np.ndarray, np.ndarray]:
-    """(frames, elite validation mean) of every stored generation, in order."""
-    rows = session.execute(select(Generation.frames_total, Generation.elite_validation_mean)
+def elite_curve(session: Session, run_id: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(generation, frames, elite validation mean) of every stored generation, in order."""
+    rows = session.execute(select(Generation.index, Generation.frames_total,
+                                  Generation.elite_validation_mean)
                            .where(Generation.run_id == run_id)
                            .order_by(Generation.index)).all()
     return (np.array([r[0] for r in rows], dtype=np.int64),
-            np.array([r[1] for r in rows], dtype=np.float64))
+            np.array([r[1] for r in rows], dtype=np.int64),
+            np.array([r[2] for r in rows], dtype=np.float64))

@@ -99,6 +99,16 @@ export const api = {
   family: (id, generation, elite) => get(`/runs/${id}/generations/${generation}/family`, { elite }),
 
   compare: (body) => post("/compare", body),
+  createTest: (id, body) => post(`/runs/${id}/tests`, body),
+  tests: (id) => get(`/runs/${id}/tests`),
+  // A test of an elite polled until it has completed or failed (it is played as a replay).
+  finishedTest: async (id, testId, everyMs = 500) => {
+    for (;;) {
+      const test = await get(`/runs/${id}/tests/${testId}`);
+      if (contract.replay_finished.includes(test.status)) return test;
+      await new Promise((resolve) => setTimeout(resolve, everyMs));
+    }
+  },
   createReplay: (body) => post("/replays", body),
   getReplay: (id) => get(`/replays/${id}`),
   // A replay polled until it has completed or failed (a worker plays it in the background).

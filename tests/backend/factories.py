@@ -31,6 +31,25 @@ def make_client(database_url: str, **overrides) -> Iterator[TestClient]:
         yield client
 
 
+def compared(client: TestClient, body: dict) -> dict:
+    """POST /compare until its verdict is ready: the first call asks for the tests of the
+    runs' elites at the budget, which a server without a queue plays after its response (the
+    test client waits for that), so the second finds them landed. Fails naming the runs still
+    pending, rather than waiting on."""
+    answer: dict = {}
+    for _ in range(2):
+        response = client.post("/api/v1/compare", json=body)
+        assert response.status_code == 200, response.json()
+        answer = response.json()
+        tables = ([answer["final_scores"]] if answer["final_scores"] is not None
+                  else [e["final_scores"] for e in answer["by_environment"].values()])
+        if all(t["ready"] for t in tables):
+            return answer
+    pending = sorted(run for t in tables for run in t["pending"])
+    raise AssertionError(f"compare {body}: the tests of runs {pending} were still pending "
+                         "after they had been played")
+
+
 def tiny_config(**overrides) -> dict:
     """Overrides for a CartPole run that evolves in well under a second: episodes capped at
     100 steps (a learnt policy's 500-step episodes cost five times that and pin nothing an

@@ -76,6 +76,12 @@ def test_runs_verbs_submit_list_show_control_and_download(server, tmp_path):
     replay = subprocess.run([*HNE, "replay", str(out)], capture_output=True, text=True,
                             timeout=120)
     assert "matches the recorded validation returns" in replay.stdout, replay.stdout
+    # A test of an earlier generation's elite on fresh seeds, played by the API (no queue).
+    tested = _hne(base, "runs", "test", "1", "--generation", "1", "--episodes", "4")
+    assert tested.returncode == 0, tested.stdout + tested.stderr
+    assert "test 1 (run 1, generation 1, 4 episodes): mean " in tested.stdout, tested.stdout
+    again = _hne(base, "runs", "test", "1", "--generation", "1", "--episodes", "4")
+    assert again.stdout == tested.stdout  # the one test of (run 1, generation 1, 4 episodes)
 
 
 def test_runs_verbs_report_api_errors_with_the_field(server):

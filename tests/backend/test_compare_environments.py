@@ -9,7 +9,7 @@ import pytest
 
 from backend.atari5 import human_normalised, predict
 from backend.comparison import holm
-from tests.backend.factories import evolve_into, make_client, tiny_config
+from tests.backend.factories import compared, evolve_into, make_client, tiny_config
 from worker.evolution.presets import ATARI_5
 
 ENVS = {"CartPole-v1": {}, "Acrobot-v1": {"max_episode_frames": 120}}
@@ -37,11 +37,11 @@ def test_runs_on_two_environments_get_a_table_each_at_its_own_budget_and_one_hol
         for env in ENVS:
             for algorithm in ("ga", "rs"):
                 _runs(client, env, algorithm, algorithm)
-        body = client.post("/api/v1/compare", json={"groups": ["ga", "rs"]}).json()
+        body = compared(client, {"groups": ["ga", "rs"]})
         frames = {env: [client.get(f"/api/v1/runs/{r['run']}").json()["frames_total"]
                         for runs in table["runs"].values() for r in runs]
                   for env, table in _tables(body).items()}
-        margin = client.post("/api/v1/compare", json={
+        margin = compared(client, {
             "groups": ["ga", "rs"], "margin": 10, "margin_unit": "percent", "reference": "ga"})
         _runs(client, "CartPole-v1", "ga-only-here", "ga")
         absent = client.post("/api/v1/compare", json={
@@ -53,8 +53,7 @@ def test_runs_on_two_environments_get_a_table_each_at_its_own_budget_and_one_hol
                                                      "at_frames": min(map(min, frames.values()))})
         cartpole = {g: [r["run"] for r in runs]
                     for g, runs in _tables(body)["CartPole-v1"]["runs"].items()}
-        one = client.post("/api/v1/compare", json={"runs": cartpole["ga"] + cartpole["rs"]})
-        one = one.json()
+        one = compared(client, {"runs": cartpole["ga"] + cartpole["rs"]})
     assert body["environments"] == ["Acrobot-v1", "CartPole-v1"]
     assert body["final_scores"] is None and body["curves"] is None
     assert "2 environments (Acrobot-v1, CartPole-v1)" in body["final_scores_note"]
@@ -78,7 +77,7 @@ def test_runs_on_two_environments_get_a_table_each_at_its_own_budget_and_one_hol
     adjusted = [tables[env]["pairs"][0]["p_adjusted"] for env in body["environments"]]
     assert adjusted == holm(raw)  # one family over both tables, not one per table
     # A percent margin is taken of the reference group's mean on each environment.
-    for env, table in _tables(margin.json()).items():
+    for env, table in _tables(margin).items():
         ga = table["groups"]["ga"]["mean"]
         assert table["margin"] == pytest.approx(0.1 * abs(ga)), env
     assert absent.status_code == 422
@@ -120,7 +119,7 @@ def test_atari5_is_predicted_from_real_runs_of_the_five_games_through_the_api(tm
             run = client.post("/api/v1/runs", json={"config": config, "group": "GA"})
             assert run.status_code == 201, run.json()
             evolve_into(client.app.state.sessions, run.json()["id"])
-        body = client.post("/api/v1/compare", json={"groups": ["GA"]}).json()
+        body = compared(client, {"groups": ["GA"]})
     assert body["environments"] == sorted(f"ALE/{g}-v5" for g in ATARI_5)
     predicted = body["aggregates"]["atari5"]["groups"]["GA"]
     finals = {env.split("/")[1][:-3]: table["runs"]["GA"][0]["score"]

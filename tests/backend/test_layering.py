@@ -21,7 +21,8 @@ BACKEND = Path(__file__).resolve().parents[2] / "backend"
 TORCH_FREE = {f"worker.evolution.{m}" for m in (
     "architecture", "config", "cost", "elite_file", "environments", "episode_priors",
     "exceptions", "genome", "hyper_layout", "lineage", "presets", "registry", "reports",
-    "seeding", "selection", "sizes", "observation_norm", "atari_games", "identity")}
+    "seeding", "selection", "sizes", "observation_norm", "atari_games", "identity",
+    "episode_seeds")}
 # ...but one: the safetensors download decodes an elite in the API (torch, imported lazily
 # inside that route only).
 DECODES = {("api/routes/elites.py", "worker.evolution.decoding"),

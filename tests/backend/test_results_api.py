@@ -16,7 +16,7 @@ from sqlalchemy.exc import IntegrityError
 
 from backend import crud
 from backend.schemas import ReplayCreate
-from tests.backend.factories import evolve_into, make_client, tiny_config
+from tests.backend.factories import compared, evolve_into, make_client, tiny_config
 from worker.evolution.decoding import Decoder
 from worker.evolution.elite_file import load_elite
 from worker.evolution.encoding import build_encoding
@@ -246,8 +246,7 @@ def test_compare_two_groups_gives_bands_and_a_significance_test(database_url):
             for seed in (1, 2, 3):
                 _run_with_results(client, tiny_config(seed=seed, algorithm=algorithm),
                                   group=group)
-        body = client.post("/api/v1/compare", json={"groups": ["ga", "rs"],
-                                                    "points": 20}).json()
+        body = compared(client, {"groups": ["ga", "rs"], "points": 20})
         unknown = client.post("/api/v1/compare", json={"groups": ["nope"]})
         empty = client.post("/api/v1/compare", json={})
     assert set(body["curves"]["groups"]) == {"ga", "rs"}
@@ -265,33 +264,51 @@ def test_compare_scores_every_run_at_one_budget_with_adjusted_tests_and_equivale
             for seed in (1, 2, 3):
                 _run_with_results(client, tiny_config(seed=seed, algorithm=algorithm,
                                                       test_episodes=2), group=group)
-        body = client.post("/api/v1/compare", json={
+        first = client.post("/api/v1/compare", json={"groups": ["ga", "rs"]}).json()
+        body = compared(client, {
             "groups": ["ga", "rs"], "margin": 10, "margin_unit": "percent",
-            "reference": "ga", "plan_effect": 5.0}).json()
+            "reference": "ga", "plan_effect": 5.0})
         no_reference = client.post("/api/v1/compare", json={
             "groups": ["ga", "rs"], "margin": 10, "margin_unit": "percent"})
         wrong_reference = client.post("/api/v1/compare", json={
             "groups": ["ga", "rs"], "margin": 10, "margin_unit": "percent", "reference": "x"})
         too_early = client.post("/api/v1/compare", json={"groups": ["ga"], "at_frames": 1})
         bad_margin = client.post("/api/v1/compare", json={"groups": ["ga"], "margin": -1})
-        tested = [client.get(f"/api/v1/runs/{r['run']}").json()["test_score"]
-                  for r in body["final_scores"]["runs"]["ga"]]
+        tests = {r["run"]: client.get(f"/api/v1/runs/{r['run']}/tests").json()
+                 for rs in body["final_scores"]["runs"].values() for r in rs}
         longest = max(r["final_frames"] for rs in body["final_scores"]["runs"].values()
                       for r in rs)
-        at_the_end = client.post("/api/v1/compare", json={"groups": ["ga"],
-                                                          "at_frames": longest}).json()
+        at_the_end = compared(client, {"groups": ["ga"], "at_frames": longest})
+        final_tests = [client.get(f"/api/v1/runs/{r['run']}").json()["test_score"]
+                       for r in at_the_end["final_scores"]["runs"]["ga"]]
+    # The first answer asked for every run's test and gave no verdict meanwhile.
+    assert first["final_scores"]["ready"] is False and "pairs" not in first["final_scores"]
+    assert sorted(first["final_scores"]["pending"]) == sorted(tests)
+    assert "6 tests pending" in first["final_scores"]["frames_note"]
     finals = body["final_scores"]
+    # The runs' configs test on 2 episodes: so is each run tested at the budget.
+    assert finals["ready"] and finals["pending"] == [] and finals["test_episodes"] == 2
     per_seed = finals["runs"]
     assert [r["seed"] for r in per_seed["ga"]] == [1, 2, 3]
     assert all(r["frames"] <= finals["at_frames"] * 1.05 for rs in per_seed.values() for r in rs)
     scores = [r["score"] for r in per_seed["ga"]]  # the scores the table summarises
     assert sum(scores) / 3 == pytest.approx(finals["groups"]["ga"]["mean"], rel=1e-12)
-    past = [r for rs in per_seed.values() for r in rs
-            if r["final_frames"] > finals["at_frames"] * 1.05]
-    assert (finals["score"] == "validation") == bool(past)
-    # At the longest run's frames every run is scored at its end: by its final test.
-    assert at_the_end["final_scores"]["score"] == "test"
-    assert [r["score"] for r in at_the_end["final_scores"]["runs"]["ga"]] == tested
+    # Every score is the mean of the one stored test of the scored generation's elite; the
+    # validation mean beside it is kept, with the difference, as the bias.
+    assert finals["score"] == "test"
+    for r in (r for rs in per_seed.values() for r in rs):
+        [test] = tests[r["run"]]
+        assert (test["generation"], test["episodes"], test["status"]) == (
+            r["generation"], 2, "completed")
+        assert r["score"] == pytest.approx(sum(test["returns"]) / 2, rel=1e-12)
+        assert test["validation_mean"] == r["validation"]
+        assert r["bias"] == pytest.approx(r["validation"] - r["score"])
+    assert set(finals["bias"]) == {"ga", "rs"} and finals["bias"]["ga"]["n"] == 3
+    # At the longest run's frames every run is scored by a test of its last generation (on
+    # seeds of its own, not the final test's), and every run still has its final test.
+    ends = at_the_end["final_scores"]["runs"]["ga"]
+    assert all(r["frames"] == r["final_frames"] for r in ends)
+    assert all(isinstance(score, float) for score in final_tests)
     pair = finals["pairs"][0]
     assert pair["p_adjusted"] == pair["p_value"]  # one pair: Holm changes nothing
     assert pair["equivalence"]["margin"] == pytest.approx(
@@ -332,7 +349,7 @@ def test_a_clone_is_marked_a_repeat_and_compare_counts_a_config_and_seed_once(da
         clone_of_clone = client.post(f"/api/v1/runs/{clone['id']}/clone").json()
         for seed in (3, 4):
             _run_with_results(client, tiny_config(seed=seed, algorithm="rs"), group="rs")
-        body = client.post("/api/v1/compare", json={"groups": ["ga", "rs"]}).json()
+        body = compared(client, {"groups": ["ga", "rs"]})
         listed = client.get(f"/api/v1/runs/{second}").json()
     assert clone["repeat_of"] == first and clone_of_clone["repeat_of"] == first
     assert listed["repeat_of"] is None
@@ -351,7 +368,7 @@ def test_runs_whose_curves_share_no_frames_still_get_their_final_scores_compared
             for seed in seeds:  # one generation each: single points at different frames
                 _run_with_results(client, tiny_config(seed=seed, max_generations=1),
                                   group=group)
-        body = client.post("/api/v1/compare", json={"groups": ["a", "b"]}).json()
+        body = compared(client, {"groups": ["a", "b"]})
     assert body["curves"] is None and "range" in body["curves_note"]
     assert body["final_scores"]["pairs"][0]["a"] == "a"
 

@@ -78,7 +78,9 @@ def test_waiting_runs_are_admitted_as_others_end_and_never_more_than_parallel(da
         compared = client.post(f"{API}/compare", json={
             "groups": [p["group"] for p in body["points"]]}).json()
     assert body["status"] == "completed" and body["runs"] == {"completed": 8}
-    assert body["scoring"]["score"] == compared["final_scores"]["score"]
+    assert body["scoring"]["score"] == compared["final_scores"]["score"] == "test"
+    # The sweep's GETs asked for its runs' tests, and the same tests score the compare.
+    assert body["scoring"]["pending"] == [] and compared["final_scores"]["ready"]
     for point in body["points"]:
         group = compared["final_scores"]["groups"][point["group"]]
         assert point["n"] == 2 and point["mean"] == group["mean"]

@@ -3,7 +3,7 @@ async () => {
   const charts = await import("/js/sweep_charts.js");
   const point = (index, values, mean, low, high, scores) => ({ index, values, mean, ci_low: low,
     ci_high: high, group: `g${index}`, runs: scores.map((s, i) => ({ id: 10 * index + i, seed: i, score: s })) });
-  const sweep = { scoring: { ci_level: 0.95, score: "validation" }, points: [
+  const sweep = { scoring: { ci_level: 0.95, score: "test" }, points: [
     point(0, { sigma: 0.001, form: "linear" }, 2, 1, 4, [1, 3]),
     point(1, { sigma: 0.1, form: "linear" }, 5, null, null, [5]),
     point(2, { sigma: 0.001, form: "relu" }, null, null, null, [null]),

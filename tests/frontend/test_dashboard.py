@@ -24,6 +24,8 @@ QUICK = {"population_size": 16, "truncation": 4, "elite_candidates": 3,
 # numbers the page must show as stored): CartPole's episodes capped at 100 steps (a learnt
 # policy's 500-step episodes cost five times that and show the page nothing more).
 CAPPED = {"env": {"id": "CartPole-v1", "max_episode_frames": 100}}
+# The compare page once every run's test at the budget has landed and the verdict is drawn.
+READY = "#compare-scores[data-ready=true]"
 
 
 @pytest.fixture(scope="module")
@@ -494,6 +496,20 @@ def test_a_replay_shows_its_returns_and_video(browser, finished_runs):
     browser.assert_no_console_errors()
 
 
+def test_the_run_page_tests_any_generation_s_elite_on_fresh_seeds(browser, system,
+                                                                 finished_runs):
+    page = browser.open(f"#/runs/{finished_runs[1]}")
+    page.fill("#test-episodes", "4")
+    page.locator("tr[data-generation='1'] .test-elite").click()
+    page.wait_for_selector("#elite-test .test-result", timeout=120_000)
+    [test] = [t for t in system.api.get(f"/runs/{finished_runs[1]}/tests").json()
+              if (t["generation"], t["episodes"]) == (1, 4)]
+    assert test["status"] == "completed"
+    text = page.inner_text("#elite-test")
+    assert "Test of generation 1's elite: mean return" in text and "4 fresh episodes" in text
+    browser.assert_no_console_errors()
+
+
 def test_compare_draws_bands_for_three_runs_in_two_groups(browser, finished_runs):
     page = browser.open("#/compare?groups=dne,hne")
     page.wait_for_function("() => document.getElementById('compare-chart')?.data?.length === 6")
@@ -502,7 +518,54 @@ def test_compare_draws_bands_for_three_runs_in_two_groups(browser, finished_runs
     assert page.locator("#compare-tables .member a").count() == 3
     assert page.locator("table.per-seed tbody tr").count() == 3  # every seed's own score
     assert page.locator("#share-link").get_attribute("href").endswith("#/compare?groups=dne,hne")
+    page.wait_for_selector(READY)  # scored by tests, validation and its bias beside them
+    assert "validation − test" in page.inner_text("table.per-seed thead")
     browser.screenshot("compare")
+    browser.assert_no_console_errors()
+
+
+# Records, from before the page is opened, what the compare page showed of its pending tests.
+WATCH_PENDING = """() => {
+  window.pendingSeen = [];
+  new MutationObserver(() => {
+    const note = document.querySelector('.pending-tests');
+    const text = note && note.textContent;
+    if (text && !window.pendingSeen.includes(text)) window.pendingSeen.push(text);
+  }).observe(document.body, { childList: true, subtree: true });
+}"""
+
+
+def test_compare_shows_its_tests_pending_then_the_verdict_on_tests_beside_the_bias(
+        browser, system):
+    """Issue 49 through the real system: a comparison asks for the tests of its runs' elites at
+    the budget, which workers play. The page's first answer is certain to have them pending
+    (no test of these new runs existed before it asked), so it says so, and gives no verdict,
+    until it reads them landed; then the verdict is on the tests, with validation beside it."""
+    ids = {group: [system.create_run(preset="cartpole-quick", group=group, config={
+        **QUICK, **CAPPED, "algorithm": algorithm, "seed": seed})["id"] for seed in (41, 42)]
+        for group, algorithm in (("tested-ga", "ga"), ("tested-rs", "rs"))}
+    for run_id in (i for group in ids.values() for i in group):
+        assert system.wait_finished(run_id)["status"] == "completed"
+    page = browser.open("#/runs")
+    page.wait_for_selector("#run-search")
+    page.evaluate(WATCH_PENDING)
+    page.evaluate("() => { location.hash = '#/compare?groups=tested-ga,tested-rs'; }")
+    page.wait_for_selector(READY)
+    assert page.evaluate("() => window.pendingSeen")[0].startswith("4 tests pending")
+    page.wait_for_selector("table.pairs tbody tr")
+    body = system.api.post("/compare", json={"groups": ["tested-ga", "tested-rs"]}).json()
+    finals = body["final_scores"]
+    assert finals["ready"] and finals["pending"] == [] and finals["score"] == "test"
+    shown = page.locator("table.per-seed td.test-score").all_inner_texts()
+    assert [float(text.replace(",", "")) for text in shown] == pytest.approx(
+        [r["score"] for group in finals["runs"].values() for r in group], abs=0.006)
+    for group in ids:  # each run's score is its stored test, played by a worker
+        for row in finals["runs"][group]:
+            tests = system.api.get(f"/runs/{row['run']}/tests").json()
+            assert [(t["generation"], t["status"]) for t in tests] == [
+                (row["generation"], "completed")]
+    assert "Selection bias" in page.inner_text("#compare-scores")
+    assert "Every run is scored at" in page.inner_text("#budget")
     browser.assert_no_console_errors()
 
 
@@ -527,7 +590,8 @@ def test_compare_overlays_each_run_diffs_their_configs_and_exports_figure_and_da
             page.click(button)
         files[button] = Path(info.value.path()).read_bytes()
     rows = files["#export-csv"].decode().splitlines()
-    assert rows[0].startswith("group,run,seed,score") and len(rows) == 1 + 3
+    assert rows[0].startswith("group,run,seed,generation,score,test,validation,bias")
+    assert len(rows) == 1 + 3
     assert set(json.loads(files["#export-json"])["groups"]) == {"dne", "hne"}
     assert files["#export-png"].startswith(b"\x89PNG") and b"<svg" in files["#export-svg"][:200]
     browser.assert_no_console_errors()
@@ -612,6 +676,7 @@ def test_a_clone_says_it_repeats_its_run_and_compare_counts_the_pair_once(
         members.split("Repeats left out")[0])
     # One group: its final scores are shown (n = 2, the clone not counted), tested against
     # nothing; a one-run group is shown as well (n = 1, no interval).
+    page.wait_for_selector(READY)
     assert page.locator("table.final-scores tbody tr td").nth(1).inner_text() == "2"
     assert page.locator("#no-pairs").count() == 1
     page = browser.open(f"#/compare?groups=repeats&runs={finished_runs[2]}")

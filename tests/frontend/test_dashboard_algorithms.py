@@ -7,6 +7,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+# The compare page once every run's test at the budget has landed and the verdict is drawn.
+READY = "#compare-scores[data-ready=true]"
 ES_QUICK = {"population_size": 12, "validation_episodes": 3, "max_generations": 4}
 
 
@@ -61,6 +63,7 @@ def test_compare_groups_the_chosen_runs_by_algorithm_and_encoding(browser, syste
         assert system.wait_finished(run_id)["status"] == "completed"
     page = browser.open(f"#/compare?runs={','.join(map(str, ids))}&by=method")
     page.wait_for_function("() => document.getElementById('compare-chart')?.data?.length === 9")
+    page.wait_for_selector(READY)  # the runs' tests at the budget have landed
     groups = page.locator("table.final-scores tbody tr td:first-child").all_inner_texts()
     assert groups == ["ES-DNE", "ES-HNE", "GA-DNE"]
     assert page.input_value("#compare-by") == "method"
@@ -109,6 +112,7 @@ def test_the_summary_aggregates_methods_across_environments_on_normalised_scores
     assert "share no axis" in page.inner_text("#no-curves")
     titles = page.locator("section.environment-scores > h2:first-child").all_inner_texts()
     assert titles == ["Acrobot-v1", "CartPole-v1"]
+    page.wait_for_selector(READY)
     answer = system.api.post("/compare", json={"groups": groups.split(","), "by": "method"})
     for i, entry in enumerate(answer.json()["by_environment"].values()):
         assert entry["curves"] is not None, entry["curves_note"]  # 3 generations a run

@@ -1,10 +1,11 @@
 """``hne runs ...``: the verbs that talk to a running API through ``backend.client``
-(submit, list, show, cancel / pause / resume / clone, download), one function each."""
+(submit, list, show, cancel / pause / resume / clone, download, test), one function each."""
 
 from __future__ import annotations
 
 import argparse
 import json
+import time
 from pathlib import Path
 from typing import Any
 
@@ -38,6 +39,12 @@ def register(verbs) -> None:
     download.add_argument("id", type=int)
     download.add_argument("--generation", type=int, help="default: the latest")
     download.add_argument("--out", type=Path, help="default: run-ID-elite.json")
+    test = actions.add_parser("test", help="test an elite on fresh seeds (none that chose it)")
+    test.add_argument("id", type=int)
+    test.add_argument("--generation", type=int, help="default: the latest")
+    test.add_argument("--episodes", type=int, default=30)
+    test.add_argument("--wait", type=float, default=600.0, metavar="SECONDS",
+                      help="wait this long for its result (0: only ask for it)")
     runs.set_defaults(run=run)
 
 
@@ -90,6 +97,25 @@ def _download(client, args: argparse.Namespace) -> int:
     return 0
 
 
+def _test(client, args: argparse.Namespace) -> int:
+    test = client.test(args.id, args.generation, args.episodes)
+    deadline = time.monotonic() + args.wait
+    while test["status"] in ("queued", "running") and time.monotonic() < deadline:
+        time.sleep(0.5)
+        test = client.test_of(args.id, test["id"])
+    where = f"run {args.id}, generation {test['generation']}, {test['episodes']} episodes"
+    if test["status"] == "completed":
+        print(f"test {test['id']} ({where}): mean {test['mean']:.4g} "
+              f"(validation mean {test['validation_mean']:.4g}, chosen on its own episodes)")
+        return 0
+    if test["status"] == "failed":
+        print(f"test {test['id']} ({where}) failed: {test['error']}")
+        return 1
+    print(f"test {test['id']} ({where}) is {test['status']}; read it later: "
+          f"GET /runs/{args.id}/tests/{test['id']}")
+    return 0 if args.wait == 0 else 2
+
+
 RUN_ACTIONS = {"submit": _submit, "list": _list, "show": _show, "cancel": _control,
                "pause": _control, "resume": _control, "clone": _control,
-               "download": _download}
+               "download": _download, "test": _test}

@@ -18,7 +18,7 @@ a layer here):
 2. what a run may choose, and the config that validates it (torch-free data): environments,
    registry, config (the package, its modules with it)
 3. what a config implies without torch: architecture, hyper_layout, sizes, cost, presets,
-   elite_file
+   elite_file, episode_seeds
 4. networks and environments: factored, policies, minatar_env, ale_vector, envs
 5. encodings, genomes to weights: hyper, encoding, decoding, mutation_scale, weight_stats,
    export

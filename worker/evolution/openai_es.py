@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from . import seeding
+from . import episode_seeds, seeding
 from .ask_tell import (
     EvaluationTask,
     Phase,
@@ -116,9 +116,7 @@ class OpenAIES:
         c, g = self.config, state.generation
         if state.phase == Phase.EVALUATE:
             genomes, seeds = [], []
-            for pair in range(c.population_size // 2):
-                row = [seeding.env_seed(c.seed, seeding.PURPOSE_ES_EPISODE, g, pair, e)
-                       for e in range(c.episodes_per_individual)]
+            for pair, row in enumerate(episode_seeds.training_rows(c, g)):
                 genomes += [self.perturbation(state, pair, +1), self.perturbation(state, pair, -1)]
                 seeds += [row, row]
             return EvaluationTask(phase=state.phase, generation=g, genomes=genomes, seeds=seeds)

@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from . import seeding
+from . import episode_seeds
 from .ask_tell import (
     EvaluationTask,
     GenomeField,
@@ -79,9 +79,10 @@ class PopulationAlgorithm:
     def _ask(self, state: PopulationState) -> EvaluationTask:
         c, g = self.config, state.generation
         if state.phase == Phase.EVALUATE:
-            seeds = [[seeding.env_seed(c.seed, seeding.PURPOSE_TRAIN_EPISODE, g, i, e)
-                      for e in range(c.episodes_per_individual)]
-                     for i in range(len(state.population))]
+            seeds = episode_seeds.training_rows(c, g)
+            if len(seeds) != len(state.population):
+                raise AlgorithmStateError(f"evaluate: a population of {len(state.population)}, "
+                                          f"not the config's {c.population_size}")
             return EvaluationTask(phase=state.phase, generation=g, genomes=state.population,
                                   seeds=seeds)
         if state.phase == Phase.VALIDATE:
@@ -178,14 +179,8 @@ class PopulationAlgorithm:
 
 # -- what any algorithm's phases can share ----------------------------------------------
 
-def validation_seeds(config: RunConfig, generation: int) -> list[int]:
-    return [seeding.env_seed(config.seed, seeding.PURPOSE_VALIDATION_EPISODE, generation, e)
-            for e in range(config.validation_split[1])]
-
-
-def test_seeds(config: RunConfig) -> list[int]:
-    return [seeding.env_seed(config.seed, seeding.PURPOSE_TEST_EPISODE, e)
-            for e in range(config.test_episodes)]
+validation_seeds = episode_seeds.validation_seeds
+test_seeds = episode_seeds.final_test_seeds
 
 
 def test_task(config: RunConfig, generation: int, elite: Genome, seeds: list[int]

@@ -18,6 +18,7 @@ PURPOSE_PARENT = "parent"
 PURPOSE_TRAIN_EPISODE = "train-episode"
 PURPOSE_VALIDATION_EPISODE = "validation-episode"
 PURPOSE_TEST_EPISODE = "test-episode"
+PURPOSE_ELITE_TEST = "elite-test"  # a test of any generation's elite (episode_seeds.py)
 PURPOSE_HYPER_TARGET = "hyper-target"
 PURPOSE_DIAGNOSTICS = "diagnostics"  # the observations generation 0 is probed on
 PURPOSE_ES_NOISE = "es-noise"  # a mirrored pair's perturbation, per part of the genome

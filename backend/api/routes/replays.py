@@ -15,7 +15,7 @@ from ... import api_player, crud
 from ...deps import MAX_ID, ReadAccess, SessionDep, SettingsDep, WriteAccess
 from ...exceptions import NotFoundError
 from ...models import Replay
-from ...queue import admitter, enqueue_replay
+from ...queue import admitter
 from ...schemas import ReplayCreate, ReplayPublic
 from ...settings import API_PREFIX
 from ..responses import errors
@@ -44,9 +44,7 @@ def _public(replay: Replay) -> ReplayPublic:
 def create_replay(body: ReplayCreate, request: Request, session: SessionDep,
                   settings: SettingsDep, background: BackgroundTasks) -> ReplayPublic:
     replay = crud.create_replay(session, body, settings, admitter(settings))
-    numerics = replay.document["config"].get("numerics")
-    if not enqueue_replay(settings, replay.id, numerics):  # no queue: the API plays it
-        background.add_task(api_player.play, request.app.state.sessions, replay.id)
+    api_player.hand_out(settings, request.app.state.sessions, background, replay)
     return _public(replay)
 
 

@@ -1,9 +1,9 @@
 // Compare: runs or groups, mean ± 95% t-interval bands against frames (the paper's Fig. 3
-// comparison), every run scored at its environment's frame budget, and the statistics the backend computes:
+// comparison), every run scored at its environment's frame budget by a test of its elite there, and the statistics the backend computes:
 // per-group t-intervals, Holm-adjusted pairwise tests, equivalence (TOST) for a margin, the
 // detectable effect and a seed planner, and rliable's aggregates (compare_stats.js draws them).
 // The URL (#/compare?groups=a,b&runs=1,2&test=welch&by=method&margin=10&unit=percent&ref=a
-// &plan=50&at=300000) is the shareable state; by=method regroups the chosen runs by algorithm x
+// &plan=50&at=300000&tests=30) is the shareable state; by=method regroups the chosen runs by algorithm x
 // encoding (GA-DNE, GA-HNE, ES-DNE, ES-HNE, RS).
 import { api } from "../api.js";
 import { compareBands } from "../charts.js";
@@ -17,9 +17,10 @@ const positive = (value) => (Number(value) > 0 ? Number(value) : null);
 // The URL parameters of each request field that is not a list, with its default.
 const SCALARS = { test: ["test", "welch"], by: ["by", "group"], margin: ["margin", null],
   margin_unit: ["unit", "points"], reference: ["ref", null], plan_effect: ["plan", null],
-  at_frames: ["at", null], each: ["each", null] };
+  at_frames: ["at", null], test_episodes: ["tests", null], each: ["each", null] };
 const PAGE_ONLY = ["each"]; // URL state the page reads and the API does not
 const RUN_CURVE_POINTS = 500; // per overlaid run (its lowest, highest and last per bucket)
+const PENDING_MS = 2000; // how often the page reads a comparison whose tests are being played
 
 function hashOf(state) {
   const params = new URLSearchParams();
@@ -42,6 +43,7 @@ function stateOf(params) {
     reference: params.get("ref") || null,
     plan_effect: positive(params.get("plan")),
     at_frames: positive(params.get("at")) && Math.round(positive(params.get("at"))),
+    test_episodes: positive(params.get("tests")) && Math.round(positive(params.get("tests"))),
     each: params.get("each") === "1" ? "1" : null,
   };
 }
@@ -64,6 +66,7 @@ export async function comparePage(view, params) {
     reference: h("input", { id: "compare-reference", type: "text", value: state.reference ?? "", placeholder: "group (for %)" }),
     plan_effect: h("input", { id: "compare-plan", type: "number", min: "0", step: "any", value: state.plan_effect ?? "", placeholder: "score points" }),
     at_frames: h("input", { id: "compare-at", type: "number", min: "1", step: "1", value: state.at_frames ?? "", placeholder: "fewest used" }),
+    test_episodes: h("input", { id: "compare-tests", type: "number", min: "1", step: "1", value: state.test_episodes ?? "", placeholder: "the runs' own" }),
     each: h("input", { id: "compare-each", type: "checkbox", checked: state.each === "1" }),
   };
   const pick = h("form", { class: "filters", onsubmit: (e) => {
@@ -74,6 +77,7 @@ export async function comparePage(view, params) {
       test: inputs.test.value, by: inputs.by.value, margin: positive(inputs.margin.value),
       margin_unit: inputs.margin_unit.value, reference: inputs.reference.value.trim() || null,
       plan_effect: positive(inputs.plan_effect.value), at_frames: positive(inputs.at_frames.value),
+      test_episodes: positive(inputs.test_episodes.value),
       each: inputs.each.checked ? "1" : null,
     });
   } },
@@ -84,7 +88,8 @@ export async function comparePage(view, params) {
   h("div", {}, h("label", { title: "Claim parity only if a TOST rejects a difference this large" }, "Equivalence margin ", inputs.margin), " ",
     inputs.margin_unit, " ", inputs.reference, " ",
     h("label", { title: "Seeds per group a t-test needs to detect this difference at 80% power" }, "Plan for an effect of ", inputs.plan_effect), " ",
-    h("label", { title: "Score every run at its last generation within 5% above this many frames" }, "Score at frames ", inputs.at_frames)),
+    h("label", { title: "Score every run at its last generation within 5% above this many frames" }, "Score at frames ", inputs.at_frames), " ",
+    h("label", { title: "Episodes each run's elite is tested on at that generation, on fresh seeds" }, "Test episodes ", inputs.test_episodes)),
   h("button", { type: "submit", id: "compare-button" }, "Compare"));
 
   const chart = h("div", { class: "chart tall", id: "compare-chart" });
@@ -120,10 +125,32 @@ export async function comparePage(view, params) {
   if (result.repeats_note) {  // runs of one config and seed are one sample, not two
     tables.append(h("p", { class: "warning", id: "repeats" }, `Repeats left out: ${result.repeats_note}.`));
   }
-  tables.append(...scoreSections(result, runs), ...aggregateSections(result.aggregates));
-  tables.append(await configSection(members));
-  return null;
+  // data-ready: whether every test has landed and the verdict is drawn (what a reader waits for).
+  const scores = h("div", { id: "compare-scores", dataset: { ready: String(!pending(result)) } },
+    ...scoreSections(result, runs), ...aggregateSections(result.aggregates));
+  tables.append(scores, await configSection(members));
+  // The tests the scores wait on land without an event: read the comparison again until none is pending.
+  let timer = null;
+  const poll = () => {
+    if (!pending(result)) return;
+    timer = setTimeout(async () => {
+      try {
+        result = await api.compare(body);
+        scores.replaceChildren(...scoreSections(result, runs), ...aggregateSections(result.aggregates));
+        scores.dataset.ready = String(!pending(result));
+      } catch (error) {
+        scores.replaceChildren(errorBox(error));
+        return;
+      }
+      poll();
+    }, PENDING_MS);
+  };
+  poll();
+  return () => clearTimeout(timer);
 }
+
+const pending = (result) => (result.final_scores ? [result.final_scores] : Object.values(result.by_environment).map((e) => e.final_scores))
+  .some((finals) => !finals.ready);
 
 // Each compared run's own curve (its frames and elite validation means).
 async function runCurves(members) {
@@ -160,12 +187,12 @@ function download(name, type, text) {
 // score at its environment's budget as CSV, one row a seed).
 function exportBar(chart, result) {
   const csv = () => {
-    const rows = [["group", "run", "seed", "score", "frames", "final_frames", "test_score", "unequal", "environment"]];
+    const rows = [["group", "run", "seed", "generation", "score", "test", "validation", "bias", "frames", "final_frames", "unequal", "environment"]];
     const tables = result.final_scores ? [[result.environments[0], result.final_scores]]
       : Object.entries(result.by_environment).map(([env, entry]) => [env, entry.final_scores]);
     for (const [env, finals] of tables) {
       for (const [group, entries] of Object.entries(finals.runs)) {
-        for (const e of entries) rows.push([group, e.run, e.seed, e.score, e.frames, e.final_frames, e.test_score ?? "", e.unequal, env]);
+        for (const e of entries) rows.push([group, e.run, e.seed, e.generation, e.score ?? "", e.test, e.validation, e.bias ?? "", e.frames, e.final_frames, e.unequal, env]);
       }
     }
     const quote = (v) => (/[",\n]/.test(String(v)) ? `"${String(v).replace(/"/g, '""')}"` : String(v));

@@ -20,24 +20,55 @@ const VERDICTS = {
 };
 
 function budget(finals, key) {
-  const kind = finals.score === "test" ? "its final test's mean" : "its elite's validation mean";
   return [
     h("p", { class: "muted", id: `budget${key}` }, `Every run is scored at ${fmtFrames(finals.at_frames)} frames `
-      + `(${finals.at_frames.toLocaleString()}: its last generation within ${Math.round(finals.tolerance * 100)}% above) by ${kind}.`),
+      + `(${finals.at_frames.toLocaleString()}: its last generation within ${Math.round(finals.tolerance * 100)}% above) by a test of `
+      + `that generation's elite: ${finals.test_episodes} episodes on seeds that no training or validation episode up to it used.`),
     finals.frames_note ? h("p", { class: "warning", id: `frames-note${key}` }, `Frames: ${finals.frames_note}.`) : "",
   ];
 }
 
+// What a run's test is doing, where its score would be.
+const testCell = (r) => (r.score !== null ? fmtNumber(r.score, 2) : r.test === "queued" || r.test === "running" ? `test ${r.test}` : "left out");
+
 function perSeed(finals) {
-  const rows = Object.entries(finals.runs).flatMap(([name, runs]) => runs.map((r) => h("tr", { class: r.unequal ? "unequal" : "" },
-    h("td", {}, name), h("td", {}, h("a", { href: `#/runs/${r.run}` }, `#${r.run}`)), num(r.seed), num(fmtNumber(r.score, 2)),
-    num(r.frames.toLocaleString()), num(r.final_frames.toLocaleString()), num(fmtNumber(r.test_score, 2)),
+  const rows = Object.entries(finals.runs).flatMap(([name, runs]) => runs.map((r) => h("tr", { class: r.unequal ? "unequal" : "", dataset: { test: r.test } },
+    h("td", {}, name), h("td", {}, h("a", { href: `#/runs/${r.run}` }, `#${r.run}`)), num(r.seed), num(r.generation),
+    h("td", { class: "num test-score" }, testCell(r)), num(fmtNumber(r.validation, 2)), h("td", { class: "num bias" }, fmtNumber(r.bias, 2)),
+    num(r.frames.toLocaleString()), num(r.final_frames.toLocaleString()),
     h("td", {}, r.unequal ? `more than ${Math.round(finals.tolerance * 100)}% from the budget` : ""))));
-  return table("per-seed", ["group", "run", "seed", "score", "scored at frames", "frames used", "final test", "flag"], rows);
+  return table("per-seed", ["group", "run", "seed", "generation", `test (${finals.test_episodes} episodes)`, "validation",
+    "validation − test", "scored at frames", "frames used", "flag"], rows);
 }
 
-// One environment's table (`key` tells the ids of several apart; `title` names it).
+// Validation − test per group: the winner's curse the validation mean carries, beside the
+// verdict and never in it. Shown whenever the two differ for the runs shown.
+function biasTable(finals, key) {
+  const groups = Object.entries(finals.bias);
+  if (!groups.length || groups.every(([, b]) => b.mean === 0 && (b.std ?? 0) === 0)) return [];
+  const level = Math.round(finals.ci_level * 100);
+  return [h("h3", {}, "Selection bias of the validation score"),
+    h("p", { class: "muted" }, "Each elite was chosen as the best of its candidates on its validation episodes, so its validation mean "
+      + "overstates what it scores on fresh episodes. Descriptive only: every verdict here uses the tests."),
+    table("bias", ["group", "n", "mean of validation − test", `${level}% CI (t-interval)`],
+      groups.map(([name, b]) => h("tr", { id: `bias${key}-${name}` }, h("td", {}, name), num(b.n), num(fmtNumber(b.mean, 2)),
+        num(interval(b.ci_low, b.ci_high)))))];
+}
+
+function pendingSections(finals, title, key) {
+  const n = finals.pending.length;
+  return [
+    h("h2", {}, title), ...budget(finals, key),
+    h("p", { class: "warning pending-tests", id: `pending${key}` }, `${n} test${n === 1 ? "" : "s"} pending: `
+      + "the verdict waits until every run's test has landed (this page reads them again as they do)."),
+    h("h3", {}, "Per-seed scores"), perSeed(finals), ...biasTable(finals, key),
+  ];
+}
+
+// One environment's table (`key` tells the ids of several apart; `title` names it); while a
+// test is pending, only the runs and where their tests stand.
 export function finalScoreSections(finals, { title = "Final scores", key = "" } = {}) {
+  if (!finals.ready) return pendingSections(finals, title, key);
   const level = Math.round(finals.ci_level * 100);
   const family = finals.adjusted_over ?? finals.pairs.filter((p) => p.p_adjusted !== null).length;
   const groups = table("final-scores", ["group", "n", "mean", "std", `${level}% CI (${finals.ci_method}-interval)`],
@@ -62,7 +93,8 @@ export function finalScoreSections(finals, { title = "Final scores", key = "" } 
     h("h2", {}, title), ...budget(finals, key), groups,
     h("p", { class: "muted", id: `ci-method${key}` }, `Intervals: ${finals.ci_method_text}; a difference of means: Welch's interval.`),
     finals.note ? h("p", { class: "muted", id: `no-test${key}` }, `Some groups are ${finals.note}.`) : "",
-    h("h3", {}, "Per-seed scores"), perSeed(finals),
+    finals.left_out.length ? h("p", { class: "warning", id: `left-out${key}` }, `Left out: ${finals.left_out.map((o) => `run ${o.run} (${o.reason})`).join("; ")}.`) : "",
+    h("h3", {}, "Per-seed scores"), perSeed(finals), ...biasTable(finals, key),
     h("h2", {}, `Pairwise tests (${finals.test === "welch" ? "Welch t-test" : "Mann–Whitney U"})`),
     finals.pairs.length ? pairs : h("p", { class: "muted", id: `no-pairs${key}` }, "The significance test needs at least two groups with two runs or more each."),
     h("p", { class: "muted", id: `adjustment${key}` }, `p (${finals.adjustment}): Holm-adjusted over the ${family} pair${family === 1 ? "" : "s"} shown; `

@@ -21,17 +21,34 @@ export async function summaryPage(view, params) {
   view.append(h("p", { class: "muted" }, "Methods (algorithm × encoding) over the runs of ",
     groups.map((g, i) => [i ? ", " : "", h("a", { href: `#/compare?groups=${encodeURIComponent(g)}&by=method` }, g)]),
     ", each run scored at one frame budget per environment as on the compare page."), body);
-  let result;
-  try {
-    result = await api.compare({ groups, by: "method" });
-  } catch (error) {
-    body.append(errorBox(error));
-    return null;
-  }
-  if (!result.aggregates.across_environments) {
-    body.append(h("p", { class: "muted", id: "one-environment" },
-      "These runs span fewer than two environments with score anchors and runs of every method: the per-environment aggregates follow."));
-  }
-  body.append(...aggregateSections(result.aggregates));
-  return null;
+  // The scores are tests of the runs' elites at the budget: while some are still being played,
+  // say how many, and read the comparison again until they have landed.
+  let timer = null;
+  const draw = async () => {
+    let result;
+    try {
+      result = await api.compare({ groups, by: "method" });
+    } catch (error) {
+      body.replaceChildren(errorBox(error));
+      return;
+    }
+    const tables = result.final_scores ? [result.final_scores] : Object.values(result.by_environment).map((e) => e.final_scores);
+    const pending = tables.reduce((n, t) => n + t.pending.length, 0);
+    if (pending) {
+      body.replaceChildren(h("p", { class: "warning", id: "summary-pending" },
+        `${pending} test${pending === 1 ? "" : "s"} pending: the summary waits until every run's test at the budget has landed.`));
+      timer = setTimeout(draw, PENDING_MS);
+      return;
+    }
+    body.replaceChildren();
+    if (!result.aggregates.across_environments) {
+      body.append(h("p", { class: "muted", id: "one-environment" },
+        "These runs span fewer than two environments with score anchors and runs of every method: the per-environment aggregates follow."));
+    }
+    body.append(...aggregateSections(result.aggregates));
+  };
+  await draw();
+  return () => clearTimeout(timer);
 }
+
+const PENDING_MS = 2000;

@@ -7,6 +7,7 @@ import { errorBox, fmtAge, fmtDuration, fmtFrames, fmtNumber, h, plot, statusBad
 import { scoreByField, sweepParcoords } from "../sweep_charts.js";
 
 const RELOAD_MS = 1000; // a burst of run changes (a generation of 8 runs) is one read
+const PENDING_MS = 2000; // while the tests that score its runs are played
 
 const counts = (runs) => Object.entries(runs).sort().map(([s, n]) => `${n} ${s}`).join(", ");
 
@@ -84,7 +85,7 @@ export async function sweepPage(view, id) {
     summary.replaceChildren(`${sweep.points.length} points (${sweep.mode}) × ${sweep.seeds} seeds; runs: ${counts(sweep.runs)}; `
       + `at most ${sweep.parallel} playing at once. Estimated at the start: ${fmtFrames(cost.total_frames)} training frames`
       + (cost.wall_s === null ? "." : `, about ${fmtDuration(cost.wall_s)}.`) + " Each run is scored "
-      + (sweep.scoring.score ? `by its ${sweep.scoring.score} score at ${fmtFrames(sweep.scoring.at_frames)} frames` : "once it has completed")
+      + (sweep.scoring.score ? `by a test of its elite at ${fmtFrames(sweep.scoring.at_frames)} frames (${sweep.scoring.test_episodes} episodes on fresh seeds)` : "once it has completed")
       + ` (as on the compare page); intervals: ${sweep.scoring.ci_method_text}.`
       + (sweep.scoring.note ? ` ${sweep.scoring.note}.` : ""));
     best.replaceChildren(bestCard(sweep));
@@ -93,16 +94,17 @@ export async function sweepPage(view, id) {
     parcoordsNote.textContent = left ? `${left} of ${sweep.points.length} points have no completed run yet and are not drawn.` : "";
     plot(parcoords, figure);
     fields.forEach((f, i) => plot(byField[i], scoreByField(sweep, f)));
+    if (sweep.scoring.pending.length) reload(PENDING_MS); // tests land without a run event
   }
-  draw();
 
   let timer = null;
-  const reload = () => {
+  const reload = (after = RELOAD_MS) => {
     clearTimeout(timer);
     timer = setTimeout(async () => {
       try { sweep = await api.getSweep(id); draw(); } catch (error) { message.replaceChildren(errorBox(error)); }
-    }, RELOAD_MS);
+    }, after);
   };
-  const close = runListEvents({ ready: reload, run: (run) => { if (run.sweep_id === id) reload(); }, refresh: reload });
+  draw();
+  const close = runListEvents({ ready: () => reload(), run: (run) => { if (run.sweep_id === id) reload(); }, refresh: () => reload() });
   return () => { close(); clearTimeout(timer); };
 }

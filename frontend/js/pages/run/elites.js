@@ -1,5 +1,6 @@
 // The run's elites, newest first, with their downloads (seed-list JSON, safetensors weights),
-// and replay: a worker decodes an elite, plays it and renders its first episode.
+// replay (a worker decodes an elite, plays it and renders its first episode) and test (any
+// generation's elite on fresh seeds that chose nothing: the unbiased score its validation is not).
 import { api, urls } from "../../api.js";
 import { clear, errorBox, fmtCompression, fmtNumber, h } from "../../dom.js";
 
@@ -11,6 +12,8 @@ export function elitesSection(state) {
   const replayBox = h("div", { id: "replay" });
   const episodes = h("input", { type: "number", id: "replay-episodes", min: 1, value: 5, size: 4 });
   const replayButton = h("button", { type: "button", id: "replay-button", onclick: () => replay() }, "Replay latest elite");
+  const testBox = h("div", { id: "elite-test" });
+  const testEpisodes = h("input", { type: "number", id: "test-episodes", min: 1, value: 30, size: 4 });
   let elites = [];
   let showAll = false;
   const more = h("button", { type: "button", class: "link", id: "elites-more", hidden: true,
@@ -19,7 +22,9 @@ export function elitesSection(state) {
     h("p", { class: "muted", id: "elite-sizes" }, "A genome JSON is the elite's seed list with its config: it decodes to "
       + `${run.genome_size.toLocaleString()} genome parameters, which generate the ${run.policy_params.toLocaleString()}`
       + ` weights of the policy (${fmtCompression(run)}); "weights" downloads those as safetensors.`),
-    h("div", { class: "chart-controls" }, replayButton, " ", h("label", {}, "episodes ", episodes)), replayBox,
+    h("div", { class: "chart-controls" }, replayButton, " ", h("label", {}, "episodes ", episodes), " ",
+      h("label", { title: "A test plays the elite on seeds that none of the episodes that chose it used" }, "test episodes ", testEpisodes)),
+    replayBox, testBox,
     h("table", { class: "elites" }, h("thead", {}, h("tr", {},
       ["generation", "validation mean", "± std", "genome (mutations)", "download"].map((t) => h("th", {}, t)))), body),
     more);
@@ -30,7 +35,8 @@ export function elitesSection(state) {
     h("td", {}, h("a", { href: urls.elite(runId, e.generation), download: `run-${runId}-gen-${e.generation}-elite.json`,
       class: "download-json" }, "genome JSON"), " · ",
     h("a", { href: urls.weights(runId, e.generation), download: `run-${runId}-gen-${e.generation}.safetensors` }, "weights"),
-    " · ", h("button", { type: "button", class: "link", onclick: () => replay(e.generation) }, "replay")));
+    " · ", h("button", { type: "button", class: "link", onclick: () => replay(e.generation) }, "replay"),
+    " · ", h("button", { type: "button", class: "link test-elite", onclick: () => test(e.generation) }, "test")));
   function render() {
     clear(body).append(...(showAll ? elites : elites.slice(-ELITES_SHOWN)).slice().reverse().map(row));
     if (!elites.length) body.append(h("tr", {}, h("td", { colspan: 5, class: "muted" }, "No elite yet.")));
@@ -60,6 +66,17 @@ export function elitesSection(state) {
           same ? ` — ${same}.` : "."),
         h("p", { class: "muted returns" }, done.returns.map((r) => fmtNumber(r, 2)).join(", ")))));
     } catch (error) { replayBox.replaceChildren(errorBox(error)); }
+  }
+  async function test(generation) {
+    testBox.replaceChildren(h("p", { class: "muted" }, `Test of generation ${generation}'s elite queued: a worker plays it on fresh seeds…`));
+    try {
+      const asked = await api.createTest(runId, { generation, episodes: Number(testEpisodes.value) || 30 });
+      const done = await api.finishedTest(runId, asked.id);
+      if (done.status === "failed") { testBox.replaceChildren(errorBox(done.error)); return; }
+      testBox.replaceChildren(h("p", { class: "test-result" }, `Test of generation ${done.generation}'s elite: mean return `
+        + `${fmtNumber(done.mean, 2)} over ${done.episodes} fresh episodes; its validation mean ${fmtNumber(done.validation_mean, 2)} `
+        + "was measured on the episodes that chose it, and so is biased upwards."));
+    } catch (error) { testBox.replaceChildren(errorBox(error)); }
   }
   return { element, load };
 }
