@@ -46,7 +46,9 @@ def earlier_scores() -> dict[str, list[float]]:
     scores: dict[str, list[float]] = {}
     with EARLIER.open() as handle:
         for row in csv.DictReader(handle):
-            scores.setdefault(row["method"], []).append(float(row["test_score"]))
+            # The final test (a column of its own since runs are scored by tests at the budget).
+            final = row["final_test"] if "final_test" in row else row["test_score"]
+            scores.setdefault(row["method"], []).append(float(final))
     return scores
 
 

@@ -19,6 +19,7 @@ resumable state and clock, and the report built from the API's numbers.
 Usage: python bench/study.py [classic|box2d|frostbite|frostbite-sticky|frostbite-2m|minatar|
        minatar-10m|mujoco|humanoid|all|SLUG]
        [--workers 2] [--dir study-data] [--minutes M] [--state FILE.db.xz]
+       [--report [--test-workers N]]
        (SLUG: one study alone, e.g. lunarlander-v3)
 """
 
@@ -437,35 +438,71 @@ def tost_words(study: Study, reference: str, margin: float) -> str:
                              margin=_fmt(margin))
 
 
+TEST_WAIT_S = 6 * 3600  # a study's tests at the budget are played by its workers meanwhile
+
+
+def compared(system, request: dict, study: Study | None = None) -> dict:
+    """The compare endpoint's answer once every run's test at the budget has landed: its
+    first call asks for the tests (on the study's own number of test episodes), which the
+    system's workers (or its API, with ``--report``) play; it is asked again until none is
+    pending, so a section is never written on some runs' scores only."""
+    if study is not None:
+        request = {**request, "test_episodes": study.config["test_episodes"]}
+    deadline, said = time.monotonic() + TEST_WAIT_S, None
+    while True:
+        answer = system.api.post("/compare", json=request).json()
+        tables = ([answer["final_scores"]] if answer.get("final_scores")
+                  else [e["final_scores"] for e in (answer.get("by_environment") or {}).values()])
+        pending = sum(len(t["pending"]) for t in tables)
+        if not pending:
+            return answer
+        if time.monotonic() > deadline:
+            raise SystemExit(f"{pending} tests at the budget still pending after "
+                             f"{TEST_WAIT_S / 3600:.0f} h: no section is written without them")
+        if pending != said:
+            print(f"{pending} tests at the budget pending", flush=True)
+            said = pending
+        time.sleep(5)
+
+
 def scoring_words(scored: dict) -> str:
     """How the compare endpoint scored the runs (backend/scoring.py), in a sentence."""
     if not scored:
         return ""
     return (f"Every run is compared at {scored['at_frames']:,} frames (the fewest any run used; "
-            f"a generation may end up to {scored['tolerance']:.0%} past it)"
-            + (" by its final test." if scored["score"] == "test" else ".")
+            f"a generation may end up to {scored['tolerance']:.0%} past it) by a test of its "
+            f"elite at its last generation within that budget: {scored['test_episodes']} "
+            "episodes on seeds that none of the training or validation episodes that chose "
+            "the elite used (the elite's validation mean, biased upwards by that choice, is "
+            "listed beside it and used by no verdict)."
             + (f" {scored['frames_note'][0].upper()}{scored['frames_note'][1:]}."
                if scored["frames_note"] else ""))
 
 
-def write_finals(slug: str, scored: dict, methods: dict[str, str]) -> str:
+def write_finals(slug: str, scored: dict, methods: dict[str, str],
+                 final_tests: dict[int, float | None]) -> str:
     """Every run's score as compared (per seed) into ``{slug}-finals.csv``, and as a table."""
     if not scored:
         return ""
-    fields = ["run", "seed", "score", "frames", "final_frames", "test_score", "unequal"]
+    fields = ["run", "seed", "generation", "score", "validation", "bias", "frames",
+              "final_frames", "unequal"]
     rows = []
     with (OUT / f"{slug}-finals.csv").open("w", newline="") as handle:
         writer = csv.writer(handle)
-        writer.writerow(["method", *fields, "score_kind", "at_frames"])
+        writer.writerow(["method", *fields, "final_test", "score_kind", "test_episodes",
+                         "at_frames"])
         for group, runs in scored["runs"].items():
             for r in runs:
-                writer.writerow([methods[group], *(r[f] for f in fields), scored["score"],
-                                 scored["at_frames"]])
-                rows.append([methods[group], r["seed"], r["run"], _fmt(r["score"]),
-                             f"{r['frames']:,}", f"{r['final_frames']:,}",
-                             _fmt(r["test_score"]), "yes" if r["unequal"] else ""])
-    return table(["method", "seed", "run", "score compared", "at frames", "frames used",
-                  "final test", "unequal frames"], rows)
+                writer.writerow([methods[group], *(r[f] for f in fields), final_tests[r["run"]],
+                                 scored["score"], scored["test_episodes"], scored["at_frames"]])
+                rows.append([methods[group], r["seed"], r["run"], r["generation"],
+                             _fmt(r["score"]) if r["score"] is not None else r["test"],
+                             _fmt(r["validation"]), _fmt(r["bias"]), f"{r['frames']:,}",
+                             f"{r['final_frames']:,}", _fmt(final_tests[r["run"]]),
+                             "yes" if r["unequal"] else ""])
+    return table(["method", "seed", "run", "generation", "test at the budget", "validation",
+                  "validation − test", "at frames", "frames used", "final test",
+                  "unequal frames"], rows)
 
 
 SAME_CURVE = ["seed", "index", "frames_total", "elite_validation_mean", "fitness_max",
@@ -621,17 +658,16 @@ def report(system, browser, study: Study, runs: dict[str, list[int]], workers: i
     done = {m: [i for i in ids if curves[i][0]["status"] == "completed"]
             for m, ids in runs.items()}
     done = {m: ids for m, ids in done.items() if ids}
-    compared = [i for ids in done.values() for i in ids]
+    compared_ids = [i for ids in done.values() for i in ids]
     reference = group_name(study, next(iter(study.methods)))
-    request = {"runs": compared, "margin": study.margin_percent, "margin_unit": "percent",
+    request = {"runs": compared_ids, "margin": study.margin_percent, "margin_unit": "percent",
                "reference": reference} if study.margin_points is None else \
-        {"runs": compared, "margin": study.margin_points, "margin_unit": "points"}
+        {"runs": compared_ids, "margin": study.margin_points, "margin_unit": "points"}
     if reference not in {group_name(study, m) for m in done} or (
             study.margin_points is None and study.margin_percent is None):
-        request = {"runs": compared}  # no reference run yet, or a part without a margin
-    welch = system.api.post("/compare", json=request).json() if done else {}
-    mann = system.api.post("/compare", json={**request, "test": "mannwhitney"}).json() \
-        if done else {}
+        request = {"runs": compared_ids}  # no reference run yet, or a part without a margin
+    welch = compared(system, request, study) if done else {}
+    mann = compared(system, {**request, "test": "mannwhitney"}, study) if done else {}
     scored = welch.get("final_scores") or {}
     finals = {m: scored["groups"][group_name(study, m)] for m in done} if scored else {}
     budget = scored.get("at_frames", study.budget)
@@ -672,10 +708,12 @@ def report(system, browser, study: Study, runs: dict[str, list[int]], workers: i
                       _p(tost), _sig(w["detectable_effect"]),
                       _p(m["p_value"]), _p(m["p_adjusted"]), WORDS[w["verdict"]],
                       w["note"] or ""])
-    per_seed = write_finals(slug, scored, {group_name(study, m): m for m in done})
+    per_seed = write_finals(slug, scored, {group_name(study, m): m for m in done},
+                            {i: curves[i][0]["test_score"] for i in compared_ids})
     figure = "No finished method to draw yet."
     if welch.get("curves") is not None:
-        page = browser.open("#/compare?runs=" + ",".join(map(str, compared)))
+        page = browser.open("#/compare?runs=" + ",".join(map(str, compared_ids))
+                            + f"&tests={study.config['test_episodes']}")
         page.wait_for_selector("#compare-tables table, #no-curves", timeout=60_000)
         page.wait_for_function("() => document.getElementById('compare-chart')?.data?.length")
         if study.published:
@@ -944,9 +982,9 @@ def compression_curve(system, study: Study, scored: dict) -> str:
     import matplotlib.pyplot as plt
 
     part1 = PARITY[0]
-    reference = system.api.post("/compare", json={"runs": [
+    reference = compared(system, {"runs": [
         i for ids in stored_runs(system, part1).values() for i in ids
-        if system.api.get(f"/runs/{i}").json()["status"] == "completed"]}).json()
+        if system.api.get(f"/runs/{i}").json()["status"] == "completed"]}, part1)
     groups = (reference.get("final_scores") or {}).get("groups", {})
     points = [(m, group_name(study, m)) for m in study.methods] \
         + [("HNE-policy (auto, part 1)", group_name(part1, "HNE-policy"))]
@@ -1052,15 +1090,15 @@ def minatar_verdicts(system, games: tuple[str, ...], parts: list[Study]
         runs = stored_runs(system, part)
         ids = [i for ids in runs.values() for i in ids
                if system.api.get(f"/runs/{i}").json()["status"] == "completed"]
-        compared = (system.api.post("/compare", json={"runs": ids}).json().get("final_scores")
-                    or {}) if ids else {}
-        if not compared:
+        scored = (compared(system, {"runs": ids}, part).get("final_scores")
+                  or {}) if ids else {}
+        if not scored:
             continue
-        finals[game] = {m: {r["seed"]: r["score"] for r in compared["runs"].get(
-            group_name(part, m), [])} for m in part.methods}
+        finals[game] = {m: {r["seed"]: r["score"] for r in scored["runs"].get(
+            group_name(part, m), []) if r["score"] is not None} for m in part.methods}
         if min(len(finals[game][m]) for m in (dne, rs)) < part.seeds:
             continue
-        for pair in compared["pairs"]:
+        for pair in scored["pairs"]:
             if (pair["a"], pair["b"]) == (group_name(part, dne), group_name(part, rs)):
                 verdicts[game], adjusted[game] = pair["verdict"], pair["p_adjusted"]
             elif (pair["a"], pair["b"]) == (group_name(part, rs), group_name(part, dne)):
@@ -1193,6 +1231,10 @@ def main() -> None:
                         help="write the sections from the runs stored in --dir (or --state) "
                              "and nothing else: the API alone is started (`hne serve`), so "
                              "no run is submitted and none trains on")
+    parser.add_argument("--test-workers", type=int, default=0,
+                        help="with --report: start `hne up` with this many queue workers to "
+                             "play the tests at the budget that the sections wait on (refused "
+                             "if a stored run is unfinished: a worker would train it on)")
     parser.add_argument("--spans", type=Path,
                         help="the clock's file, when each invocation was up (default: beside "
                              "--state, else in --dir)")
@@ -1214,14 +1256,28 @@ def main() -> None:
             print(f"saved the study's database to {args.state}")
 
 
+def _refuse_unfinished(database: Path) -> None:
+    """A report with workers trains nothing only if no stored run is unfinished."""
+    with sqlite3.connect(database) as db:
+        unfinished = db.execute("SELECT id, status FROM runs WHERE status NOT IN "
+                                "('completed', 'failed', 'cancelled')").fetchall()
+    if unfinished:
+        raise SystemExit(f"--test-workers: runs {', '.join(str(r) for r, _ in unfinished)} are "
+                         "unfinished, and a worker would train them on; report without "
+                         "workers (the API plays the tests), or finish the study first")
+
+
 def run_studies(studies: list[Study], args: argparse.Namespace, deadline: float) -> None:
     start = time.monotonic()
     # The clock travels with a saved state (the time spent before counts in the cost).
     spans = args.spans or (args.state.with_name(args.state.name.split(".")[0] + "-spans.json")
                            if args.state is not None else args.dir / "study-spans.json")
     if args.report:
-        with Clock(spans) as clock, running_system(args.dir, serve_only=True) as system, \
-                chromium(system.base) as browser:
+        if args.test_workers:
+            _refuse_unfinished(args.dir / "data" / "hne.db")
+        with Clock(spans) as clock, running_system(
+                args.dir, workers=args.test_workers, serve_only=not args.test_workers
+        ) as system, chromium(system.base) as browser:
             for study in studies:
                 runs = stored_runs(system, study)
                 if not runs:

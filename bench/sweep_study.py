@@ -19,7 +19,7 @@ each σ is swept at about a third, one and three times that. z_dim is swept over
 genome: 1,484, 1,864 and 2,624 of the policy's 4,996 parameters).
 
 Usage: python bench/sweep_study.py plan|run|report|save [--workers 2] [--dir sweep-data]
-       [--minutes M] [--made-by COMMAND --made-at COMMIT (report)]
+       [--minutes M] [--made-by COMMAND --made-at COMMIT --test-workers N (report)]
 """
 
 from __future__ import annotations
@@ -139,6 +139,10 @@ def report(system, browser, sweep_id: int, waited_min: float, finished: bool,
     """The results section; ``made_by`` / ``made_at``: the command and commit that played
     the sweep, when ``report`` draws it again from its stored runs (default: this process's)."""
     sweep = system.api.get(f"/sweeps/{sweep_id}").json()
+    while sweep["scoring"]["pending"]:  # each GET asks for the tests its scores wait on
+        print(f"{len(sweep['scoring']['pending'])} tests at the budget pending", flush=True)
+        time.sleep(10)
+        sweep = system.api.get(f"/sweeps/{sweep_id}").json()
     OUT.mkdir(parents=True, exist_ok=True)
     with (OUT / f"{SLUG}-runs.csv").open("w", newline="") as handle:
         out = csv.writer(handle)
@@ -171,8 +175,10 @@ def report(system, browser, sweep_id: int, waited_min: float, finished: bool,
     body = "\n\n".join([
         f"Sweep {sweep_id} through `hne up` with 2 queue workers, {status}; the plan is the "
         "section above. Each run is scored "
-        + (f"by its {sweep['scoring']['score']} score at {sweep['scoring']['at_frames']:,} "
-           "frames" if sweep["scoring"]["score"] else "once completed")
+        + (f"by a test of its elite at its last generation within "
+           f"{sweep['scoring']['at_frames']:,} frames ({sweep['scoring']['test_episodes']} "
+           "episodes on seeds that none of the episodes that chose the elite used)"
+           if sweep["scoring"]["score"] else "once completed")
         + (f" ({sweep['scoring']['note']})" if sweep["scoring"]["note"] else "") + ".",
         verdict,
         table(["field", "levels", "runs (high)", "runs (low)", "difference, high − low",
@@ -219,6 +225,10 @@ def main() -> None:
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--dir", type=Path, default=Path("sweep-data"))
     parser.add_argument("--minutes", type=float, default=120.0)
+    parser.add_argument("--test-workers", type=int, default=0,
+                        help="report: queue workers that play the tests at the budget the "
+                             "section waits on (default: the API plays them; refused while a "
+                             "stored run is unfinished, which a worker would train on)")
     parser.add_argument("--made-by", help="report: the command that played the sweep")
     parser.add_argument("--made-at", help="report: the commit it was played at")
     args = parser.parse_args()
@@ -230,9 +240,13 @@ def main() -> None:
         save(args.dir / "data" / "hne.db")
         return
     args.dir.mkdir(parents=True, exist_ok=True)
-    workers = 0 if args.action == "report" else args.workers
-    with running_system(args.dir, workers=max(1, workers),
-                        serve_only=args.action == "report") as system:
+    report_only = args.action == "report" and not args.test_workers
+    if args.action == "report" and args.test_workers:
+        from study import _refuse_unfinished
+
+        _refuse_unfinished(args.dir / "data" / "hne.db")
+    workers = args.test_workers if args.action == "report" else args.workers
+    with running_system(args.dir, workers=max(1, workers), serve_only=report_only) as system:
         sweep_id = _existing(system)
         if sweep_id is None and args.action == "run":
             made = system.api.post("/sweeps", json=request())

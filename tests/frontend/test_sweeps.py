@@ -16,8 +16,11 @@ QUICK = {"population_size": 16, "elite_candidates": 3, "validation_episodes": 5,
 
 
 def _sweep_finished(system, sweep_id: int, timeout: float = 600) -> dict:
+    """The sweep once it has ended and the tests that score its runs have landed (its best
+    point waits for them)."""
     return wait_for(lambda: (s := system.api.get(f"/sweeps/{sweep_id}").json())["status"]
-                    in ("completed", "cancelled") and s, timeout=timeout)
+                    in ("completed", "cancelled") and not s["scoring"]["pending"] and s,
+                    timeout=timeout, what=f"sweep {sweep_id} ended with its tests landed")
 
 
 def test_a_sweep_made_on_the_form_ends_with_every_point_and_its_interval_on_its_page(
@@ -51,6 +54,7 @@ def test_a_sweep_made_on_the_form_ends_with_every_point_and_its_interval_on_its_
         assert page.evaluate(f"() => document.querySelectorAll('#sweep-points tbody tr')[{i}]"
                              ".querySelectorAll('.point-run').length") == 2
     best = done["points"][done["best"]["index"]]
+    page.wait_for_selector("#sweep-points tr.best")  # drawn once the page read the tests
     assert rows.nth(best["index"]).get_attribute("class") == "best"
     assert "winner's curse" in page.inner_text("#sweep-best")
     parcoords = page.evaluate("() => { const t = document.getElementById('sweep-parcoords')"

@@ -128,7 +128,8 @@ export async function comparePage(view, params) {
   // data-ready: whether every test has landed and the verdict is drawn (what a reader waits for).
   const scores = h("div", { id: "compare-scores", dataset: { ready: String(!pending(result)) } },
     ...scoreSections(result, runs), ...aggregateSections(result.aggregates));
-  tables.append(scores, await configSection(members));
+  tables.append(scores); // in the page before its charts draw (a detached chart is drawn 700 px wide)
+  tables.append(await configSection(members));
   // The tests the scores wait on land without an event: read the comparison again until none is pending.
   let timer = null;
   const poll = () => {

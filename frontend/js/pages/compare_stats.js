@@ -28,13 +28,13 @@ function budget(finals, key) {
   ];
 }
 
-// What a run's test is doing, where its score would be.
-const testCell = (r) => (r.score !== null ? fmtNumber(r.score, 2) : r.test === "queued" || r.test === "running" ? `test ${r.test}` : "left out");
+// What a run's test is doing, where its score would be (the endpoint lists the pending runs).
+const testCell = (finals, r) => (r.score !== null ? fmtNumber(r.score, 2) : finals.pending.includes(r.run) ? `test ${r.test}` : "left out");
 
 function perSeed(finals) {
   const rows = Object.entries(finals.runs).flatMap(([name, runs]) => runs.map((r) => h("tr", { class: r.unequal ? "unequal" : "", dataset: { test: r.test } },
     h("td", {}, name), h("td", {}, h("a", { href: `#/runs/${r.run}` }, `#${r.run}`)), num(r.seed), num(r.generation),
-    h("td", { class: "num test-score" }, testCell(r)), num(fmtNumber(r.validation, 2)), h("td", { class: "num bias" }, fmtNumber(r.bias, 2)),
+    h("td", { class: "num test-score" }, testCell(finals, r)), num(fmtNumber(r.validation, 2)), h("td", { class: "num bias" }, fmtNumber(r.bias, 2)),
     num(r.frames.toLocaleString()), num(r.final_frames.toLocaleString()),
     h("td", {}, r.unequal ? `more than ${Math.round(finals.tolerance * 100)}% from the budget` : ""))));
   return table("per-seed", ["group", "run", "seed", "generation", `test (${finals.test_episodes} episodes)`, "validation",
