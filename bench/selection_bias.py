@@ -186,7 +186,7 @@ def _pair_text(pair: dict, margin: float | None) -> list[str]:
 
 def before_after(states: list[Path]) -> str:
     """Every re-scored study's pairs, before (validation) and after (tests), side by side."""
-    rows, notes = [], []
+    rows, notes, changes = [], [], []
     for state in states:
         with restored(state) as db:
             if not _has_tests(db):
@@ -214,6 +214,10 @@ def before_after(states: list[Path]) -> str:
                         name = (f"{pair['a'].removeprefix(prefix)} vs "
                                 f"{pair['b'].removeprefix(prefix)}")
                         changed = "**yes**" if was["verdict"] != pair["verdict"] else "no"
+                        if was["verdict"] != pair["verdict"]:
+                            changes.append(f"{study.name}, {name}: "
+                                           f"{studies.WORDS[was['verdict']]} → "
+                                           f"{studies.WORDS[pair['verdict']]}")
                         rows.append([study.name, name, f"{at_frames:,}",
                                      "validation" if by_validation else "final test",
                                      *_pair_text(was, tables["before"][1]),
@@ -233,7 +237,10 @@ def before_after(states: list[Path]) -> str:
             "each study's pairs, α = 0.05. The preregistered analyses are as they were "
             "planned; only the number they are computed on has changed.\n\n"
             + table(headers, rows)
-            + ("\n\n" + "; ".join(notes) + "." if notes else ""))
+            + ("\n\n" + "; ".join(notes) + "." if notes else "")
+            + "\n\n**Where a verdict changed** ("
+            + f"{len(changes)} of {len(rows)} pairs): "
+            + ("; ".join(changes) + "." if changes else "none."))
 
 
 def main() -> None:

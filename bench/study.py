@@ -745,9 +745,10 @@ def report(system, browser, study: Study, runs: dict[str, list[int]], workers: i
                   f"{study.es['learning_rate']}, L2 0.005, the mean validated on E episodes "
                   "each generation" if study.es and any(m.startswith("ES") for m in runs)
                   else ""))
-            + f"; final score = the final elite's mean over {c['test_episodes']} test "
-              "episodes. " + scoring_words(scored) + "\n\n"
-            + table(["method", "runs", "final score, mean [95% t-interval]", "std",
+            + f"; score = the mean of a test at the budget over {c['test_episodes']} "
+              "episodes (each run's final test, on as many episodes, is listed apart). "
+            + scoring_words(scored) + "\n\n"
+            + table(["method", "runs", "score at the budget, mean [95% t-interval]", "std",
                      *([f"validation reached {study.threshold:g}", "median frames to reach it"]
                        if study.threshold is not None else []),
                      *([f"validation reached {study.also:g}", "median frames to reach it"]
