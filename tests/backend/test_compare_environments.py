@@ -105,14 +105,16 @@ def test_runs_on_two_environments_get_a_table_each_at_its_own_budget_and_one_hol
 def test_atari5_is_predicted_from_real_runs_of_the_five_games_through_the_api(tmp_path):
     """Atari-5 end to end: a real (tiny) run of each game through the engine and the API.
 
-    Over 60 s on a loaded machine (under a minute on a free core): five Nature-CNN runs of
-    the least a prediction needs: two individuals, one validation and one test episode, each
-    of 16 frames (4 of the agent's steps; the prediction is checked against the formula on
-    whatever the test episodes score, so longer episodes would pin nothing more), and each
-    run's initial diagnostics over 1.7M weights."""
+    Five Nature-CNN runs of the least a prediction needs: two individuals, one validation and
+    one test episode, each capped at 200 frames (the prediction is checked against the formula
+    on whatever the tests score, so longer episodes would pin nothing more), and each run's
+    initial diagnostics over 1.7M weights: about 20 s. Not fewer frames: NameThisGame's reset
+    plays more than 100 frames that count toward the cap, so under it every episode is
+    truncated at its first step, and the diagnostics' random play reset the game 2,066 times
+    (33 ms each: the test took 94-117 s at a 16-frame cap)."""
     with make_client(f"sqlite:///{tmp_path / 'atari5.db'}") as client:
         for game in ATARI_5:
-            config = {"env": {"id": f"ALE/{game}-v5", "max_episode_frames": 16},
+            config = {"env": {"id": f"ALE/{game}-v5", "max_episode_frames": 200},
                       "population_size": 2, "truncation": 1, "elite_candidates": 1,
                       "validation_episodes": 1, "test_episodes": 1, "max_generations": 1,
                       "eval_slots": 2, "seed": 1}
