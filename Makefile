@@ -34,7 +34,7 @@ test: venv
 	$(VENV)/bin/ruff check .
 	$(PY) -m pytest $(XDIST) --durations=25
 
-# The developer's quick answer (about 4 minutes on 2 cores; the aim is 2): everything but the
+# The developer's quick answer (about 4.5 minutes on 2 cores; the aim is 2): everything but the
 # browser, the system's processes, Atari and the learning tests (tests/conftest.py). CI runs
 # `make test`, all of it.
 test-fast: venv
