@@ -27,6 +27,8 @@ from sqlalchemy import (
 from sqlalchemy.orm import DeclarativeBase, Mapped, mapped_column, relationship, validates
 from sqlalchemy.types import TypeDecorator
 
+from .status import ReplayStatus
+
 
 def utcnow() -> datetime:
     return datetime.now(UTC)
@@ -272,6 +274,12 @@ class EliteTest(Base):
     replay_id: Mapped[int] = mapped_column(ForeignKey("replays.id", ondelete="CASCADE"))
     created_at: Mapped[datetime] = mapped_column(UTCDateTime(), default=utcnow)
     replay: Mapped[Replay] = relationship(lazy="joined")
+
+    @property
+    def mean(self) -> float | None:
+        """The mean return over its episodes, once its replay has completed."""
+        returns = self.replay.returns if self.replay.status == ReplayStatus.COMPLETED else None
+        return sum(returns) / len(returns) if returns else None
 
 
 class Checkpoint(Base):

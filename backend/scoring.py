@@ -116,7 +116,8 @@ def scored_generations(runs_by_group: dict[str, list[RunScores]], at_frames: int
     index = {r.run: int(np.searchsorted(r.frames, limit, side="right")) - 1 for r in every}
     past = [r for r in every if index[r.run] < r.frames.size - 1]
     if past:
-        notes.append(f"{_plural([r.run for r in past], 'ran', 'ran')} past {budget:,} frames (to "
+        notes.append(f"run{'s' * (len(past) > 1)} {_ids([r.run for r in past])} ran past "
+                     f"{budget:,} frames (to "
                      f"{max(int(r.frames[-1]) for r in past):,}) and "
                      f"{'are' if len(past) > 1 else 'is'} scored at an earlier generation")
     short = [r.run for r in every if not (budget * (1 - TOLERANCE) <= r.frames[index[r.run]]

@@ -42,8 +42,7 @@ def request_elite_test(session: Session, run_id: int, generation: int | None, ep
     if episodes > settings.max_replay_episodes:
         raise LimitExceededError(f"episodes: at most {settings.max_replay_episodes} test "
                                  "episodes on this server", field="episodes")
-    if generation is None:
-        get_run(session, run_id)
+    if generation is None:  # (get_elite says which: no such run, or no elite yet)
         generation = get_elite(session, run_id, None).generation
     existing = get_elite_test(session, run_id, generation, episodes)
     if existing is not None:

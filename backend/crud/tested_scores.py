@@ -12,19 +12,17 @@ never falls back to another score.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from typing import Any
 
 from sqlalchemy.orm import Session
 
 from .. import scoring
 from ..exceptions import BackendError, LimitExceededError
-from ..models import Replay, Run
+from ..models import EliteTest, Replay, Run
 from ..settings import Settings
-from ..status import ReplayStatus
 from .elite_tests import elite_tests, request_elite_test
-
-Admit = Callable[[str, str], None]
+from .runs import Admit
 
 
 def test_episodes(requested: int | None, runs: Sequence[Run], settings: Settings) -> int:
@@ -42,13 +40,10 @@ def test_episodes(requested: int | None, runs: Sequence[Run], settings: Settings
     return min(max(configured, default=0) or scoring.DEFAULT_TEST_EPISODES, limit)
 
 
-def outcome(test: Any) -> scoring.EliteTestOutcome:
-    """A stored test (``models.EliteTest``) as the scoring reads it."""
-    replay = test.replay
-    returns = replay.returns if replay.status == ReplayStatus.COMPLETED else None
-    mean = sum(returns) / len(returns) if returns else None
-    return scoring.EliteTestOutcome(status=replay.status, mean=mean, error=replay.error,
-                               test_id=test.id)
+def outcome(test: EliteTest) -> scoring.EliteTestOutcome:
+    """A stored test as the scoring reads it."""
+    return scoring.EliteTestOutcome(status=test.replay.status, mean=test.mean,
+                                    error=test.replay.error, test_id=test.id)
 
 
 def scored_at_budget(session: Session, settings: Settings, admit: Admit,
@@ -65,7 +60,7 @@ def scored_at_budget(session: Session, settings: Settings, admit: Admit,
         if test is None:
             try:
                 test, new = request_elite_test(session, run_id, generation, episodes,
-                                                    settings, admit)
+                                               settings, admit)
             except BackendError as exc:
                 outcomes[run_id] = scoring.EliteTestOutcome(
                     "unplayable", error=f"its test cannot be played: {exc.message}")

@@ -77,10 +77,9 @@ def _budget(records: dict[str, list[scoring.RunScores]], at_frames: int | None, 
 def _bias(scored: dict[str, Any]) -> dict[str, Any]:
     """Per group, validation − test over its tested runs (the winner's curse the validation
     mean carries), with compare's t-interval: descriptive, never a verdict's input."""
-    return {name: comparison.group_summary([r["bias"] for r in runs])
-            for name, runs in scored["runs"].items()
-            if any(r["bias"] is not None for r in runs)
-            for runs in [[r for r in runs if r["bias"] is not None]]}
+    tested = {name: [r["bias"] for r in runs if r["bias"] is not None]
+              for name, runs in scored["runs"].items()}
+    return {name: comparison.group_summary(bias) for name, bias in tested.items() if bias}
 
 
 def _table(body: CompareRequest, scored: dict[str, Any], ready: bool, where: str = ""

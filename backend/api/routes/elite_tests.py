@@ -21,12 +21,11 @@ TestId = Annotated[int, Path(ge=1, le=MAX_ID, description="The test's id.")]
 
 def _public(session, test: EliteTest) -> EliteTestPublic:
     replay = test.replay
-    returns = replay.returns
     elite = crud.get_elite(session, test.run_id, test.generation)
     return EliteTestPublic(
         id=test.id, run_id=test.run_id, generation=test.generation, episodes=test.episodes,
-        status=replay.status, mean=sum(returns) / len(returns) if returns else None,
-        returns=returns, seeds=replay.seeds, frames=replay.frames, error=replay.error,
+        status=replay.status, mean=test.mean, returns=replay.returns, seeds=replay.seeds,
+        frames=replay.frames, error=replay.error,
         replay_id=replay.id, validation_mean=elite.validation_mean,
         created_at=test.created_at, finished_at=replay.finished_at)
 

@@ -9,7 +9,7 @@ import { api } from "../api.js";
 import { compareBands } from "../charts.js";
 import { clear, errorBox, figureButtons, h, plot } from "../dom.js";
 import { configDiff } from "../config_diff.js";
-import { aggregateSections, scoreSections } from "./compare_stats.js";
+import { aggregateSections, pendingTests, scoreSections } from "./compare_stats.js";
 
 const list = (value) => (value || "").split(",").map((s) => s.trim()).filter(Boolean);
 const positive = (value) => (Number(value) > 0 ? Number(value) : null);
@@ -126,19 +126,19 @@ export async function comparePage(view, params) {
     tables.append(h("p", { class: "warning", id: "repeats" }, `Repeats left out: ${result.repeats_note}.`));
   }
   // data-ready: whether every test has landed and the verdict is drawn (what a reader waits for).
-  const scores = h("div", { id: "compare-scores", dataset: { ready: String(!pending(result)) } },
+  const scores = h("div", { id: "compare-scores", dataset: { ready: String(!pendingTests(result)) } },
     ...scoreSections(result, runs), ...aggregateSections(result.aggregates));
   tables.append(scores); // in the page before its charts draw (a detached chart is drawn 700 px wide)
   tables.append(await configSection(members));
   // The tests the scores wait on land without an event: read the comparison again until none is pending.
   let timer = null;
   const poll = () => {
-    if (!pending(result)) return;
+    if (!pendingTests(result)) return;
     timer = setTimeout(async () => {
       try {
         result = await api.compare(body);
         scores.replaceChildren(...scoreSections(result, runs), ...aggregateSections(result.aggregates));
-        scores.dataset.ready = String(!pending(result));
+        scores.dataset.ready = String(!pendingTests(result));
       } catch (error) {
         scores.replaceChildren(errorBox(error));
         return;
@@ -149,9 +149,6 @@ export async function comparePage(view, params) {
   poll();
   return () => clearTimeout(timer);
 }
-
-const pending = (result) => (result.final_scores ? [result.final_scores] : Object.values(result.by_environment).map((e) => e.final_scores))
-  .some((finals) => !finals.ready);
 
 // Each compared run's own curve (its frames and elite validation means).
 async function runCurves(members) {

@@ -65,6 +65,10 @@ function pendingSections(finals, title, key) {
   ];
 }
 
+// How many of a comparison's tests at the budget are still being played (0: its verdict is drawn).
+export const pendingTests = (result) => (result.final_scores ? [result.final_scores]
+  : Object.values(result.by_environment).map((e) => e.final_scores)).reduce((n, t) => n + t.pending.length, 0);
+
 // One environment's table (`key` tells the ids of several apart; `title` names it); while a
 // test is pending, only the runs and where their tests stand.
 export function finalScoreSections(finals, { title = "Final scores", key = "" } = {}) {

@@ -6,7 +6,7 @@
 // every group of the latest runs, or those in the URL (#/summary?groups=a,b).
 import { api } from "../api.js";
 import { errorBox, h } from "../dom.js";
-import { aggregateSections } from "./compare_stats.js";
+import { aggregateSections, pendingTests } from "./compare_stats.js";
 
 export async function summaryPage(view, params) {
   const chosen = (params.get("groups") || "").split(",").map((s) => s.trim()).filter(Boolean);
@@ -32,8 +32,7 @@ export async function summaryPage(view, params) {
       body.replaceChildren(errorBox(error));
       return;
     }
-    const tables = result.final_scores ? [result.final_scores] : Object.values(result.by_environment).map((e) => e.final_scores);
-    const pending = tables.reduce((n, t) => n + t.pending.length, 0);
+    const pending = pendingTests(result);
     if (pending) {
       body.replaceChildren(h("p", { class: "warning", id: "summary-pending" },
         `${pending} test${pending === 1 ? "" : "s"} pending: the summary waits until every run's test at the budget has landed.`));
